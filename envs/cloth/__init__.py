@@ -1,0 +1,26 @@
+"""Batched XPBD cloth in torch: meshes, colliders, the solver and its forces.
+
+Free of dressing-specific code: garments, bodies and scenes build on it in
+:mod:`fcvp_rl.envs`.
+"""
+
+from .colliders import Colliders, box_sdf, capsule_sdf
+from .mesh import ClothMesh, grid_mesh, tube_mesh
+from .rotations import axis_angle_to_quat, quat_mul, quat_to_matrix, slerp
+from .solver import ClothModel, ClothParams, ClothSolver
+
+__all__ = [
+    "ClothMesh",
+    "ClothModel",
+    "ClothParams",
+    "ClothSolver",
+    "Colliders",
+    "axis_angle_to_quat",
+    "box_sdf",
+    "capsule_sdf",
+    "grid_mesh",
+    "quat_mul",
+    "quat_to_matrix",
+    "slerp",
+    "tube_mesh",
+]

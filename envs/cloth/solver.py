@@ -1,0 +1,755 @@
+"""Batched XPBD cloth with an impedance-controlled gripper and measured forces.
+
+One env step of ``dt`` seconds is ``substeps`` XPBD substeps with one
+constraint iteration each ("small steps", Macklin et al. 2019). Per substep:
+
+1. predict: velocity damping, gravity, speed cap, explicit position update;
+2. gripper: a proxy body (gravity-compensated, like a robot's impedance
+   controller) is pulled to the commanded pose by a compliant XPBD pin; the
+   grasped patch of cloth moves with it as one rigid body;
+3. stretch, shear, bending (and optional tether) distance constraints, Jacobi
+   with a per-constraint relaxation ``omega / max(n_i, n_j)`` that keeps the
+   corrections momentum-conserving, so measured forces balance exactly;
+4. swept (continuous) collision of the grasped patch's motion against the
+   colliders, collide-and-slide with Coulomb friction: a gripper cannot drag
+   cloth through a limb, however hard it pulls;
+5. discrete collision of every other particle with a thickness margin and
+   Coulomb friction (static and dynamic), solved last, collider by collider;
+6. velocities from positions.
+
+Forces come from the corrections the solver applied, ``f = m dx / h^2``,
+averaged over the substeps of the step.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+
+import torch
+from tensordict import TensorDict
+from torch import Tensor
+
+from .colliders import Colliders, box_sdf, capsule_sdf
+from .mesh import ClothMesh
+from .rotations import quat_to_matrix, slerp
+
+_EPS = 1e-9
+_SWEEP_SAMPLES = (0.0, 0.25, 0.5, 0.75, 1.0)
+_SWEEP_BISECTIONS = 6
+
+
+@dataclass
+class ClothParams:
+    """Physical parameters of one garment and the gripper that holds it.
+
+    Args:
+        density: areal density, kg/m^2 (cotton shirting ~0.15-0.3).
+        stretch_modulus: in-plane (2D) Young's modulus ``E * thickness``, N/m.
+            An edge of rest length ``L`` carrying area ``A`` gets the spring
+            constant ``k = modulus * A / L^2`` (equal strain energy density),
+            compliance ``1 / k``.
+        bend_modulus: the same mapping for the distance constraint across each
+            hinge (opposite vertices of two triangles), N/m; keep it well
+            below ``stretch_modulus``.
+        stiffness_scale: multiplies both moduli (the elastic garment family).
+        damping: velocity damping rate, 1/s (air drag and internal losses).
+        friction_static: Coulomb coefficient below which contact sticks.
+        friction_dynamic: Coulomb coefficient while sliding.
+        thickness: collision margin kept between cloth and colliders, m.
+        grip_stiffness: impedance of the gripper, N/m; ``math.inf`` pins hard.
+        grip_damping: damper of the gripper relative to its target, N s/m.
+        grip_mass: proxy mass of the gripper body, kg.
+        tether_slack: ``None`` for no tethers; otherwise every particle may be
+            at most ``(1 + slack)`` times its rest geodesic distance from the
+            nearest grasped particle.
+        max_speed: particle speed cap, m/s (a safety net, far above dressing
+            speeds).
+
+    Examples:
+        >>> ClothParams(density=0.3).stretch_modulus
+        500.0
+    """
+
+    density: float = 0.2
+    stretch_modulus: float = 500.0
+    bend_modulus: float = 1.0
+    stiffness_scale: float = 1.0
+    damping: float = 0.5
+    friction_static: float = 0.5
+    friction_dynamic: float = 0.4
+    thickness: float = 0.005
+    grip_stiffness: float = 200.0
+    grip_damping: float = 12.0
+    grip_mass: float = 0.2
+    tether_slack: float | None = None
+    max_speed: float = 10.0
+
+    def __post_init__(self) -> None:
+        positive = (
+            "density",
+            "stretch_modulus",
+            "stiffness_scale",
+            "grip_stiffness",
+            "grip_mass",
+            "max_speed",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not value > 0:
+                raise ValueError(f"ClothParams.{name} must be > 0, got {value}")
+        for name in (
+            "bend_modulus",
+            "damping",
+            "friction_static",
+            "friction_dynamic",
+            "thickness",
+            "grip_damping",
+        ):
+            value = getattr(self, name)
+            if not value >= 0 or math.isinf(value):
+                raise ValueError(f"ClothParams.{name} must be finite and >= 0, got {value}")
+        if self.tether_slack is not None and not self.tether_slack >= 0:
+            raise ValueError(f"ClothParams.tether_slack must be >= 0, got {self.tether_slack}")
+
+
+def _geodesic_from(mesh: ClothMesh, sources: Tensor) -> Tensor:
+    """Edge-graph distances ``(len(sources), P)`` from each source vertex."""
+    i, j = mesh.edges.unbind(-1)
+    length = (mesh.vertices[i] - mesh.vertices[j]).norm(dim=-1)
+    dist = torch.full((len(sources), mesh.num_particles), math.inf)
+    dist[torch.arange(len(sources)), sources] = 0.0
+    src = torch.cat([i, j])
+    dst = torch.cat([j, i])
+    step = torch.cat([length, length])
+    for _ in range(mesh.num_particles):  # Bellman-Ford, vectorised over edges and sources
+        cand = dist[:, src] + step
+        new = dist.scatter_reduce(1, dst.expand_as(cand), cand, reduce="amin")
+        if torch.equal(new, dist):
+            break
+        dist = new
+    return dist
+
+
+@dataclass
+class ClothModel:
+    """Static, batched description of ``B`` garments: topology, masses, parameters.
+
+    Envs may hold different meshes; particle and pin counts are padded to the
+    largest. Build it with :meth:`from_meshes`.
+    """
+
+    num_envs: int
+    num_particles: int
+    num_pins: int
+    rest_positions: Tensor  # (B, P, 3)
+    mass: Tensor  # (B, P), cloth mass of each particle (0 for padding)
+    inv_mass: Tensor  # (B, P), 1/M of the gripper body for grasped particles, 0 for padding
+    free: Tensor  # (B, P) bool: simulated particle, neither grasped nor padding
+    con_i: Tensor  # (N,) flat particle index b * P + i
+    con_j: Tensor
+    con_rest: Tensor
+    con_compliance: Tensor
+    con_relax: Tensor
+    con_unilateral: Tensor  # bool: tethers only resist stretching
+    pin_index: Tensor  # (B, K) particle index within the env (0 for padding)
+    pin_mask: Tensor  # (B, K) bool
+    body_mass: Tensor  # (B,) gripper proxy mass + grasped cloth mass
+    patch_mass: Tensor  # (B,)
+    params: TensorDict  # per-env scalars, batch [B]
+    params_list: list[ClothParams] = field(repr=False)
+
+    @property
+    def device(self) -> torch.device:
+        return self.mass.device
+
+    @property
+    def cloth_mass(self) -> Tensor:
+        """``(B,)`` total cloth mass of each env, kg."""
+        return self.mass.sum(-1)
+
+    @classmethod
+    def from_meshes(
+        cls,
+        meshes: ClothMesh | Sequence[ClothMesh],
+        pin_indices: Tensor | Sequence[Tensor],
+        params: ClothParams | Sequence[ClothParams] = ClothParams(),  # noqa: B008
+        num_envs: int | None = None,
+        relaxation: float = 1.0,
+        device: torch.device | str = "cpu",
+    ) -> ClothModel:
+        """Builds the batched model.
+
+        Args:
+            meshes: one mesh for every env, or a sequence of ``B`` meshes.
+            pin_indices: the grasped particles (1D long tensor), shared or per env.
+            params: shared or per-env :class:`ClothParams`.
+            num_envs: ``B`` when everything above is shared.
+            relaxation: Jacobi over-relaxation ``omega`` (1 is safe; up to ~1.5
+                converges faster).
+            device: torch device for every tensor.
+
+        Examples:
+            >>> from fcvp_rl.envs.cloth import tube_mesh
+            >>> mesh = tube_mesh(0.06, 0.3, 12, 10)
+            >>> model = ClothModel.from_meshes(mesh, torch.arange(12), num_envs=4)
+            >>> model.num_envs, model.num_particles, model.num_pins
+            (4, 120, 12)
+        """
+
+        def as_list(x, kind):
+            if isinstance(x, kind) or (kind is Tensor and isinstance(x, Tensor)):
+                return None
+            return list(x)
+
+        mesh_list = as_list(meshes, ClothMesh)
+        pin_list = as_list(pin_indices, Tensor)
+        param_list = as_list(params, ClothParams)
+        sizes = {len(x) for x in (mesh_list, pin_list, param_list) if x is not None}
+        if num_envs is not None:
+            sizes.add(num_envs)
+        if len(sizes) > 1:
+            raise ValueError(f"inconsistent numbers of envs: {sorted(sizes)}")
+        if not sizes:
+            raise ValueError("num_envs is required when meshes, pins and params are shared")
+        num = sizes.pop()
+        mesh_list = mesh_list or [meshes] * num
+        pin_list = pin_list or [pin_indices] * num
+        param_list = param_list or [params] * num
+
+        P = max(m.num_particles for m in mesh_list)
+        K = max(len(p) for p in pin_list)
+        rest = torch.zeros(num, P, 3)
+        mass = torch.zeros(num, P)
+        inv_mass = torch.zeros(num, P)
+        free = torch.zeros(num, P, dtype=torch.bool)
+        pin_index = torch.zeros(num, K, dtype=torch.long)
+        pin_mask = torch.zeros(num, K, dtype=torch.bool)
+        body_mass = torch.zeros(num)
+        patch_mass = torch.zeros(num)
+        cons: list[tuple[Tensor, ...]] = []
+        for b, (mesh, pins, prm) in enumerate(zip(mesh_list, pin_list, param_list, strict=True)):
+            pins = torch.as_tensor(pins, dtype=torch.long).flatten()
+            n = mesh.num_particles
+            if len(pins) and (pins.min() < 0 or pins.max() >= n):
+                raise ValueError(f"env {b}: pin indices must lie in [0, {n})")
+            if len(torch.unique(pins)) != len(pins):
+                raise ValueError(f"env {b}: pin indices repeat")
+            rest[b, :n] = mesh.vertices
+            mass[b, :n] = prm.density * mesh.vertex_area
+            patch_mass[b] = mass[b, pins].sum()
+            body_mass[b] = prm.grip_mass + patch_mass[b]
+            inv_mass[b, :n] = 1.0 / mass[b, :n]
+            inv_mass[b, pins] = 1.0 / body_mass[b]
+            free[b, :n] = True
+            free[b, pins] = False
+            pin_index[b, : len(pins)] = pins
+            pin_mask[b, : len(pins)] = True
+
+            # (pairs, area or max length, modulus, unilateral, counts towards relaxation)
+            scale = prm.stiffness_scale
+            groups = [
+                (mesh.edges, mesh.edge_area, prm.stretch_modulus * scale, False, True),
+                (mesh.bend_pairs, mesh.bend_area / 3, prm.bend_modulus * scale, False, False),
+            ]
+            if prm.tether_slack is not None:
+                reach, nearest = _geodesic_from(mesh, pins).min(0)
+                others = torch.nonzero(~torch.isin(torch.arange(n), pins)).flatten()
+                tether = torch.stack([others, pins[nearest[others]]], -1)
+                groups.append((tether, reach[others] * (1 + prm.tether_slack), 0.0, True, True))
+            for pairs, area_or_len, modulus, unilateral, stiff in groups:
+                if len(pairs) == 0:
+                    continue
+                i, j = pairs[:, 0], pairs[:, 1]
+                if unilateral:
+                    rest_len = area_or_len
+                    compliance = torch.zeros_like(rest_len)
+                else:
+                    rest_len = (mesh.vertices[i] - mesh.vertices[j]).norm(dim=-1)
+                    k = modulus * area_or_len / rest_len**2
+                    compliance = torch.where(k > 0, 1.0 / k.clamp(min=1e-30), math.inf)
+                flag = torch.ones(len(i), dtype=torch.bool)
+                cons.append(
+                    (i + b * P, j + b * P, rest_len, compliance, flag & unilateral, flag & stiff)
+                )
+        con_i, con_j, con_rest, con_compliance, con_unilateral, con_stiff = (
+            torch.cat([c[k] for c in cons]) for k in range(6)
+        )
+        con_rest, con_compliance = con_rest.float(), con_compliance.float()
+        # Relaxation from the number of stiff (stretch/tether) constraints at each end; the
+        # same factor at both ends keeps sum(m dx) = 0, so measured forces balance.
+        count = (
+            torch.bincount(torch.cat([con_i[con_stiff], con_j[con_stiff]]), minlength=num * P)
+            .clamp(min=1)
+            .float()
+        )
+        con_relax = relaxation / torch.maximum(count[con_i], count[con_j])
+        keep = torch.isfinite(con_compliance)
+        table = {
+            "damping": [p.damping for p in param_list],
+            "friction_static": [p.friction_static for p in param_list],
+            "friction_dynamic": [p.friction_dynamic for p in param_list],
+            "thickness": [p.thickness for p in param_list],
+            "grip_compliance": [1.0 / p.grip_stiffness for p in param_list],
+            "grip_damping": [p.grip_damping for p in param_list],
+            "max_speed": [p.max_speed for p in param_list],
+        }
+        prm_td = TensorDict({k: torch.tensor(v) for k, v in table.items()}, batch_size=[num])
+        model = cls(
+            num_envs=num,
+            num_particles=P,
+            num_pins=K,
+            rest_positions=rest,
+            mass=mass,
+            inv_mass=inv_mass,
+            free=free,
+            con_i=con_i[keep],
+            con_j=con_j[keep],
+            con_rest=con_rest[keep],
+            con_compliance=con_compliance[keep],
+            con_relax=con_relax[keep],
+            con_unilateral=con_unilateral[keep],
+            pin_index=pin_index,
+            pin_mask=pin_mask,
+            body_mass=body_mass,
+            patch_mass=patch_mass,
+            params=prm_td,
+            params_list=param_list,
+        )
+        return model.to(device)
+
+    def to(self, device: torch.device | str) -> ClothModel:
+        moved = {
+            k: (v.to(device) if isinstance(v, Tensor | TensorDict) else v)
+            for k, v in self.__dict__.items()
+        }
+        return ClothModel(**moved)
+
+    def describe(self) -> dict:
+        """Plain-python summary (for logs and configs)."""
+        return {
+            "num_envs": self.num_envs,
+            "num_particles": self.num_particles,
+            "num_pins": self.num_pins,
+            "num_constraints": int(self.con_i.numel()),
+            "cloth_mass_kg": self.cloth_mass.tolist(),
+            "params": [asdict(p) for p in self.params_list],
+        }
+
+
+class ClothSolver:
+    """Steps a :class:`ClothModel` forward, env-batched, on any torch device.
+
+    The solver is functional: :meth:`step` returns a new state and never
+    modifies its inputs, so an env can keep cached states (settled garments)
+    and reset any subset of the batch with ``state[idx] = cached[idx]``.
+
+    Args:
+        model: the batched garments.
+        dt: simulated seconds per env step.
+        substeps: XPBD substeps per env step (one iteration each). 20 at
+            ``dt = 0.1`` keeps particle corrections well below limb radii.
+        compile: compile the substep with ``torch.compile`` (3-5x faster on
+            CPU); falls back to eager with a warning if compilation fails.
+
+    State keys (batch ``[B]``): ``pos`` ``(P, 3)``, ``vel`` ``(P, 3)``,
+    ``grip_pos`` ``(3,)`` and ``grip_vel`` ``(3,)`` of the gripper body,
+    ``pin_offset`` ``(K, 3)`` grasped particles in the gripper frame,
+    ``target_pos`` ``(3,)`` and ``target_quat`` ``(4,)`` (wxyz) last command.
+
+    Force keys returned by :meth:`step` (means over the step's substeps, N):
+    ``pin_force`` ``(3,)`` the force the cloth exerts on the gripper, as its
+    wrist sensor reads it (impedance spring and damper, gravity-compensated);
+    ``contact_force`` ``(C, 3)`` the vector force the cloth exerts on each
+    collider; ``contact_force_mag`` ``(C,)`` the sum of per-particle force
+    magnitudes (normal and friction) on each collider.
+
+    Examples:
+        >>> import torch
+        >>> from fcvp_rl.envs.cloth import ClothModel, ClothSolver, Colliders, tube_mesh
+        >>> mesh = tube_mesh(radius=0.06, length=0.3, n_around=12, n_along=10)
+        >>> model = ClothModel.from_meshes(mesh, torch.arange(12), num_envs=2)
+        >>> solver = ClothSolver(model)
+        >>> state = solver.init_state()
+        >>> arm = Colliders.build(2, capsules=(torch.zeros(2, 1, 3),
+        ...     torch.tensor([[[0.4, 0.0, 0.0]]]).repeat(2, 1, 1), torch.full((2, 1), 0.03)))
+        >>> state, forces = solver.step(state, state["target_pos"], state["target_quat"], arm)
+        >>> forces["pin_force"].shape, forces["contact_force"].shape
+        (torch.Size([2, 3]), torch.Size([2, 1, 3]))
+    """
+
+    def __init__(
+        self,
+        model: ClothModel,
+        dt: float = 0.1,
+        substeps: int = 20,
+        iterations: int = 1,
+        compile: bool = False,
+    ) -> None:
+        if iterations < 1:
+            raise ValueError(f"need iterations >= 1, got {iterations}")
+        self.iterations = iterations
+        if substeps < 1 or not dt > 0:
+            raise ValueError(f"need substeps >= 1 and dt > 0, got {substeps}, {dt}")
+        self.model = model
+        self.dt = dt
+        self.substeps = substeps
+        dev = model.device
+        self._h = torch.tensor(dt / substeps, device=dev)
+        self._fracs = torch.arange(1, substeps + 1, device=dev, dtype=torch.float32) / substeps
+        self.gravity = torch.tensor([0.0, 0.0, -9.81], device=dev)
+        B, K = model.num_envs, model.num_pins
+        pin_flat = model.pin_index + torch.arange(B, device=dev).unsqueeze(1) * model.num_particles
+        valid = model.pin_mask.flatten()
+        self._pin_particles = pin_flat.flatten()[valid]  # flat particle index of each real pin
+        self._pin_slots = torch.nonzero(valid).flatten()  # its slot in the (B*K) pin table
+        self._pin_maskf = model.pin_mask.unsqueeze(-1).float()
+        self._pin_shape = (B, K)
+        self._compiled = None
+        if compile:
+            self._compiled = torch.compile(self._substep, dynamic=False)
+
+    # ------------------------------------------------------------------ state
+
+    def init_state(
+        self,
+        pos: Tensor | None = None,
+        grip_pos: Tensor | None = None,
+        grip_quat: Tensor | None = None,
+    ) -> TensorDict:
+        """A state at rest, the gripper holding the pinned particles where they are.
+
+        Args:
+            pos: ``(B, P, 3)`` particle positions (default: the rest meshes).
+            grip_pos: ``(B, 3)`` gripper position (default: the grasped patch centroid).
+            grip_quat: ``(B, 4)`` gripper orientation, wxyz (default: identity).
+        """
+        m = self.model
+        B, dev = m.num_envs, m.device
+        pos = m.rest_positions.clone() if pos is None else torch.as_tensor(pos).to(dev).float()
+        if pos.shape != m.rest_positions.shape:
+            raise ValueError(f"pos must be {tuple(m.rest_positions.shape)}, got {tuple(pos.shape)}")
+        pins = self._gather_pins(pos)
+        if grip_pos is None:
+            grip_pos = (pins * self._pin_maskf).sum(1) / self._pin_maskf.sum(1)
+        if grip_quat is None:
+            grip_quat = torch.tensor([1.0, 0.0, 0.0, 0.0], device=dev).repeat(B, 1)
+        grip_pos = torch.as_tensor(grip_pos, dtype=torch.float32, device=dev)
+        grip_quat = self._check_pose(grip_pos, grip_quat, "grip")
+        rot = quat_to_matrix(grip_quat)
+        offset = torch.einsum("bji,bkj->bki", rot, pins - grip_pos.unsqueeze(1))
+        return TensorDict(
+            {
+                "pos": pos,
+                "vel": torch.zeros_like(pos),
+                "grip_pos": grip_pos.clone(),
+                "grip_vel": torch.zeros_like(grip_pos),
+                "pin_offset": offset * self._pin_maskf,
+                "target_pos": grip_pos.clone(),
+                "target_quat": grip_quat.clone(),
+            },
+            batch_size=[B],
+            device=dev,
+        )
+
+    def _gather_pins(self, x: Tensor) -> Tensor:
+        """``(B, K, 3)`` positions of the grasped particles (zeros in padding)."""
+        flat = torch.zeros(
+            self._pin_shape[0] * self._pin_shape[1], 3, dtype=x.dtype, device=x.device
+        )
+        flat = flat.index_copy(
+            0, self._pin_slots, x.reshape(-1, 3).index_select(0, self._pin_particles)
+        )
+        return flat.view(*self._pin_shape, 3)
+
+    def _scatter_pins(self, x: Tensor, pins: Tensor) -> Tensor:
+        flat = x.reshape(-1, 3).index_copy(
+            0, self._pin_particles, pins.reshape(-1, 3).index_select(0, self._pin_slots)
+        )
+        return flat.view_as(x)
+
+    def _check_pose(self, pos: Tensor, quat: Tensor, name: str) -> Tensor:
+        B = self.model.num_envs
+        quat = torch.as_tensor(quat, dtype=torch.float32, device=self.model.device)
+        if pos.shape != (B, 3) or quat.shape != (B, 4):
+            raise ValueError(
+                f"{name} pose must be pos (B={B}, 3) and quat (B={B}, 4), got "
+                f"{tuple(pos.shape)} and {tuple(quat.shape)}"
+            )
+        bad = ~(torch.isfinite(pos).all(-1) & torch.isfinite(quat).all(-1))
+        if bool(bad.any()):
+            raise ValueError(
+                f"{name} pose is NaN/inf in env(s) {torch.nonzero(bad).flatten().tolist()}"
+            )
+        norm = quat.norm(dim=-1, keepdim=True)
+        bad = (norm < 1e-6).flatten()
+        if bool(bad.any()):
+            raise ValueError(
+                f"{name} quaternion has zero norm in env(s) {torch.nonzero(bad).flatten().tolist()}"
+            )
+        return quat / norm
+
+    # ------------------------------------------------------------------ step
+
+    def step(
+        self,
+        state: TensorDict,
+        target_pos: Tensor,
+        target_quat: Tensor,
+        colliders: Colliders,
+    ) -> tuple[TensorDict, TensorDict]:
+        """Advances every env by ``dt``.
+
+        The gripper target moves linearly (position) and by slerp (orientation)
+        from the previous command to this one over the substeps.
+
+        Args:
+            state: the current state (see the class docstring); not modified.
+            target_pos: ``(B, 3)`` commanded gripper position at the end of the step.
+            target_quat: ``(B, 4)`` commanded orientation (wxyz; normalised here).
+            colliders: the scene's colliders, constant during the step.
+
+        Returns:
+            ``(new_state, forces)``, both TensorDicts with batch ``[B]``.
+
+        Raises:
+            ValueError: on NaN/inf or wrongly shaped inputs, naming the env
+                indices; nothing is simulated then, so no env's state changes.
+        """
+        m = self.model
+        B = m.num_envs
+        target_pos = torch.as_tensor(target_pos, dtype=torch.float32, device=m.device)
+        target_quat = self._check_pose(target_pos, target_quat, "gripper target")
+        if colliders.batch_size != B:
+            raise ValueError(f"colliders are batched for {colliders.batch_size} envs, not {B}")
+        colliders.validate(B)
+        colliders = colliders.to(m.device)
+        bad = ~torch.isfinite(state["pos"].reshape(B, -1)).all(-1)
+        if bool(bad.any()):
+            raise ValueError(
+                f"cloth state is NaN/inf in env(s) {torch.nonzero(bad).flatten().tolist()}"
+            )
+
+        S = self.substeps
+        start_pos = state["target_pos"]
+        targets = start_pos + self._fracs.view(S, 1, 1) * (target_pos - start_pos)
+        rots = quat_to_matrix(slerp(state["target_quat"], target_quat, self._fracs))
+        v_target = (target_pos - start_pos) / self.dt
+        x, v = state["pos"], state["vel"]
+        gp, gv = state["grip_pos"], state["grip_vel"]
+        offset = state["pin_offset"]
+        cols = (
+            colliders.capsule_a,
+            colliders.capsule_b,
+            colliders.capsule_radius,
+            colliders.capsule_active,
+            colliders.box_center,
+            colliders.box_rot,
+            colliders.box_half,
+            colliders.box_active,
+        )
+        f_pin = torch.zeros(B, 3, device=m.device)
+        f_vec = torch.zeros(B, colliders.num_colliders, 3, device=m.device)
+        f_mag = torch.zeros(B, colliders.num_colliders, device=m.device)
+        for s in range(S):
+            x, v, gp, gv, fp, fv, fm = self._run_substep(
+                x, v, gp, gv, offset, targets[s], rots[s], v_target, cols, self._h
+            )
+            f_pin = f_pin + fp
+            f_vec = f_vec + fv
+            f_mag = f_mag + fm
+        new_state = TensorDict(
+            {
+                "pos": x,
+                "vel": v,
+                "grip_pos": gp,
+                "grip_vel": gv,
+                "pin_offset": offset,
+                "target_pos": target_pos,
+                "target_quat": target_quat,
+            },
+            batch_size=[B],
+            device=m.device,
+        )
+        forces = TensorDict(
+            {"pin_force": f_pin / S, "contact_force": f_vec / S, "contact_force_mag": f_mag / S},
+            batch_size=[B],
+            device=m.device,
+        )
+        return new_state, forces
+
+    def _run_substep(self, *args):
+        if self._compiled is not None:
+            try:
+                return self._compiled(*args)
+            except Exception as err:  # noqa: BLE001 - any compiler failure means: run eager
+                warnings.warn(
+                    f"torch.compile of the cloth substep failed ({type(err).__name__}: {err}); "
+                    "running eager",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
+                self._compiled = None
+        return self._substep(*args)
+
+    def _sdf(self, pts: Tensor, cols: tuple, c: int) -> tuple[Tensor, Tensor, Tensor]:
+        """Signed distance, normal and activity of collider ``c`` (capsules first)."""
+        cap_a, cap_b, cap_r, cap_on, box_c, box_r, box_h, box_on = cols
+        nc = cap_a.shape[1]
+        if c < nc:
+            d, n = capsule_sdf(pts, cap_a[:, c], cap_b[:, c], cap_r[:, c])
+            return d, n, cap_on[:, c]
+        c -= nc
+        d, n = box_sdf(pts, box_c[:, c], box_r[:, c], box_h[:, c])
+        return d, n, box_on[:, c]
+
+    def _substep(self, x, v, gp, gv, offset, target, rot, v_target, cols, h):
+        m = self.model
+        prm = m.params
+        B, P = m.num_envs, m.num_particles
+        inv_h2 = 1.0 / (h * h)
+        M = m.body_mass.unsqueeze(-1)  # (B, 1)
+        free = m.free.unsqueeze(-1).float()
+        mass = m.mass.unsqueeze(-1)
+        thick = prm["thickness"].unsqueeze(-1)
+        mu_s = prm["friction_static"].unsqueeze(-1)
+        mu_k = prm["friction_dynamic"].unsqueeze(-1)
+        num_cols = cols[0].shape[1] + cols[4].shape[1]
+
+        # 1. predict the free particles
+        v = v * torch.exp(-prm["damping"] * h).view(B, 1, 1) + self.gravity * h * free
+        speed = v.norm(dim=-1, keepdim=True)
+        v = v * (prm["max_speed"].view(B, 1, 1) / (speed + _EPS)).clamp(max=1.0)
+        xp = x + v * h * free
+
+        # 2. gripper body: damper towards the target velocity (implicit), gravity on the
+        #    grasped cloth only, then the compliant pin to the target
+        gv_damped = v_target + (gv - v_target) / (1.0 + prm["grip_damping"].unsqueeze(-1) * h / M)
+        f_robot = M * (gv_damped - gv) / h
+        gv = gv_damped + self.gravity * h * (m.patch_mass.unsqueeze(-1) / M)
+        gpp = gp + gv * h
+        dl = -(gpp - target) / (1.0 / M + prm["grip_compliance"].unsqueeze(-1) * inv_h2)
+        gpp = gpp + dl / M
+        f_robot = f_robot + dl * inv_h2
+        rel = torch.einsum("bij,bkj->bki", rot, offset)
+        xp = self._scatter_pins(xp, gpp.unsqueeze(1) + rel)
+
+        # 3. distance constraints, Jacobi; grasped particles respond as the gripper body
+        w = m.inv_mass.reshape(-1)
+        # index_select, not x[idx]: advanced indexing is ~400x slower on CPU in torch 2.13
+        wi, wj = w.index_select(0, m.con_i), w.index_select(0, m.con_j)
+        scale = m.con_relax / (wi + wj + m.con_compliance * inv_h2)
+        for _ in range(self.iterations):
+            xf = xp.reshape(-1, 3)
+            d = xf.index_select(0, m.con_i) - xf.index_select(0, m.con_j)
+            length = d.norm(dim=-1)
+            c = length - m.con_rest
+            c = torch.where(m.con_unilateral, c.clamp(min=0.0), c)
+            impulse = (-c * scale / (length + _EPS)).unsqueeze(-1) * d
+            dx = torch.zeros_like(xf)
+            dx = dx.index_add(0, m.con_i, wi.unsqueeze(-1) * impulse)
+            dx = dx.index_add(0, m.con_j, -wj.unsqueeze(-1) * impulse)
+            dx = dx.view(B, P, 3)
+            gpp = gpp + (self._gather_pins(dx) * self._pin_maskf).sum(1)
+            xp = self._scatter_pins(xp + dx, gpp.unsqueeze(1) + rel)
+
+        # 4. swept collision of the grasped patch (collide and slide)
+        patch_old = self._gather_pins(x)
+        patch_new = gpp.unsqueeze(1) + rel
+        seg = patch_new - patch_old
+        toi, normals = [], []
+        for ci in range(num_cols if m.num_pins > 0 else 0):
+
+            def gap(t, ci=ci):
+                d_, n_, on_ = self._sdf(patch_old + t.unsqueeze(-1) * seg, cols, ci)
+                return d_ - thick, n_, on_
+
+            samples = []
+            for t0 in _SWEEP_SAMPLES:
+                g_, _, on = gap(torch.full_like(seg[..., 0], t0))
+                samples.append(g_)
+            inside = (torch.stack(samples, -1) < 0) & (on.unsqueeze(-1) & m.pin_mask).unsqueeze(-1)
+            hit = inside.any(-1)
+            first = inside.float().argmax(-1)
+            grid = torch.tensor(_SWEEP_SAMPLES, device=x.device)
+            hi = grid.index_select(0, first.flatten()).view_as(first).to(seg.dtype)
+            lo = grid.index_select(0, (first - 1).clamp(min=0).flatten()).view_as(hi)
+            lo = torch.where(first > 0, lo, hi)
+            for _ in range(_SWEEP_BISECTIONS):
+                mid = 0.5 * (lo + hi)
+                neg = gap(mid)[0] < 0
+                hi = torch.where(neg, mid, hi)
+                lo = torch.where(neg, lo, mid)
+            n_hit = gap(lo)[1]
+            toi.append(torch.where(hit, lo, torch.ones_like(lo)))
+            normals.append(n_hit)
+        f_vec = torch.zeros(B, num_cols, 3, device=x.device)
+        f_mag = torch.zeros(B, num_cols, device=x.device)
+        if num_cols > 0 and m.num_pins > 0:
+            toi_all = torch.stack(toi, -1).reshape(B, -1)  # (B, K*C)
+            n_all = torch.stack(normals, -2).reshape(B, -1, 3)
+            t_min, arg = toi_all.min(-1)
+            normal = n_all.gather(1, arg.view(B, 1, 1).expand(B, 1, 3)).squeeze(1)
+            hit = (t_min < 1.0).unsqueeze(-1)
+            move = gpp - gp
+            rest = (1.0 - t_min).unsqueeze(-1) * move
+            into = (rest * normal).sum(-1, keepdim=True).clamp(max=0.0)
+            tangent = rest - into * normal
+            t_len = tangent.norm(dim=-1, keepdim=True)
+            load = -into
+            keep = torch.where(
+                t_len < mu_s * load,
+                torch.zeros_like(t_len),
+                (1.0 - mu_k * load / (t_len + _EPS)).clamp(min=0.0),
+            )
+            slid = gp + t_min.unsqueeze(-1) * move + tangent * keep
+            new_gpp = torch.where(hit, slid, gpp)
+            blocked = gpp - new_gpp  # motion the collider refused, pointing into it
+            which = torch.nn.functional.one_hot(arg % num_cols, num_cols).float().unsqueeze(-1)
+            f_patch = M * blocked * inv_h2
+            f_vec = f_vec + which * f_patch.unsqueeze(1)
+            f_mag = f_mag + which.squeeze(-1) * f_patch.norm(dim=-1, keepdim=True)
+            gpp = new_gpp
+        patch = gpp.unsqueeze(1) + rel
+
+        # 5. discrete collision and friction, collider by collider
+        for ci in range(num_cols):
+            if m.num_pins > 0:
+                # the patch first: its rotation may still press it in; push the body out
+                dist, nrm, on = self._sdf(patch, cols, ci)
+                pen = (thick - dist).clamp(min=0.0) * (on.unsqueeze(-1) & m.pin_mask).float()
+                deepest = pen.argmax(-1, keepdim=True)
+                push = pen.gather(1, deepest) * nrm.gather(
+                    1, deepest.unsqueeze(-1).expand(B, 1, 3)
+                ).squeeze(1)
+                gpp = gpp + push
+                patch = patch + push.unsqueeze(1)
+                f_vec[:, ci] -= M * push * inv_h2
+                f_mag[:, ci] += (M * push * inv_h2).norm(dim=-1)
+
+            dist, nrm, on = self._sdf(xp, cols, ci)
+            pen = ((thick - dist).clamp(min=0.0) * on.unsqueeze(-1).float()).unsqueeze(-1) * free
+            xp = xp + nrm * pen
+            disp = xp - x
+            tangent = disp - (disp * nrm).sum(-1, keepdim=True) * nrm
+            t_len = tangent.norm(dim=-1, keepdim=True)
+            frac = (
+                torch.where(
+                    t_len < mu_s.unsqueeze(-1) * pen,
+                    torch.ones_like(t_len),
+                    (mu_k.unsqueeze(-1) * pen / (t_len + _EPS)).clamp(max=1.0),
+                )
+                * (pen > 0).float()
+            )
+            xp = xp - tangent * frac
+            corr = nrm * pen - tangent * frac
+            f_vec[:, ci] -= (mass * corr).sum(1) * inv_h2
+            f_mag[:, ci] += (mass.squeeze(-1) * corr.norm(dim=-1)).sum(1) * inv_h2
+        xp = self._scatter_pins(xp, patch)
+
+        # 6. velocities from positions
+        v = (xp - x) / h
+        gv = (gpp - gp) / h
+        return xp, v, gpp, gv, -f_robot, f_vec, f_mag
