@@ -177,7 +177,7 @@ class ClothModel:
         pin_indices: Tensor | Sequence[Tensor],
         params: ClothParams | Sequence[ClothParams] = ClothParams(),  # noqa: B008
         num_envs: int | None = None,
-        relaxation: float = 1.0,
+        relaxation: float = 1.5,
         device: torch.device | str = "cpu",
     ) -> ClothModel:
         """Builds the batched model.
@@ -187,8 +187,8 @@ class ClothModel:
             pin_indices: the grasped particles (1D long tensor), shared or per env.
             params: shared or per-env :class:`ClothParams`.
             num_envs: ``B`` when everything above is shared.
-            relaxation: Jacobi over-relaxation ``omega`` (1 is safe; up to ~1.5
-                converges faster).
+            relaxation: Jacobi over-relaxation ``omega`` (1.5 converges faster than 1
+                and stays stable; 3 diverges).
             device: torch device for every tensor.
 
         Examples:
@@ -349,8 +349,10 @@ class ClothSolver:
     Args:
         model: the batched garments.
         dt: simulated seconds per env step.
-        substeps: XPBD substeps per env step (one iteration each). 20 at
-            ``dt = 0.1`` keeps particle corrections well below limb radii.
+        substeps: XPBD substeps per env step. 20 at ``dt = 0.1`` keeps particle
+            corrections well below limb radii.
+        iterations: Jacobi constraint iterations per substep; stretch under load
+            falls roughly in proportion (1 is cheapest, 2 halves the sag).
         compile: compile the substep with ``torch.compile`` (3-5x faster on
             CPU); falls back to eager with a warning if compilation fails.
 
@@ -385,7 +387,7 @@ class ClothSolver:
         model: ClothModel,
         dt: float = 0.1,
         substeps: int = 20,
-        iterations: int = 1,
+        iterations: int = 2,
         compile: bool = False,
     ) -> None:
         if iterations < 1:
@@ -433,7 +435,7 @@ class ClothSolver:
             raise ValueError(f"pos must be {tuple(m.rest_positions.shape)}, got {tuple(pos.shape)}")
         pins = self._gather_pins(pos)
         if grip_pos is None:
-            grip_pos = (pins * self._pin_maskf).sum(1) / self._pin_maskf.sum(1)
+            grip_pos = (pins * self._pin_maskf).sum(1) / self._pin_maskf.sum(1).clamp(min=1)
         if grip_quat is None:
             grip_quat = torch.tensor([1.0, 0.0, 0.0, 0.0], device=dev).repeat(B, 1)
         grip_pos = torch.as_tensor(grip_pos, dtype=torch.float32, device=dev)
@@ -475,7 +477,7 @@ class ClothSolver:
         quat = torch.as_tensor(quat, dtype=torch.float32, device=self.model.device)
         if pos.shape != (B, 3) or quat.shape != (B, 4):
             raise ValueError(
-                f"{name} pose must be pos (B={B}, 3) and quat (B={B}, 4), got "
+                f"{name} pose must have shapes pos (B={B}, 3) and quat (B={B}, 4), got "
                 f"{tuple(pos.shape)} and {tuple(quat.shape)}"
             )
         bad = ~(torch.isfinite(pos).all(-1) & torch.isfinite(quat).all(-1))

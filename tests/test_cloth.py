@@ -1,0 +1,303 @@
+"""Physics and API tests of the batched XPBD cloth solver."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from fcvp_rl.envs.cloth import (
+    ClothMesh,
+    ClothModel,
+    ClothParams,
+    ClothSolver,
+    Colliders,
+    box_sdf,
+    capsule_sdf,
+    grid_mesh,
+    tube_mesh,
+)
+from fcvp_rl.envs.cloth.scenes import (
+    draped_sheet,
+    hanging_tube,
+    random_pin_motion,
+    sleeve_on_bent_arm,
+)
+
+G = 9.81
+
+
+def min_sdf(pos: torch.Tensor, colliders: Colliders) -> float:
+    """Smallest signed distance of any particle to any capsule."""
+    return min(
+        capsule_sdf(
+            pos,
+            colliders.capsule_a[:, c],
+            colliders.capsule_b[:, c],
+            colliders.capsule_radius[:, c],
+        )[0]
+        .min()
+        .item()
+        for c in range(colliders.num_capsules)
+    )
+
+
+# ---------------------------------------------------------------- meshes
+
+
+def test_mesh_topology_and_masses():
+    mesh = grid_mesh(0.3, 0.2, 7, 5)
+    assert mesh.edges.shape == (6 * 5 + 7 * 4 + 6 * 4, 2)  # rows, columns, diagonals
+    assert mesh.bend_pairs.shape == (len(mesh.edges) - 2 * (6 + 4), 2)  # interior edges
+    assert torch.all(mesh.edges[:, 0] < mesh.edges[:, 1])
+    assert mesh.vertex_area.sum().item() == pytest.approx(0.06, rel=1e-5)
+    model = ClothModel.from_meshes(mesh, torch.tensor([0]), ClothParams(density=0.25), num_envs=1)
+    assert model.cloth_mass.item() == pytest.approx(0.25 * 0.06, rel=1e-5)
+
+
+def test_tube_mesh_is_closed_around():
+    mesh = tube_mesh(0.05, 0.3, 12, 6)
+    assert mesh.vertex_area.sum().item() == pytest.approx(2 * math.pi * 0.05 * 0.3, rel=0.02)
+    # a tube has boundary only at its two rims: every other edge bends
+    assert len(mesh.bend_pairs) == len(mesh.edges) - 2 * 12
+
+
+def test_mesh_rejects_bad_input():
+    verts = torch.rand(4, 3)
+    with pytest.raises(ValueError, match="indices"):
+        ClothMesh.from_triangles(verts, torch.tensor([[0, 1, 7]]))
+    with pytest.raises(ValueError, match="no triangle"):
+        ClothMesh.from_triangles(verts, torch.tensor([[0, 1, 2]]))
+    with pytest.raises(ValueError, match="degenerate"):
+        ClothMesh.from_triangles(torch.zeros(3, 3), torch.tensor([[0, 1, 2]]))
+
+
+def test_params_reject_bad_values():
+    with pytest.raises(ValueError, match="density"):
+        ClothParams(density=0.0)
+    with pytest.raises(ValueError, match="friction_static"):
+        ClothParams(friction_static=-1.0)
+    with pytest.raises(ValueError, match="damping"):
+        ClothParams(damping=math.nan)
+
+
+def test_colliders_sdf():
+    a = torch.zeros(1, 3)
+    b = torch.tensor([[1.0, 0.0, 0.0]])
+    pts = torch.tensor([[[0.5, 0.0, 0.3], [-0.2, 0.0, 0.0], [0.5, 0.05, 0.0]]])
+    d, n = capsule_sdf(pts, a, b, torch.tensor([0.1]))
+    assert d[0].tolist() == pytest.approx([0.2, 0.1, -0.05], abs=1e-6)
+    assert n[0, 0].tolist() == pytest.approx([0, 0, 1], abs=1e-6)
+    d, n = box_sdf(
+        pts, torch.zeros(1, 3), torch.eye(3).unsqueeze(0), torch.tensor([[0.6, 0.1, 0.1]])
+    )
+    assert d[0].tolist() == pytest.approx([0.2, -0.1, -0.05], abs=1e-6)
+    assert n[0, 2].tolist() == pytest.approx([0, 1, 0], abs=1e-6)
+
+
+# ---------------------------------------------------------------- forces
+
+
+def test_hanging_tube_pin_force_equals_weight():
+    scene = hanging_tube(params=ClothParams(damping=3.0))
+    state = scene.state
+    readings = []
+    for step in range(80):
+        state, forces = scene.hold(state)
+        if step >= 60:
+            readings.append(forces["pin_force"][0])
+    force = torch.stack(readings).mean(0)
+    weight = scene.solver.model.cloth_mass.item() * G
+    assert force[2].item() == pytest.approx(-weight, rel=0.05)  # pulls the gripper down
+    assert force.norm().item() == pytest.approx(weight, rel=0.05)
+    assert force[:2].norm().item() < 0.05 * weight
+    assert state["vel"].norm(dim=-1).max().item() < 0.05  # settled
+
+
+def test_draped_sheet_rests_its_weight_on_the_capsule():
+    scene = draped_sheet(params=ClothParams(damping=3.0))
+    state = scene.state
+    readings = []
+    for step in range(60):
+        state, forces = scene.hold(state)
+        if step >= 45:
+            readings.append(forces["contact_force"][0, 0])
+    force = torch.stack(readings).mean(0)
+    weight = scene.solver.model.cloth_mass.item() * G
+    # the cloth pushes the capsule down with the weight it carries (all of it: no ground)
+    assert -force[2].item() == pytest.approx(weight, rel=0.10)
+    assert state["pos"][0, :, 2].min().item() < -0.05  # it really drapes over the sides
+    assert min_sdf(state["pos"], scene.colliders) > 0.0
+
+
+@pytest.mark.parametrize("bend_deg", [45.0, 90.0])
+@pytest.mark.parametrize("speed", [0.02, 0.05])
+def test_sleeve_snags_on_bent_elbow_without_tunnelling(bend_deg, speed):
+    """Pulling a sleeve straight along the forearm into a bent elbow: the body
+    force keeps rising while the pull goes on, and no particle passes inside."""
+    scene = sleeve_on_bent_arm(bend_deg=bend_deg, n_around=16, n_along=14)
+    state = scene.state
+    for _ in range(5):
+        state, _ = scene.hold(state)
+    thickness = scene.solver.model.params_list[0].thickness
+    body_force = []
+    for _ in range(30):
+        target = state["target_pos"] + torch.tensor([speed, 0.0, 0.0])
+        state, forces = scene.solver.step(state, target, state["target_quat"], scene.colliders)
+        body_force.append(forces["contact_force_mag"].sum().item())
+        assert min_sdf(state["pos"], scene.colliders) > -thickness
+    windows = torch.tensor(body_force[10:]).view(4, 5).mean(-1)
+    assert torch.all(windows[1:] > windows[:-1] + 1.0), body_force  # keeps rising
+    assert body_force[-1] > 30.0
+    # the gripper stays outside the arm, held back by the snag
+    gripper_gap = min_sdf(state["grip_pos"].view(1, 1, 3), scene.colliders)
+    assert gripper_gap > -thickness
+    assert (state["target_pos"] - state["grip_pos"]).norm().item() > 0.1
+
+
+def test_contact_force_decomposes_into_normal_and_friction():
+    scene = draped_sheet()
+    state = scene.state
+    for _ in range(20):
+        state, forces = scene.hold(state)
+    vec = forces["contact_force"][0, 0].norm()
+    mag = forces["contact_force_mag"][0, 0]
+    assert mag >= vec - 1e-4  # sum of magnitudes bounds the magnitude of the sum
+    assert vec > 0
+
+
+# ---------------------------------------------------------------- robustness
+
+
+def test_random_pin_motion_is_stable():
+    scene = sleeve_on_bent_arm(num_envs=8, n_around=12, n_along=10)
+    gen = torch.Generator().manual_seed(1)
+    for _ in range(3):  # short episodes from rest
+        state = scene.state
+        for _ in range(12):
+            pos, quat = random_pin_motion(state, gen, max_translation=0.05, max_rotation_deg=10)
+            state, forces = scene.solver.step(state, pos, quat, scene.colliders)
+            assert torch.isfinite(state["pos"]).all()
+            assert torch.isfinite(forces["contact_force_mag"]).all()
+        assert state["vel"].norm(dim=-1).max().item() < 5.0  # well below the 10 m/s cap
+
+
+def test_batch_independence():
+    batched = sleeve_on_bent_arm(num_envs=8, n_around=12, n_along=10)
+    single = sleeve_on_bent_arm(num_envs=1, n_around=12, n_along=10)
+    gen = torch.Generator().manual_seed(2)
+    state_b, state_s = batched.state, single.state
+    for _ in range(8):
+        pos, quat = random_pin_motion(state_b, gen, 0.05, 10.0)
+        state_b, f_b = batched.solver.step(state_b, pos, quat, batched.colliders)
+        state_s, f_s = single.solver.step(state_s, pos[5:6], quat[5:6], single.colliders)
+        torch.testing.assert_close(state_b["pos"][5:6], state_s["pos"], atol=1e-6, rtol=0)
+        torch.testing.assert_close(
+            f_b["contact_force"][5:6], f_s["contact_force"], atol=1e-4, rtol=1e-5
+        )
+
+
+def test_different_garments_share_a_batch():
+    meshes = [tube_mesh(0.07, 0.3, 12, 8), grid_mesh(0.3, 0.3, 9, 9)]
+    pins = [torch.tensor([0, 1]), torch.tensor([0, 1, 2])]
+    params = [ClothParams(), ClothParams(density=0.3, stiffness_scale=0.5)]
+    model = ClothModel.from_meshes(meshes, pins, params)
+    assert model.num_particles == 96 and model.num_pins == 3
+    solver = ClothSolver(model)
+    state = solver.init_state()
+    for _ in range(30):
+        state, forces = solver.step(
+            state, state["target_pos"], state["target_quat"], Colliders.build(2)
+        )
+    assert torch.isfinite(state["pos"]).all()
+    # padding particles never move
+    torch.testing.assert_close(state["pos"][1, 81:], model.rest_positions[1, 81:])
+    assert (forces["pin_force"][:, 2] < 0).all()
+
+
+def test_nan_input_raises_naming_env_and_keeps_state():
+    scene = sleeve_on_bent_arm(num_envs=4, n_around=12, n_along=10)
+    state = scene.state
+    before = state.clone()
+    target = state["target_pos"].clone()
+    target[2, 1] = math.nan
+    with pytest.raises(ValueError, match=r"env\(s\) \[2\]"):
+        scene.solver.step(state, target, state["target_quat"], scene.colliders)
+    quat = state["target_quat"].clone()
+    quat[3, 0] = math.inf
+    with pytest.raises(ValueError, match=r"env\(s\) \[3\]"):
+        scene.solver.step(state, state["target_pos"], quat, scene.colliders)
+    bad = Colliders(**{k: v.clone() for k, v in scene.colliders.__dict__.items()})
+    bad.capsule_radius[1, 0] = math.nan
+    with pytest.raises(ValueError, match=r"capsule_radius is NaN/inf in env\(s\) \[1\]"):
+        scene.solver.step(state, state["target_pos"], state["target_quat"], bad)
+    with pytest.raises(ValueError, match="shape"):
+        scene.solver.step(state, state["target_pos"][:2], state["target_quat"], scene.colliders)
+    assert (state == before).all()
+    # the other envs step on normally afterwards
+    state, _ = scene.hold(state)
+    assert torch.isfinite(state["pos"]).all()
+
+
+def test_partial_reset_from_cached_states():
+    scene = sleeve_on_bent_arm(num_envs=4, n_around=12, n_along=10)
+    cached = scene.state
+    state = cached
+    gen = torch.Generator().manual_seed(3)
+    for _ in range(3):
+        state, _ = scene.solver.step(state, *random_pin_motion(state, gen), scene.colliders)
+    reset = torch.tensor([True, False, True, False])
+    state = state.clone()
+    state[reset] = cached[reset]
+    assert (state[0] == cached[0]).all()
+    assert not torch.equal(state["pos"][1], cached["pos"][1])
+
+
+def test_grasped_patch_follows_commanded_rotation():
+    scene = hanging_tube(params=ClothParams(damping=3.0))
+    state = scene.state
+    quarter = torch.tensor([[math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)]])
+    for _ in range(20):
+        state, _ = scene.solver.step(state, state["target_pos"], quarter, scene.colliders)
+    pins = scene.solver.model.pin_index[0]
+    rim = state["pos"][0, pins] - state["grip_pos"][0]
+    # the patch started along +-y around the gripper: after 90 deg about z it lies along x
+    spread = rim[:, :2].abs().amax(0)
+    assert spread[0] > 3 * spread[1]
+
+
+def test_tethers_limit_stretch():
+    loose = hanging_tube(params=ClothParams(damping=3.0))
+    tight = hanging_tube(params=ClothParams(damping=3.0, tether_slack=0.02))
+    lengths = []
+    for scene in (loose, tight):
+        state = scene.state
+        for _ in range(40):
+            state, forces = scene.hold(state)
+        lengths.append(-state["pos"][0, :, 2].min().item())
+    assert lengths[1] < lengths[0]
+    assert lengths[1] < 0.5 * 1.06 + 0.07 * 2  # rest length (+ slack), plus the rim tilt
+
+
+def test_compiled_matches_eager():
+    scene = sleeve_on_bent_arm(num_envs=2, n_around=8, n_along=5)
+    compiled = ClothSolver(scene.solver.model, compile=True)
+    gen = torch.Generator().manual_seed(4)
+    pos, quat = random_pin_motion(scene.state, gen)
+    s_e, f_e = scene.solver.step(scene.state, pos, quat, scene.colliders)
+    s_c, f_c = compiled.step(scene.state, pos, quat, scene.colliders)
+    torch.testing.assert_close(s_c["pos"], s_e["pos"], atol=1e-5, rtol=0)
+    torch.testing.assert_close(f_c["pin_force"], f_e["pin_force"], atol=1e-3, rtol=1e-4)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_cuda_matches_cpu():
+    cpu = sleeve_on_bent_arm(num_envs=2, n_around=12, n_along=10)
+    gpu = sleeve_on_bent_arm(num_envs=2, n_around=12, n_along=10, device="cuda")
+    s_c, s_g = cpu.state, gpu.state
+    for _ in range(5):
+        target = s_c["target_pos"] + torch.tensor([0.02, 0.0, 0.0])
+        s_c, _ = cpu.solver.step(s_c, target, s_c["target_quat"], cpu.colliders)
+        s_g, _ = gpu.solver.step(s_g, target.cuda(), s_g["target_quat"], gpu.colliders)
+    torch.testing.assert_close(s_g["pos"].cpu(), s_c["pos"], atol=1e-3, rtol=0)
