@@ -1,0 +1,54 @@
+"""``fcvp-rl render`` end to end, as a user runs it."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+
+import pytest
+
+SMALL = [
+    "scene.steps=3",
+    "scene.settle_steps=1",
+    "scene.n_around=8",
+    "scene.n_along=6",
+    "solver.substeps=5",
+]
+
+
+def fcvp_rl(*args: str, cwd) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "fcvp_rl", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+@pytest.mark.parametrize("path", ["follow", "straight"])
+def test_render_writes_gif_png_and_forces(tmp_path, path):
+    proc = fcvp_rl(
+        "render", *SMALL, f"scene.path={path}", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path
+    )
+    assert proc.returncode == 0, proc.stderr
+    run = tmp_path / "run"
+    gif = run / "episode.gif"
+    assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
+    assert (run / "episode.png").stat().st_size > 1000
+    with open(run / "forces.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 4  # settle + path steps
+    assert all(float(r["body_force_N"]) >= 0 for r in rows)
+
+
+def test_render_rejects_unknown_key_and_bad_path(tmp_path):
+    proc = fcvp_rl("render", "scene.nonsense=1", cwd=tmp_path)
+    assert proc.returncode != 0
+    assert "nonsense" in proc.stderr
+    proc = fcvp_rl(
+        "render", *SMALL, "scene.path=sideways", f"hydra.run.dir={tmp_path}/r", cwd=tmp_path
+    )
+    assert proc.returncode != 0
+    assert "scene.path must be 'follow' or 'straight'" in proc.stderr
