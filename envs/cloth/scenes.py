@@ -8,7 +8,7 @@ models, only tubes, sheets and capsules.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import torch
 from tensordict import TensorDict
@@ -181,12 +181,3 @@ def random_pin_motion(
         axis_angle_to_quat(rand_vec(math.radians(max_rotation_deg))), state["target_quat"]
     )
     return pos, quat
-
-
-def with_params(scene_fn, **changes):
-    """``scene_fn`` with some :class:`ClothParams` fields replaced (for sweeps)."""
-
-    def build(*args, params: ClothParams | None = None, **kw):
-        return scene_fn(*args, params=replace(params or ClothParams(), **changes), **kw)
-
-    return build

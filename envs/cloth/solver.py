@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import torch
 from tensordict import TensorDict
@@ -199,10 +199,8 @@ class ClothModel:
             (4, 120, 12)
         """
 
-        def as_list(x, kind):
-            if isinstance(x, kind) or (kind is Tensor and isinstance(x, Tensor)):
-                return None
-            return list(x)
+        def as_list(x, kind):  # None where one value is shared by every env
+            return None if isinstance(x, kind) else list(x)
 
         mesh_list = as_list(meshes, ClothMesh)
         pin_list = as_list(pin_indices, Tensor)
@@ -326,17 +324,6 @@ class ClothModel:
             for k, v in self.__dict__.items()
         }
         return ClothModel(**moved)
-
-    def describe(self) -> dict:
-        """Plain-python summary (for logs and configs)."""
-        return {
-            "num_envs": self.num_envs,
-            "num_particles": self.num_particles,
-            "num_pins": self.num_pins,
-            "num_constraints": int(self.con_i.numel()),
-            "cloth_mass_kg": self.cloth_mass.tolist(),
-            "params": [asdict(p) for p in self.params_list],
-        }
 
 
 class ClothSolver:
