@@ -14,7 +14,9 @@ from fcvp_rl.envs.cloth import (
     ClothSolver,
     Colliders,
     box_sdf,
+    box_time_of_impact,
     capsule_sdf,
+    capsule_time_of_impact,
     grid_mesh,
     tube_mesh,
 )
@@ -33,9 +35,9 @@ def min_sdf(pos: torch.Tensor, colliders: Colliders) -> float:
     return min(
         capsule_sdf(
             pos,
-            colliders.capsule_a[:, c],
-            colliders.capsule_b[:, c],
-            colliders.capsule_radius[:, c],
+            colliders.capsule_a[:, c, None],
+            colliders.capsule_b[:, c, None],
+            colliders.capsule_radius[:, c, None],
         )[0]
         .min()
         .item()
@@ -83,17 +85,39 @@ def test_params_reject_bad_values():
 
 
 def test_colliders_sdf():
-    a = torch.zeros(1, 3)
-    b = torch.tensor([[1.0, 0.0, 0.0]])
+    a = torch.zeros(1, 1, 3)
+    b = torch.tensor([[[1.0, 0.0, 0.0]]])
     pts = torch.tensor([[[0.5, 0.0, 0.3], [-0.2, 0.0, 0.0], [0.5, 0.05, 0.0]]])
-    d, n = capsule_sdf(pts, a, b, torch.tensor([0.1]))
+    d, n = capsule_sdf(pts, a, b, torch.tensor([[0.1]]))
     assert d[0].tolist() == pytest.approx([0.2, 0.1, -0.05], abs=1e-6)
     assert n[0, 0].tolist() == pytest.approx([0, 0, 1], abs=1e-6)
     d, n = box_sdf(
-        pts, torch.zeros(1, 3), torch.eye(3).unsqueeze(0), torch.tensor([[0.6, 0.1, 0.1]])
+        pts, torch.zeros(1, 1, 3), torch.eye(3).view(1, 1, 3, 3), torch.tensor([[[0.6, 0.1, 0.1]]])
     )
     assert d[0].tolist() == pytest.approx([0.2, -0.1, -0.05], abs=1e-6)
     assert n[0, 2].tolist() == pytest.approx([0, 1, 0], abs=1e-6)
+
+
+def test_time_of_impact_matches_geometry():
+    # a point 0.5 m above a unit capsule along x, moving straight down 1 m
+    start = torch.tensor([0.5, 0.0, 0.5]).view(1, 1, 1, 3)
+    move = torch.tensor([0.0, 0.0, -1.0]).view(1, 1, 1, 3)
+    a, b = torch.zeros(1, 1, 1, 3), torch.tensor([1.0, 0.0, 0.0]).view(1, 1, 1, 3)
+    toi = capsule_time_of_impact(start, move, a, b, torch.tensor([[[0.1]]]))
+    assert toi.item() == pytest.approx(0.4, abs=1e-6)  # side of the cylinder
+    beyond = torch.tensor([1.05, 0.0, 0.5]).view(1, 1, 1, 3)  # over the b end cap
+    toi = capsule_time_of_impact(beyond, move, a, b, torch.tensor([[[0.1]]]))
+    assert toi.item() == pytest.approx(0.5 - math.sqrt(0.1**2 - 0.05**2), abs=1e-6)
+    miss = torch.tensor([1.5, 0.0, 0.5]).view(1, 1, 1, 3)
+    assert math.isinf(capsule_time_of_impact(miss, move, a, b, torch.tensor([[[0.1]]])).item())
+    toi = box_time_of_impact(
+        start,
+        move,
+        torch.zeros(1, 1, 1, 3),
+        torch.eye(3).view(1, 1, 1, 3, 3),
+        torch.tensor([0.6, 0.1, 0.2]).view(1, 1, 1, 3),
+    )
+    assert toi.item() == pytest.approx(0.3, abs=1e-6)
 
 
 # ---------------------------------------------------------------- forces

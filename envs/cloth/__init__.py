@@ -4,7 +4,13 @@ Free of dressing-specific code: garments, bodies and scenes build on it in
 :mod:`fcvp_rl.envs`.
 """
 
-from .colliders import Colliders, box_sdf, capsule_sdf
+from .colliders import (
+    Colliders,
+    box_sdf,
+    box_time_of_impact,
+    capsule_sdf,
+    capsule_time_of_impact,
+)
 from .mesh import ClothMesh, grid_mesh, tube_mesh
 from .rotations import axis_angle_to_quat, quat_mul, quat_to_matrix, slerp
 from .solver import ClothModel, ClothParams, ClothSolver
@@ -17,7 +23,9 @@ __all__ = [
     "Colliders",
     "axis_angle_to_quat",
     "box_sdf",
+    "box_time_of_impact",
     "capsule_sdf",
+    "capsule_time_of_impact",
     "grid_mesh",
     "quat_mul",
     "quat_to_matrix",

@@ -8,6 +8,7 @@ that move between steps).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
@@ -171,18 +172,18 @@ class Colliders:
 
 
 def capsule_sdf(x: Tensor, a: Tensor, b: Tensor, radius: Tensor) -> tuple[Tensor, Tensor]:
-    """Signed distance and outward normal of points to one capsule per env.
+    """Signed distance and outward normal of points to capsules (broadcasting).
 
     Args:
-        x: ``(B, K, 3)`` points.
-        a, b: ``(B, 3)`` axis end points.
-        radius: ``(B,)``.
+        x: ``(..., 3)`` points.
+        a, b: ``(..., 3)`` axis end points, broadcastable against ``x``.
+        radius: ``(...)``, broadcastable against ``x[..., 0]``.
 
     Returns:
-        ``(dist (B, K), normal (B, K, 3))``; ``dist < 0`` inside.
+        ``(dist (...), normal (..., 3))``; ``dist < 0`` inside.
     """
-    ab = (b - a).unsqueeze(1)
-    ap = x - a.unsqueeze(1)
+    ab = b - a
+    ap = x - a
     t = ((ap * ab).sum(-1) / ((ab * ab).sum(-1) + _EPS)).clamp(0.0, 1.0)
     diff = ap - t.unsqueeze(-1) * ab
     norm = diff.norm(dim=-1)
@@ -190,22 +191,21 @@ def capsule_sdf(x: Tensor, a: Tensor, b: Tensor, radius: Tensor) -> tuple[Tensor
     fallback = torch.linalg.cross(ab.expand_as(diff), torch.ones_like(diff))
     fallback = fallback / (fallback.norm(dim=-1, keepdim=True) + _EPS)
     normal = torch.where((norm > 1e-7).unsqueeze(-1), diff / (norm.unsqueeze(-1) + _EPS), fallback)
-    return norm - radius.unsqueeze(1), normal
+    return norm - radius, normal
 
 
 def box_sdf(x: Tensor, center: Tensor, rot: Tensor, half: Tensor) -> tuple[Tensor, Tensor]:
-    """Signed distance and outward normal of points to one oriented box per env.
+    """Signed distance and outward normal of points to oriented boxes (broadcasting).
 
     Args:
-        x: ``(B, K, 3)`` points.
-        center: ``(B, 3)``; rot: ``(B, 3, 3)`` world-from-box; half: ``(B, 3)``.
+        x: ``(..., 3)`` points.
+        center: ``(..., 3)``; rot: ``(..., 3, 3)`` world-from-box; half: ``(..., 3)``.
 
     Returns:
-        ``(dist (B, K), normal (B, K, 3))``; ``dist < 0`` inside.
+        ``(dist (...), normal (..., 3))``; ``dist < 0`` inside.
     """
-    q = torch.einsum("bji,bkj->bki", rot, x - center.unsqueeze(1))  # box frame
-    h = half.unsqueeze(1)
-    excess = q.abs() - h
+    q = ((x - center).unsqueeze(-1) * rot).sum(-2)  # box frame: R^T (x - c)
+    excess = q.abs() - half
     outside = excess.clamp(min=0.0)
     out_dist = outside.norm(dim=-1)
     in_dist = excess.max(dim=-1).values.clamp(max=0.0)
@@ -213,5 +213,70 @@ def box_sdf(x: Tensor, center: Tensor, rot: Tensor, half: Tensor) -> tuple[Tenso
     grad_in = axis * torch.sign(q + _EPS)
     grad_out = torch.sign(q) * outside / (out_dist.unsqueeze(-1) + _EPS)
     grad = torch.where((out_dist > 0).unsqueeze(-1), grad_out, grad_in)
-    normal = torch.einsum("bij,bkj->bki", rot, grad)
+    normal = (rot * grad.unsqueeze(-2)).sum(-1)
     return out_dist + in_dist, normal
+
+
+def _first_root(a2: Tensor, b1: Tensor, c0: Tensor) -> Tensor:
+    """Smaller root of ``a2 t^2 + 2 b1 t + c0 = 0``; ``inf`` where there is none."""
+    disc = b1 * b1 - a2 * c0
+    root = (-b1 - disc.clamp(min=0.0).sqrt()) / a2.clamp(min=_EPS)
+    return torch.where((disc >= 0) & (a2 > _EPS), root, torch.full_like(root, math.inf))
+
+
+def capsule_time_of_impact(
+    start: Tensor, move: Tensor, a: Tensor, b: Tensor, radius: Tensor
+) -> Tensor:
+    """When points moving along segments first touch capsules (analytic, no iteration).
+
+    Args:
+        start: ``(B, K, 1, 3)`` segment starts (outside the capsules).
+        move: ``(B, K, 1, 3)`` displacements.
+        a, b: ``(B, 1, C, 3)`` capsule axes; radius: ``(B, 1, C)``.
+
+    Returns:
+        ``(B, K, C)`` fraction of the move at first contact, ``inf`` if none in ``[0, inf)``.
+    """
+    axis = b - a
+    length = axis.norm(dim=-1)
+    u = axis / (length.unsqueeze(-1) + _EPS)
+    rel = start - a
+    r2 = radius * radius
+    # the cylinder's side, where the axial coordinate lies within the segment
+    d_perp = move - (move * u).sum(-1, keepdim=True) * u
+    m_perp = rel - (rel * u).sum(-1, keepdim=True) * u
+    t_side = _first_root(
+        (d_perp * d_perp).sum(-1), (d_perp * m_perp).sum(-1), (m_perp * m_perp).sum(-1) - r2
+    )
+    s = ((rel + t_side.clamp(max=1e6).unsqueeze(-1) * move) * u).sum(-1)
+    t_side = torch.where((s >= 0) & (s <= length), t_side, torch.full_like(t_side, math.inf))
+    # the end caps
+    dd = (move * move).sum(-1)
+    rb = start - b
+    t_a = _first_root(dd, (move * rel).sum(-1), (rel * rel).sum(-1) - r2)
+    t_b = _first_root(dd, (move * rb).sum(-1), (rb * rb).sum(-1) - r2)
+    t = torch.minimum(t_side, torch.minimum(t_a, t_b))
+    return torch.where(t >= 0, t, torch.full_like(t, math.inf))
+
+
+def box_time_of_impact(
+    start: Tensor, move: Tensor, center: Tensor, rot: Tensor, half: Tensor
+) -> Tensor:
+    """When points moving along segments first enter boxes (slab test).
+
+    Args:
+        start, move: ``(B, K, 1, 3)``.
+        center: ``(B, 1, C, 3)``; rot: ``(B, 1, C, 3, 3)``; half: ``(B, 1, C, 3)``.
+
+    Returns:
+        ``(B, K, C)`` fraction of the move at first contact, ``inf`` if none.
+    """
+    p = ((start - center).unsqueeze(-1) * rot).sum(-2)  # box frame: R^T (x - c)
+    d = (move.unsqueeze(-1) * rot).sum(-2)
+    inv = 1.0 / torch.where(d.abs() < _EPS, torch.full_like(d, _EPS), d)
+    t1 = (-half - p) * inv
+    t2 = (half - p) * inv
+    t_in = torch.minimum(t1, t2).amax(-1)
+    t_out = torch.maximum(t1, t2).amin(-1)
+    hit = (t_in <= t_out) & (t_out >= 0)
+    return torch.where(hit & (t_in >= 0), t_in, torch.full_like(t_in, math.inf))

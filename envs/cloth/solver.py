@@ -32,13 +32,17 @@ import torch
 from tensordict import TensorDict
 from torch import Tensor
 
-from .colliders import Colliders, box_sdf, capsule_sdf
+from .colliders import (
+    Colliders,
+    box_sdf,
+    box_time_of_impact,
+    capsule_sdf,
+    capsule_time_of_impact,
+)
 from .mesh import ClothMesh
 from .rotations import quat_to_matrix, slerp
 
 _EPS = 1e-9
-_SWEEP_SAMPLES = (0.0, 0.25, 0.5, 0.75, 1.0)
-_SWEEP_BISECTIONS = 6
 
 
 @dataclass
@@ -588,11 +592,53 @@ class ClothSolver:
         cap_a, cap_b, cap_r, cap_on, box_c, box_r, box_h, box_on = cols
         nc = cap_a.shape[1]
         if c < nc:
-            d, n = capsule_sdf(pts, cap_a[:, c], cap_b[:, c], cap_r[:, c])
+            d, n = capsule_sdf(pts, cap_a[:, c, None], cap_b[:, c, None], cap_r[:, c, None])
             return d, n, cap_on[:, c]
         c -= nc
-        d, n = box_sdf(pts, box_c[:, c], box_r[:, c], box_h[:, c])
+        d, n = box_sdf(pts, box_c[:, c, None], box_r[:, c, None], box_h[:, c, None])
         return d, n, box_on[:, c]
+
+    def _sweep(self, start: Tensor, move: Tensor, cols: tuple, thick: Tensor):
+        """First contact of the grasped patch's motion with any collider.
+
+        Returns ``(toi (B,), normal (B, 3), collider index (B,))``; ``toi = inf`` for
+        no contact. A particle already touching a collider (within the margin) and
+        moving into it is in contact at ``toi = 0``.
+        """
+        cap_a, cap_b, cap_r, cap_on, box_c, box_r, box_h, box_on = cols
+        B = start.shape[0]
+        s, d = start.unsqueeze(2), move.unsqueeze(2)  # (B, K, 1, 3) against (B, 1, C, ...)
+        toi, touch, on = [], [], []
+        if cap_a.shape[1]:
+            a, b = cap_a.unsqueeze(1), cap_b.unsqueeze(1)
+            r = (cap_r + thick).unsqueeze(1)
+            toi.append(capsule_time_of_impact(s, d, a, b, r))
+            dist, n = capsule_sdf(s, a, b, r)
+            touch.append((dist < 1e-5) & ((d * n).sum(-1) < 0))
+            on.append(cap_on)
+        if box_c.shape[1]:
+            c, rot = box_c.unsqueeze(1), box_r.unsqueeze(1)
+            half = (box_h + thick.unsqueeze(-1)).unsqueeze(1)
+            toi.append(box_time_of_impact(s, d, c, rot, half))
+            dist, n = box_sdf(s, c, rot, half)
+            touch.append((dist < 1e-5) & ((d * n).sum(-1) < 0))
+            on.append(box_on)
+        toi = torch.where(
+            torch.cat(touch, -1), torch.zeros_like(toi[0][..., :1]), torch.cat(toi, -1)
+        )
+        active = torch.cat(on, -1).unsqueeze(1) & self.model.pin_mask.unsqueeze(-1)
+        toi = torch.where(active, toi, torch.full_like(toi, math.inf)).reshape(B, -1)
+        t_min, arg = toi.min(-1)  # over (K, C)
+        num_cols = cap_a.shape[1] + box_c.shape[1]
+        k, ci = arg // num_cols, arg % num_cols
+        hit_pin = start.gather(1, k.view(B, 1, 1).expand(B, 1, 3)).squeeze(1)
+        hit_move = move.gather(1, k.view(B, 1, 1).expand(B, 1, 3)).squeeze(1)
+        point = hit_pin + t_min.clamp(max=1.0).unsqueeze(-1) * hit_move
+        normal = torch.zeros_like(point)
+        for c in range(num_cols):  # only the argmin's normal matters; C is small
+            _, n, _ = self._sdf(point.unsqueeze(1), cols, c)
+            normal = torch.where((ci == c).unsqueeze(-1), n.squeeze(1), normal)
+        return t_min, normal, ci
 
     def _substep(self, x, v, gp, gv, offset, target, rot, v_target, cols, h):
         m = self.model
@@ -627,7 +673,7 @@ class ClothSolver:
 
         # 3. distance constraints, Jacobi; grasped particles respond as the gripper body
         w = m.inv_mass.reshape(-1)
-        # index_select, not x[idx]: advanced indexing is ~400x slower on CPU in torch 2.13
+        # index_select: about 2x faster than x[idx] on CPU
         wi, wj = w.index_select(0, m.con_i), w.index_select(0, m.con_j)
         scale = m.con_relax / (wi + wj + m.con_compliance * inv_h2)
         for _ in range(self.iterations):
@@ -645,45 +691,16 @@ class ClothSolver:
             xp = self._scatter_pins(xp + dx, gpp.unsqueeze(1) + rel)
 
         # 4. swept collision of the grasped patch (collide and slide)
-        patch_old = self._gather_pins(x)
-        patch_new = gpp.unsqueeze(1) + rel
-        seg = patch_new - patch_old
-        toi, normals = [], []
-        for ci in range(num_cols if m.num_pins > 0 else 0):
-
-            def gap(t, ci=ci):
-                d_, n_, on_ = self._sdf(patch_old + t.unsqueeze(-1) * seg, cols, ci)
-                return d_ - thick, n_, on_
-
-            samples = []
-            for t0 in _SWEEP_SAMPLES:
-                g_, _, on = gap(torch.full_like(seg[..., 0], t0))
-                samples.append(g_)
-            inside = (torch.stack(samples, -1) < 0) & (on.unsqueeze(-1) & m.pin_mask).unsqueeze(-1)
-            hit = inside.any(-1)
-            first = inside.float().argmax(-1)
-            grid = torch.tensor(_SWEEP_SAMPLES, device=x.device)
-            hi = grid.index_select(0, first.flatten()).view_as(first).to(seg.dtype)
-            lo = grid.index_select(0, (first - 1).clamp(min=0).flatten()).view_as(hi)
-            lo = torch.where(first > 0, lo, hi)
-            for _ in range(_SWEEP_BISECTIONS):
-                mid = 0.5 * (lo + hi)
-                neg = gap(mid)[0] < 0
-                hi = torch.where(neg, mid, hi)
-                lo = torch.where(neg, lo, mid)
-            n_hit = gap(lo)[1]
-            toi.append(torch.where(hit, lo, torch.ones_like(lo)))
-            normals.append(n_hit)
         f_vec = torch.zeros(B, num_cols, 3, device=x.device)
         f_mag = torch.zeros(B, num_cols, device=x.device)
         if num_cols > 0 and m.num_pins > 0:
-            toi_all = torch.stack(toi, -1).reshape(B, -1)  # (B, K*C)
-            n_all = torch.stack(normals, -2).reshape(B, -1, 3)
-            t_min, arg = toi_all.min(-1)
-            normal = n_all.gather(1, arg.view(B, 1, 1).expand(B, 1, 3)).squeeze(1)
-            hit = (t_min < 1.0).unsqueeze(-1)
+            patch_old = self._gather_pins(x)
+            t_min, normal, which = self._sweep(
+                patch_old, gpp.unsqueeze(1) + rel - patch_old, cols, thick
+            )
+            t_min = t_min.clamp(max=1.0).unsqueeze(-1)
             move = gpp - gp
-            rest = (1.0 - t_min).unsqueeze(-1) * move
+            rest = (1.0 - t_min) * move
             into = (rest * normal).sum(-1, keepdim=True).clamp(max=0.0)
             tangent = rest - into * normal
             t_len = tangent.norm(dim=-1, keepdim=True)
@@ -693,13 +710,12 @@ class ClothSolver:
                 torch.zeros_like(t_len),
                 (1.0 - mu_k * load / (t_len + _EPS)).clamp(min=0.0),
             )
-            slid = gp + t_min.unsqueeze(-1) * move + tangent * keep
-            new_gpp = torch.where(hit, slid, gpp)
+            new_gpp = torch.where(t_min < 1.0, gp + t_min * move + tangent * keep, gpp)
             blocked = gpp - new_gpp  # motion the collider refused, pointing into it
-            which = torch.nn.functional.one_hot(arg % num_cols, num_cols).float().unsqueeze(-1)
+            onehot = torch.nn.functional.one_hot(which, num_cols).float()
             f_patch = M * blocked * inv_h2
-            f_vec = f_vec + which * f_patch.unsqueeze(1)
-            f_mag = f_mag + which.squeeze(-1) * f_patch.norm(dim=-1, keepdim=True)
+            f_vec = f_vec + onehot.unsqueeze(-1) * f_patch.unsqueeze(1)
+            f_mag = f_mag + onehot * f_patch.norm(dim=-1, keepdim=True)
             gpp = new_gpp
         patch = gpp.unsqueeze(1) + rel
 
