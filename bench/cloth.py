@@ -33,7 +33,7 @@ from fcvp_rl.envs.cloth.scenes import random_pin_motion, sleeve_on_bent_arm
 SIZES = {400: (20, 20), 600: (24, 25), 1000: (25, 40)}
 
 
-def make_scene(batch: int, particles: int, mode: str, substeps: int, iterations: int, device):
+def make_scene(batch, particles, mode, substeps, iterations, device, kernel_threads=1):
     n_around, n_along = SIZES[particles]
     scene = sleeve_on_bent_arm(
         num_envs=batch,
@@ -70,7 +70,9 @@ def speed(args, device) -> None:
     for particles in args.particles:
         for batch in args.batch:
             for mode in args.modes:
-                scene = make_scene(batch, particles, mode, args.substeps, args.iterations, device)
+                scene = make_scene(
+                    batch, particles, mode, args.substeps, args.iterations, device, args.threads
+                )
                 state, solver = scene.state, scene.solver
                 t0 = time.perf_counter()
                 for _ in range(args.warmup):
@@ -101,7 +103,13 @@ def stability(args, device) -> None:
     any NaN/inf or a particle faster than ``--max-speed``."""
     batch = args.batch[0]
     scene = make_scene(
-        batch, args.particles[0], args.modes[-1], args.substeps, args.iterations, device
+        batch,
+        args.particles[0],
+        args.modes[-1],
+        args.substeps,
+        args.iterations,
+        device,
+        args.threads,
     )
     gen = torch.Generator().manual_seed(args.seed)
     rounds = math.ceil(args.stability / batch)
@@ -142,7 +150,12 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=30, help="timed steps per config")
     parser.add_argument("--warmup", type=int, default=3)
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
-    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch CPU threads and compiled-kernel threads (1 was fastest on 2 cores)",
+    )
     parser.add_argument(
         "--stability",
         type=int,
@@ -154,8 +167,7 @@ def main() -> None:
     parser.add_argument("--max-speed", type=float, default=5.0)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    if args.threads:
-        torch.set_num_threads(args.threads)
+    torch.set_num_threads(args.threads)
     device = torch.device(args.device)
     if args.stability:
         stability(args, device)

@@ -346,6 +346,10 @@ class ClothSolver:
             falls roughly in proportion (1 is cheapest, 2 halves the sag).
         compile: compile the substep with ``torch.compile`` (3-5x faster on
             CPU); falls back to eager with a warning if compilation fails.
+        kernel_threads: CPU threads of the compiled kernels (inductor's
+            ``cpp.threads``); ``None`` uses torch's. A substep is many small
+            kernels, which on a 2-core machine ran 1.8x faster (B=1) and 1.25x
+            faster (B=16) on one thread than on two.
 
     State keys (batch ``[B]``): ``pos`` ``(P, 3)``, ``vel`` ``(P, 3)``,
     ``grip_pos`` ``(3,)`` and ``grip_vel`` ``(3,)`` of the gripper body,
@@ -380,6 +384,7 @@ class ClothSolver:
         substeps: int = 20,
         iterations: int = 2,
         compile: bool = False,
+        kernel_threads: int | None = 1,
     ) -> None:
         if iterations < 1:
             raise ValueError(f"need iterations >= 1, got {iterations}")
@@ -402,7 +407,8 @@ class ClothSolver:
         self._pin_shape = (B, K)
         self._compiled = None
         if compile:
-            self._compiled = torch.compile(self._substep, dynamic=False)
+            options = {} if kernel_threads is None else {"cpp.threads": kernel_threads}
+            self._compiled = torch.compile(self._substep, dynamic=False, options=options)
 
     # ------------------------------------------------------------------ state
 
