@@ -99,8 +99,8 @@ def speed(args, device) -> None:
 
 
 def stability(args, device) -> None:
-    """Random pin motion (5 cm, 10 deg per step) from rest; an episode fails on
-    any NaN/inf or a particle faster than ``--max-speed``."""
+    """Random pin motion (5 cm, 10 deg per step) from rest; counts episodes with any
+    NaN/inf, and those with a particle at ``--max-speed`` or faster."""
     batch = args.batch[0]
     scene = make_scene(
         batch,
@@ -113,25 +113,29 @@ def stability(args, device) -> None:
     )
     gen = torch.Generator().manual_seed(args.seed)
     rounds = math.ceil(args.stability / batch)
-    failures = 0
+    nonfinite = too_fast = 0
     top_speed = 0.0
     for _ in tqdm(range(rounds), desc=f"stability (B={batch})"):
         state = scene.state
-        ok = torch.ones(batch, dtype=torch.bool, device=device)
+        finite = torch.ones(batch, dtype=torch.bool, device=device)
+        fast = torch.zeros(batch, dtype=torch.bool, device=device)
         for _ in range(args.episode_steps):
             pos, quat = random_pin_motion(state, gen, 0.05, 10.0)
             state, forces = scene.solver.step(state, pos, quat, scene.colliders)
             speed_ = state["vel"].norm(dim=-1).amax(-1)
-            finite = torch.isfinite(state["pos"]).flatten(1).all(-1) & torch.isfinite(
+            finite &= torch.isfinite(state["pos"]).flatten(1).all(-1) & torch.isfinite(
                 forces["pin_force"]
             ).all(-1)
-            ok &= finite & (speed_ < args.max_speed)
-            top_speed = max(top_speed, float(speed_[finite].max()) if finite.any() else math.inf)
-        failures += int((~ok).sum())
+            fast |= speed_ >= args.max_speed
+            if finite.any():
+                top_speed = max(top_speed, float(speed_[finite].max()))
+        nonfinite += int((~finite).sum())
+        too_fast += int((fast & finite).sum())
     total = rounds * batch
     print(
-        f"stability: {total} episodes x {args.episode_steps} steps, P={scene.mesh.num_particles}"
-        f": {failures} failures (NaN/inf or speed >= {args.max_speed} m/s); "
+        f"stability: {total} episodes x {args.episode_steps} steps, "
+        f"P={scene.mesh.num_particles}: {nonfinite} with NaN/inf, {too_fast} with a particle "
+        f">= {args.max_speed} m/s (cap {scene.solver.model.params_list[0].max_speed}); "
         f"top particle speed {top_speed:.2f} m/s"
     )
 

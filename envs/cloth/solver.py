@@ -407,6 +407,10 @@ class ClothSolver:
         self._pin_shape = (B, K)
         self._compiled = None
         if compile:
+            # Every (B, P, colliders) shape is its own graph of one shared function; past
+            # dynamo's default limit of 8 it would silently fall back to eager.
+            limit = torch._dynamo.config.recompile_limit
+            torch._dynamo.config.recompile_limit = max(limit, 64)
             options = {} if kernel_threads is None else {"cpp.threads": kernel_threads}
             self._compiled = torch.compile(self._substep, dynamic=False, options=options)
 
