@@ -403,7 +403,7 @@ class ClothSolver:
         valid = model.pin_mask.flatten()
         self._pin_particles = pin_flat.flatten()[valid]  # flat particle index of each real pin
         self._pin_slots = torch.nonzero(valid).flatten()  # its slot in the (B*K) pin table
-        self._pin_maskf = model.pin_mask.unsqueeze(-1).float()
+        self._pin_maskf = model.pin_mask.float()  # (B, K)
         self._pin_shape = (B, K)
         self._compiled = None
         if compile:
@@ -434,9 +434,11 @@ class ClothSolver:
         pos = m.rest_positions.clone() if pos is None else torch.as_tensor(pos).to(dev).float()
         if pos.shape != m.rest_positions.shape:
             raise ValueError(f"pos must be {tuple(m.rest_positions.shape)}, got {tuple(pos.shape)}")
-        pins = self._gather_pins(pos)
+        index = m.pin_index.unsqueeze(-1).expand(B, m.num_pins, 3)
+        pins = pos.gather(1, index) * self._pin_maskf.unsqueeze(-1)
         if grip_pos is None:
-            grip_pos = (pins * self._pin_maskf).sum(1) / self._pin_maskf.sum(1).clamp(min=1)
+            mask = self._pin_maskf.unsqueeze(-1)
+            grip_pos = (pins * mask).sum(1) / mask.sum(1).clamp(min=1)
         if grip_quat is None:
             grip_quat = torch.tensor([1.0, 0.0, 0.0, 0.0], device=dev).repeat(B, 1)
         grip_pos = torch.as_tensor(grip_pos, dtype=torch.float32, device=dev)
@@ -449,7 +451,7 @@ class ClothSolver:
                 "vel": torch.zeros_like(pos),
                 "grip_pos": grip_pos.clone(),
                 "grip_vel": torch.zeros_like(grip_pos),
-                "pin_offset": offset * self._pin_maskf,
+                "pin_offset": offset * self._pin_maskf.unsqueeze(-1),
                 "target_pos": grip_pos.clone(),
                 "target_quat": grip_quat.clone(),
             },
@@ -458,18 +460,18 @@ class ClothSolver:
         )
 
     def _gather_pins(self, x: Tensor) -> Tensor:
-        """``(B, K, 3)`` positions of the grasped particles (zeros in padding)."""
-        flat = torch.zeros(
-            self._pin_shape[0] * self._pin_shape[1], 3, dtype=x.dtype, device=x.device
-        )
+        """``(3, B, K)`` grasped particles of ``x`` ``(3, B, P)`` (zeros in padding)."""
+        B, K = self._pin_shape
+        flat = torch.zeros(3, B * K, dtype=x.dtype, device=x.device)
         flat = flat.index_copy(
-            0, self._pin_slots, x.reshape(-1, 3).index_select(0, self._pin_particles)
+            1, self._pin_slots, x.reshape(3, -1).index_select(1, self._pin_particles)
         )
-        return flat.view(*self._pin_shape, 3)
+        return flat.view(3, B, K)
 
     def _scatter_pins(self, x: Tensor, pins: Tensor) -> Tensor:
-        flat = x.reshape(-1, 3).index_copy(
-            0, self._pin_particles, pins.reshape(-1, 3).index_select(0, self._pin_slots)
+        """``x`` ``(3, B, P)`` with the grasped particles set from ``pins`` ``(3, B, K)``."""
+        flat = x.reshape(3, -1).index_copy(
+            1, self._pin_particles, pins.reshape(3, -1).index_select(1, self._pin_slots)
         )
         return flat.view_as(x)
 
@@ -535,40 +537,44 @@ class ClothSolver:
                 f"cloth state is NaN/inf in env(s) {torch.nonzero(bad).flatten().tolist()}"
             )
 
+        # Inside the substeps everything is structure-of-arrays, (3, B, ...).
         S = self.substeps
         start_pos = state["target_pos"]
-        targets = start_pos + self._fracs.view(S, 1, 1) * (target_pos - start_pos)
+        targets = (start_pos + self._fracs.view(S, 1, 1) * (target_pos - start_pos)).transpose(1, 2)
         rots = quat_to_matrix(slerp(state["target_quat"], target_quat, self._fracs))
-        v_target = (target_pos - start_pos) / self.dt
-        x, v = state["pos"], state["vel"]
-        gp, gv = state["grip_pos"], state["grip_vel"]
         offset = state["pin_offset"]
+        rels = torch.einsum("sbij,bkj->sibk", rots, offset).contiguous()  # (S, 3, B, K)
+        v_target = ((target_pos - start_pos) / self.dt).T.contiguous()
+        x = state["pos"].permute(2, 0, 1).contiguous()
+        v = state["vel"].permute(2, 0, 1).contiguous()
+        gp = state["grip_pos"].T.contiguous()
+        gv = state["grip_vel"].T.contiguous()
         cols = (
-            colliders.capsule_a,
-            colliders.capsule_b,
+            colliders.capsule_a.permute(2, 0, 1).contiguous(),
+            colliders.capsule_b.permute(2, 0, 1).contiguous(),
             colliders.capsule_radius,
             colliders.capsule_active,
-            colliders.box_center,
-            colliders.box_rot,
-            colliders.box_half,
+            colliders.box_center.permute(2, 0, 1).contiguous(),
+            colliders.box_rot.permute(2, 3, 0, 1).contiguous(),
+            colliders.box_half.permute(2, 0, 1).contiguous(),
             colliders.box_active,
         )
-        f_pin = torch.zeros(B, 3, device=m.device)
-        f_vec = torch.zeros(B, colliders.num_colliders, 3, device=m.device)
+        f_pin = torch.zeros(3, B, device=m.device)
+        f_vec = torch.zeros(3, B, colliders.num_colliders, device=m.device)
         f_mag = torch.zeros(B, colliders.num_colliders, device=m.device)
         for s in range(S):
             x, v, gp, gv, fp, fv, fm = self._run_substep(
-                x, v, gp, gv, offset, targets[s], rots[s], v_target, cols, self._h
+                x, v, gp, gv, rels[s], targets[s], v_target, cols, self._h
             )
             f_pin = f_pin + fp
             f_vec = f_vec + fv
             f_mag = f_mag + fm
         new_state = TensorDict(
             {
-                "pos": x,
-                "vel": v,
-                "grip_pos": gp,
-                "grip_vel": gv,
+                "pos": x.permute(1, 2, 0).contiguous(),
+                "vel": v.permute(1, 2, 0).contiguous(),
+                "grip_pos": gp.T.contiguous(),
+                "grip_vel": gv.T.contiguous(),
                 "pin_offset": offset,
                 "target_pos": target_pos,
                 "target_quat": target_quat,
@@ -577,7 +583,11 @@ class ClothSolver:
             device=m.device,
         )
         forces = TensorDict(
-            {"pin_force": f_pin / S, "contact_force": f_vec / S, "contact_force_mag": f_mag / S},
+            {
+                "pin_force": f_pin.T / S,
+                "contact_force": f_vec.permute(1, 2, 0) / S,
+                "contact_force_mag": f_mag / S,
+            },
             batch_size=[B],
             device=m.device,
         )
@@ -598,40 +608,45 @@ class ClothSolver:
         return self._substep(*args)
 
     def _sdf(self, pts: Tensor, cols: tuple, c: int) -> tuple[Tensor, Tensor, Tensor]:
-        """Signed distance, normal and activity of collider ``c`` (capsules first)."""
+        """Distance ``(B, K)``, normal ``(3, B, K)`` and activity ``(B,)`` of collider
+        ``c`` (capsules first) for points ``(3, B, K)``."""
         cap_a, cap_b, cap_r, cap_on, box_c, box_r, box_h, box_on = cols
-        nc = cap_a.shape[1]
+        nc = cap_a.shape[-1]
         if c < nc:
-            d, n = capsule_sdf(pts, cap_a[:, c, None], cap_b[:, c, None], cap_r[:, c, None])
+            d, n = capsule_sdf(
+                pts, cap_a[..., c, None], cap_b[..., c, None], cap_r[:, c, None], dim=0
+            )
             return d, n, cap_on[:, c]
         c -= nc
-        d, n = box_sdf(pts, box_c[:, c, None], box_r[:, c, None], box_h[:, c, None])
+        d, n = box_sdf(pts, box_c[..., c, None], box_r[..., c, None], box_h[..., c, None], dim=0)
         return d, n, box_on[:, c]
 
     def _sweep(self, start: Tensor, move: Tensor, cols: tuple, thick: Tensor):
         """First contact of the grasped patch's motion with any collider.
 
-        Returns ``(toi (B,), normal (B, 3), collider index (B,))``; ``toi = inf`` for
+        Args: ``start``, ``move`` ``(3, B, K)``; ``thick`` ``(B, 1)``.
+
+        Returns ``(toi (B,), normal (3, B), collider index (B,))``; ``toi = inf`` for
         no contact. A particle already touching a collider (within the margin) and
         moving into it is in contact at ``toi = 0``.
         """
         cap_a, cap_b, cap_r, cap_on, box_c, box_r, box_h, box_on = cols
-        B = start.shape[0]
-        s, d = start.unsqueeze(2), move.unsqueeze(2)  # (B, K, 1, 3) against (B, 1, C, ...)
+        B = start.shape[1]
+        s, d = start.unsqueeze(-1), move.unsqueeze(-1)  # (3, B, K, 1) against (3, B, 1, C)
         toi, touch, on = [], [], []
-        if cap_a.shape[1]:
-            a, b = cap_a.unsqueeze(1), cap_b.unsqueeze(1)
+        if cap_a.shape[-1]:
+            a, b = cap_a.unsqueeze(2), cap_b.unsqueeze(2)
             r = (cap_r + thick).unsqueeze(1)
-            toi.append(capsule_time_of_impact(s, d, a, b, r))
-            dist, n = capsule_sdf(s, a, b, r)
-            touch.append((dist < 1e-5) & ((d * n).sum(-1) < 0))
+            toi.append(capsule_time_of_impact(s, d, a, b, r, dim=0))
+            dist, n = capsule_sdf(s, a, b, r, dim=0)
+            touch.append((dist < 1e-5) & ((d * n).sum(0) < 0))
             on.append(cap_on)
-        if box_c.shape[1]:
-            c, rot = box_c.unsqueeze(1), box_r.unsqueeze(1)
-            half = (box_h + thick.unsqueeze(-1)).unsqueeze(1)
-            toi.append(box_time_of_impact(s, d, c, rot, half))
-            dist, n = box_sdf(s, c, rot, half)
-            touch.append((dist < 1e-5) & ((d * n).sum(-1) < 0))
+        if box_c.shape[-1]:
+            c, rot = box_c.unsqueeze(2), box_r.unsqueeze(3)
+            half = (box_h + thick).unsqueeze(2)
+            toi.append(box_time_of_impact(s, d, c, rot, half, dim=0))
+            dist, n = box_sdf(s, c, rot, half, dim=0)
+            touch.append((dist < 1e-5) & ((d * n).sum(0) < 0))
             on.append(box_on)
         toi = torch.where(
             torch.cat(touch, -1), torch.zeros_like(toi[0][..., :1]), torch.cat(toi, -1)
@@ -639,95 +654,97 @@ class ClothSolver:
         active = torch.cat(on, -1).unsqueeze(1) & self.model.pin_mask.unsqueeze(-1)
         toi = torch.where(active, toi, torch.full_like(toi, math.inf)).reshape(B, -1)
         t_min, arg = toi.min(-1)  # over (K, C)
-        num_cols = cap_a.shape[1] + box_c.shape[1]
+        num_cols = cap_a.shape[-1] + box_c.shape[-1]
         k, ci = arg // num_cols, arg % num_cols
-        hit_pin = start.gather(1, k.view(B, 1, 1).expand(B, 1, 3)).squeeze(1)
-        hit_move = move.gather(1, k.view(B, 1, 1).expand(B, 1, 3)).squeeze(1)
-        point = hit_pin + t_min.clamp(max=1.0).unsqueeze(-1) * hit_move
-        normal = torch.zeros_like(point)
+        index = k.view(1, B, 1).expand(3, B, 1)
+        hit_pin = start.gather(2, index).squeeze(-1)
+        hit_move = move.gather(2, index).squeeze(-1)
+        point = (hit_pin + t_min.clamp(max=1.0) * hit_move).unsqueeze(-1)
+        normal = torch.zeros_like(hit_pin)
         for c in range(num_cols):  # only the argmin's normal matters; C is small
-            _, n, _ = self._sdf(point.unsqueeze(1), cols, c)
-            normal = torch.where((ci == c).unsqueeze(-1), n.squeeze(1), normal)
+            n = self._sdf(point, cols, c)[1].squeeze(-1)
+            normal = torch.where(ci == c, n, normal)
         return t_min, normal, ci
 
-    def _substep(self, x, v, gp, gv, offset, target, rot, v_target, cols, h):
+    def _substep(self, x, v, gp, gv, rel, target, v_target, cols, h):
+        """One substep on structure-of-arrays tensors: particles ``(3, B, P)``,
+        gripper ``(3, B)``, grasped offsets ``rel`` ``(3, B, K)``."""
         m = self.model
         prm = m.params
         B, P = m.num_envs, m.num_particles
         inv_h2 = 1.0 / (h * h)
-        M = m.body_mass.unsqueeze(-1)  # (B, 1)
-        free = m.free.unsqueeze(-1).float()
-        mass = m.mass.unsqueeze(-1)
-        thick = prm["thickness"].unsqueeze(-1)
+        M = m.body_mass  # (B,)
+        free = m.free.float()  # (B, P)
+        mass = m.mass
+        thick = prm["thickness"].unsqueeze(-1)  # (B, 1)
         mu_s = prm["friction_static"].unsqueeze(-1)
         mu_k = prm["friction_dynamic"].unsqueeze(-1)
-        num_cols = cols[0].shape[1] + cols[4].shape[1]
+        g = self.gravity.view(3, 1, 1)
+        num_cols = cols[0].shape[-1] + cols[4].shape[-1]
 
         # 1. predict the free particles
-        v = v * torch.exp(-prm["damping"] * h).view(B, 1, 1) + self.gravity * h * free
-        speed = v.norm(dim=-1, keepdim=True)
-        v = v * (prm["max_speed"].view(B, 1, 1) / (speed + _EPS)).clamp(max=1.0)
+        v = v * torch.exp(-prm["damping"] * h).view(1, B, 1) + g * h * free
+        speed = (v * v).sum(0).sqrt()
+        v = v * (prm["max_speed"].unsqueeze(-1) / (speed + _EPS)).clamp(max=1.0)
         xp = x + v * h * free
 
         # 2. gripper body: damper towards the target velocity (implicit), gravity on the
         #    grasped cloth only, then the compliant pin to the target
-        gv_damped = v_target + (gv - v_target) / (1.0 + prm["grip_damping"].unsqueeze(-1) * h / M)
+        gv_damped = v_target + (gv - v_target) / (1.0 + prm["grip_damping"] * h / M)
         f_robot = M * (gv_damped - gv) / h
-        gv = gv_damped + self.gravity * h * (m.patch_mass.unsqueeze(-1) / M)
+        gv = gv_damped + g.view(3, 1) * h * (m.patch_mass / M)
         gpp = gp + gv * h
-        dl = -(gpp - target) / (1.0 / M + prm["grip_compliance"].unsqueeze(-1) * inv_h2)
+        dl = -(gpp - target) / (1.0 / M + prm["grip_compliance"] * inv_h2)
         gpp = gpp + dl / M
         f_robot = f_robot + dl * inv_h2
-        rel = torch.einsum("bij,bkj->bki", rot, offset)
-        xp = self._scatter_pins(xp, gpp.unsqueeze(1) + rel)
+        xp = self._scatter_pins(xp, gpp.unsqueeze(-1) + rel)
 
         # 3. distance constraints, Jacobi; grasped particles respond as the gripper body
         w = m.inv_mass.reshape(-1)
-        # index_select: about 2x faster than x[idx] on CPU
         wi, wj = w.index_select(0, m.con_i), w.index_select(0, m.con_j)
         scale = m.con_relax / (wi + wj + m.con_compliance * inv_h2)
         for _ in range(self.iterations):
-            xf = xp.reshape(-1, 3)
-            d = xf.index_select(0, m.con_i) - xf.index_select(0, m.con_j)
-            length = d.norm(dim=-1)
+            xf = xp.reshape(3, -1)
+            d = xf.index_select(1, m.con_i) - xf.index_select(1, m.con_j)
+            length = (d * d).sum(0).sqrt()
             c = length - m.con_rest
             c = torch.where(m.con_unilateral, c.clamp(min=0.0), c)
-            impulse = (-c * scale / (length + _EPS)).unsqueeze(-1) * d
+            impulse = (-c * scale / (length + _EPS)) * d
             dx = torch.zeros_like(xf)
-            dx = dx.index_add(0, m.con_i, wi.unsqueeze(-1) * impulse)
-            dx = dx.index_add(0, m.con_j, -wj.unsqueeze(-1) * impulse)
-            dx = dx.view(B, P, 3)
-            gpp = gpp + (self._gather_pins(dx) * self._pin_maskf).sum(1)
-            xp = self._scatter_pins(xp + dx, gpp.unsqueeze(1) + rel)
+            dx = dx.index_add(1, m.con_i, wi * impulse)
+            dx = dx.index_add(1, m.con_j, -wj * impulse)
+            dx = dx.view(3, B, P)
+            gpp = gpp + (self._gather_pins(dx) * self._pin_maskf).sum(-1)
+            xp = self._scatter_pins(xp + dx, gpp.unsqueeze(-1) + rel)
 
         # 4. swept collision of the grasped patch (collide and slide)
-        f_vec = torch.zeros(B, num_cols, 3, device=x.device)
+        f_vec = torch.zeros(3, B, num_cols, device=x.device)
         f_mag = torch.zeros(B, num_cols, device=x.device)
         if num_cols > 0 and m.num_pins > 0:
             patch_old = self._gather_pins(x)
             t_min, normal, which = self._sweep(
-                patch_old, gpp.unsqueeze(1) + rel - patch_old, cols, thick
+                patch_old, gpp.unsqueeze(-1) + rel - patch_old, cols, thick
             )
-            t_min = t_min.clamp(max=1.0).unsqueeze(-1)
+            t_min = t_min.clamp(max=1.0)
             move = gpp - gp
             rest = (1.0 - t_min) * move
-            into = (rest * normal).sum(-1, keepdim=True).clamp(max=0.0)
+            into = (rest * normal).sum(0).clamp(max=0.0)
             tangent = rest - into * normal
-            t_len = tangent.norm(dim=-1, keepdim=True)
+            t_len = (tangent * tangent).sum(0).sqrt()
             load = -into
             keep = torch.where(
-                t_len < mu_s * load,
+                t_len < mu_s.squeeze(-1) * load,
                 torch.zeros_like(t_len),
-                (1.0 - mu_k * load / (t_len + _EPS)).clamp(min=0.0),
+                (1.0 - mu_k.squeeze(-1) * load / (t_len + _EPS)).clamp(min=0.0),
             )
             new_gpp = torch.where(t_min < 1.0, gp + t_min * move + tangent * keep, gpp)
             blocked = gpp - new_gpp  # motion the collider refused, pointing into it
-            onehot = torch.nn.functional.one_hot(which, num_cols).float()
-            f_patch = M * blocked * inv_h2
-            f_vec = f_vec + onehot.unsqueeze(-1) * f_patch.unsqueeze(1)
-            f_mag = f_mag + onehot * f_patch.norm(dim=-1, keepdim=True)
+            onehot = torch.nn.functional.one_hot(which, num_cols).float()  # (B, C)
+            f_patch = M * blocked * inv_h2  # (3, B)
+            f_vec = f_vec + onehot * f_patch.unsqueeze(-1)
+            f_mag = f_mag + onehot * (f_patch * f_patch).sum(0).sqrt().unsqueeze(-1)
             gpp = new_gpp
-        patch = gpp.unsqueeze(1) + rel
+        patch = gpp.unsqueeze(-1) + rel
 
         # 5. discrete collision and friction, collider by collider
         for ci in range(num_cols):
@@ -735,33 +752,33 @@ class ClothSolver:
                 # the patch first: its rotation may still press it in; push the body out
                 dist, nrm, on = self._sdf(patch, cols, ci)
                 pen = (thick - dist).clamp(min=0.0) * (on.unsqueeze(-1) & m.pin_mask).float()
-                deepest = pen.argmax(-1, keepdim=True)
-                push = pen.gather(1, deepest) * nrm.gather(
-                    1, deepest.unsqueeze(-1).expand(B, 1, 3)
-                ).squeeze(1)
+                deepest = pen.argmax(-1, keepdim=True)  # (B, 1)
+                push = pen.gather(1, deepest).squeeze(-1) * nrm.gather(
+                    2, deepest.unsqueeze(0).expand(3, B, 1)
+                ).squeeze(-1)
                 gpp = gpp + push
-                patch = patch + push.unsqueeze(1)
-                f_vec[:, ci] -= M * push * inv_h2
-                f_mag[:, ci] += (M * push * inv_h2).norm(dim=-1)
+                patch = patch + push.unsqueeze(-1)
+                f_vec[:, :, ci] -= M * push * inv_h2
+                f_mag[:, ci] += (M * push * inv_h2).norm(dim=0)
 
             dist, nrm, on = self._sdf(xp, cols, ci)
-            pen = ((thick - dist).clamp(min=0.0) * on.unsqueeze(-1).float()).unsqueeze(-1) * free
+            pen = (thick - dist).clamp(min=0.0) * on.unsqueeze(-1).float() * free  # (B, P)
             xp = xp + nrm * pen
             disp = xp - x
-            tangent = disp - (disp * nrm).sum(-1, keepdim=True) * nrm
-            t_len = tangent.norm(dim=-1, keepdim=True)
+            tangent = disp - (disp * nrm).sum(0) * nrm
+            t_len = (tangent * tangent).sum(0).sqrt()
             frac = (
                 torch.where(
-                    t_len < mu_s.unsqueeze(-1) * pen,
+                    t_len < mu_s * pen,
                     torch.ones_like(t_len),
-                    (mu_k.unsqueeze(-1) * pen / (t_len + _EPS)).clamp(max=1.0),
+                    (mu_k * pen / (t_len + _EPS)).clamp(max=1.0),
                 )
                 * (pen > 0).float()
             )
             xp = xp - tangent * frac
             corr = nrm * pen - tangent * frac
-            f_vec[:, ci] -= (mass * corr).sum(1) * inv_h2
-            f_mag[:, ci] += (mass.squeeze(-1) * corr.norm(dim=-1)).sum(1) * inv_h2
+            f_vec[:, :, ci] -= (mass * corr).sum(-1) * inv_h2
+            f_mag[:, ci] += (mass * (corr * corr).sum(0).sqrt()).sum(-1) * inv_h2
         xp = self._scatter_pins(xp, patch)
 
         # 6. velocities from positions
