@@ -123,15 +123,21 @@ def test_time_of_impact_matches_geometry():
 # ---------------------------------------------------------------- forces
 
 
-def test_hanging_tube_pin_force_equals_weight():
-    scene = hanging_tube(params=ClothParams(damping=3.0))
+def settle_and_average(scene, steps: int, last: int, read):
+    """Holds the gripper for ``steps`` steps; returns the final state and the mean of
+    ``read(forces)`` over the ``last`` steps."""
     state = scene.state
     readings = []
-    for step in range(80):
+    for step in range(steps):
         state, forces = scene.hold(state)
-        if step >= 60:
-            readings.append(forces["pin_force"][0])
-    force = torch.stack(readings).mean(0)
+        if step >= steps - last:
+            readings.append(read(forces))
+    return state, torch.stack(readings).mean(0)
+
+
+def test_hanging_tube_pin_force_equals_weight():
+    scene = hanging_tube(params=ClothParams(damping=3.0))
+    state, force = settle_and_average(scene, 80, 20, lambda f: f["pin_force"][0])
     weight = scene.solver.model.cloth_mass.item() * G
     assert force[2].item() == pytest.approx(-weight, rel=0.05)  # pulls the gripper down
     assert force.norm().item() == pytest.approx(weight, rel=0.05)
@@ -141,13 +147,7 @@ def test_hanging_tube_pin_force_equals_weight():
 
 def test_draped_sheet_rests_its_weight_on_the_capsule():
     scene = draped_sheet(params=ClothParams(damping=3.0))
-    state = scene.state
-    readings = []
-    for step in range(60):
-        state, forces = scene.hold(state)
-        if step >= 45:
-            readings.append(forces["contact_force"][0, 0])
-    force = torch.stack(readings).mean(0)
+    state, force = settle_and_average(scene, 60, 15, lambda f: f["contact_force"][0, 0])
     weight = scene.solver.model.cloth_mass.item() * G
     # the cloth pushes the capsule down with the weight it carries (all of it: no ground)
     assert -force[2].item() == pytest.approx(weight, rel=0.10)

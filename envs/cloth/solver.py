@@ -396,6 +396,13 @@ class ClothSolver:
         self.substeps = substeps
         dev = model.device
         self._h = torch.tensor(dt / substeps, device=dev)
+        # XPBD denominators depend only on the model and h: computed once, not per substep
+        w = model.inv_mass.reshape(-1)
+        self._con_wi = w.index_select(0, model.con_i)
+        self._con_wj = w.index_select(0, model.con_j)
+        self._con_scale = model.con_relax / (
+            self._con_wi + self._con_wj + model.con_compliance / self._h**2
+        )
         self._fracs = torch.arange(1, substeps + 1, device=dev, dtype=torch.float32) / substeps
         self.gravity = torch.tensor([0.0, 0.0, -9.81], device=dev)
         B, K = model.num_envs, model.num_pins
@@ -700,9 +707,7 @@ class ClothSolver:
         xp = self._scatter_pins(xp, gpp.unsqueeze(-1) + rel)
 
         # 3. distance constraints, Jacobi; grasped particles respond as the gripper body
-        w = m.inv_mass.reshape(-1)
-        wi, wj = w.index_select(0, m.con_i), w.index_select(0, m.con_j)
-        scale = m.con_relax / (wi + wj + m.con_compliance * inv_h2)
+        wi, wj, scale = self._con_wi, self._con_wj, self._con_scale
         for _ in range(self.iterations):
             xf = xp.reshape(3, -1)
             d = xf.index_select(1, m.con_i) - xf.index_select(1, m.con_j)
