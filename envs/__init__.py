@@ -1,8 +1,33 @@
 """The dressing simulation, installed as ``fcvp_rl.envs``.
 
-It will hold the batched torch XPBD cloth solver (:mod:`fcvp_rl.envs.cloth`),
-the procedural bodies and garments, the sensors (point cloud, end-effector and
-arm forces), the batched TorchRL ``EnvBase``, the ManiSkill-style env registry
-(``make_env``, ``register_env``) and the gymnasium registration
-(``fcvp_rl/Dressing-v0``). See DESIGN.md, section 5.
+The batched torch XPBD cloth solver (:mod:`fcvp_rl.envs.cloth`), procedural
+bodies (:mod:`~fcvp_rl.envs.bodies`) and garments (:mod:`~fcvp_rl.envs.garments`),
+the point cloud sensor (:mod:`~fcvp_rl.envs.pointcloud`), the task
+(:mod:`~fcvp_rl.envs.task`), the batched TorchRL env
+(:class:`~fcvp_rl.envs.dressing.DressingEnv`), the env registry
+(:func:`make_env`, :func:`register_env`), the gymnasium id
+``fcvp_rl/Dressing-v0`` and a scripted privileged controller. See DESIGN.md, section 5.
 """
+
+import gymnasium
+
+from .dressing import DressingEnv, PhysicsConfig, load_env_config
+from .gym_env import GYM_ID, DressingGymEnv
+from .registry import list_envs, make_env, register_env
+from .scripted import ScriptedController
+
+register_env("Dressing-v0")(DressingEnv)
+
+if GYM_ID not in gymnasium.registry:
+    gymnasium.register(id=GYM_ID, entry_point="fcvp_rl.envs.gym_env:DressingGymEnv")
+
+__all__ = [
+    "DressingEnv",
+    "DressingGymEnv",
+    "PhysicsConfig",
+    "ScriptedController",
+    "list_envs",
+    "load_env_config",
+    "make_env",
+    "register_env",
+]

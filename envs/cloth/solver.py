@@ -280,13 +280,14 @@ class ClothModel:
             torch.cat([c[k] for c in cons]) for k in range(6)
         )
         con_rest, con_compliance = con_rest.float(), con_compliance.float()
-        # Relaxation from the number of stiff (stretch/tether) constraints at each end; the
-        # same factor at both ends keeps sum(m dx) = 0, so measured forces balance.
-        count = (
-            torch.bincount(torch.cat([con_i[con_stiff], con_j[con_stiff]]), minlength=num * P)
-            .clamp(min=1)
-            .float()
-        )
+        # Relaxation from the number of stiff (stretch/tether) constraints at each end; one
+        # factor per constraint keeps sum(m dx) = 0, so measured forces balance. Grasped
+        # particles are one heavy rigid body that barely moves per constraint: counting the
+        # constraints (tethers!) anchored there would starve the edges that carry the load.
+        count = torch.bincount(
+            torch.cat([con_i[con_stiff], con_j[con_stiff]]), minlength=num * P
+        ).float()
+        count = torch.where(free.flatten(), count, torch.ones_like(count)).clamp(min=1)
         con_relax = relaxation / torch.maximum(count[con_i], count[con_j])
         keep = torch.isfinite(con_compliance)
         table = {

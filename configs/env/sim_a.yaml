@@ -1,0 +1,20 @@
+# Sim A: the simulator the vision policy trains in (the paper's "simulation").
+# `physics` multiplies or replaces the garment's own parameters (envs/garments.py);
+# everything else is a DressingEnv keyword (see its docstring).
+id: Dressing-v0
+physics:
+  name: sim_a
+  stiffness_scale: 1.0     # x the garment's stretch and bend moduli
+  density_scale: 1.0       # x the garment's areal density (mass)
+  damping: 0.5             # 1/s
+  friction_static: 0.5
+  friction_dynamic: 0.4
+  grip_stiffness: 200.0    # N/m, the robot's impedance
+  grip_damping: 12.0       # N s/m
+num_envs: 1
+garments: [gown, cardigan_1, cardigan_2, cardigan_3, cardigan_4]
+regions: [0, 1, 2, 3]
+horizon: 150
+force_key: arm_force
+tau: 10.0
+safety_limit: 15.0

@@ -1,0 +1,71 @@
+"""``fcvp_rl/Dressing-v0``: one dressing env behind the gymnasium API."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from .dressing import DressingEnv
+
+GYM_ID = "fcvp_rl/Dressing-v0"
+
+
+class DressingGymEnv(gym.Env):
+    """A single :class:`~fcvp_rl.envs.dressing.DressingEnv` as a ``gymnasium.Env``.
+
+    Observations are a ``Dict`` space of numpy arrays with the TorchRL keys;
+    ``info`` carries nothing extra (every quantity is in the observation).
+
+    Args:
+        **kwargs: :class:`~fcvp_rl.envs.dressing.DressingEnv` keywords (``num_envs`` is 1).
+
+    Examples:
+        >>> import gymnasium
+        >>> import fcvp_rl.envs  # registers the id
+        >>> env = gymnasium.make("fcvp_rl/Dressing-v0", settle_steps=2)
+        >>> obs, info = env.reset(seed=0)
+        >>> obs["pointcloud"].shape
+        (385, 3)
+    """
+
+    metadata = {"render_modes": [], "render_fps": 10}
+
+    def __init__(self, **kwargs: Any) -> None:
+        if kwargs.pop("num_envs", 1) != 1:
+            raise ValueError("the gymnasium env is single; use make_env(...) for batches")
+        self.env = DressingEnv(num_envs=1, **kwargs)
+        spec = self.env.observation_spec
+        space = {}
+        for key, leaf in spec.items():
+            shape = tuple(leaf.shape[1:])
+            if leaf.dtype == torch.bool:
+                space[key] = gym.spaces.MultiBinary(shape)
+            else:
+                space[key] = gym.spaces.Box(-np.inf, np.inf, shape, np.float32)
+        self.observation_space = gym.spaces.Dict(space)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (6,), np.float32)
+        self._keys = list(space)
+
+    def _obs(self, td) -> dict[str, np.ndarray]:
+        return {k: td[k][0].cpu().numpy() for k in self._keys}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is not None:
+            self.env.set_seed(seed)
+        return self._obs(self.env.reset()), {}
+
+    def step(self, action):
+        action = torch.as_tensor(np.asarray(action, dtype=np.float32)).reshape(1, -1)
+        td = self.env.step(TensorDict({"action": action}, batch_size=[1]))["next"]
+        return (
+            self._obs(td),
+            float(td["reward"][0]),
+            bool(td["terminated"][0]),
+            bool(td["truncated"][0]),
+            {},
+        )

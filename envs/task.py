@@ -1,0 +1,160 @@
+"""Task quantities of dressing, batched over envs: dressed distance, reward, proximity.
+
+The arm is a polyline fingertip -> wrist -> elbow -> shoulder. The armhole is a
+ring of cloth with a centre, a unit normal pointing into the sleeve (toward the
+part of the arm already dressed) and a radius. The arm is dressed from the
+fingertip up to where the polyline leaves the sleeve side of the armhole plane
+inside the opening.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+_EPS = 1e-9
+
+
+def polyline_lengths(polyline: Tensor) -> tuple[Tensor, Tensor]:
+    """Segment lengths ``(..., S)`` and cumulative lengths at the vertices ``(..., S + 1)``."""
+    seg = (polyline[..., 1:, :] - polyline[..., :-1, :]).norm(dim=-1)
+    cum = torch.cat([torch.zeros_like(seg[..., :1]), seg.cumsum(-1)], -1)
+    return seg, cum
+
+
+def dressed_distance(
+    polyline: Tensor,
+    centre: Tensor,
+    normal: Tensor,
+    radius: Tensor,
+    reach: float = 1.5,
+) -> Tensor:
+    """Arm length inside the sleeve, measured along the polyline from its first vertex.
+
+    The dressed point is the last place where the polyline passes from the
+    sleeve side of the armhole plane (``normal . (p - centre) > 0``) to the
+    other side within ``reach * radius`` of the centre. An arm whose every
+    vertex is on the sleeve side with the opening at its last vertex (pulled to
+    the shoulder) is fully dressed; one that never enters the opening has 0.
+
+    Args:
+        polyline: ``(B, V, 3)`` arm vertices, fingertip first, shoulder last.
+        centre: ``(B, 3)`` armhole centre.
+        normal: ``(B, 3)`` unit armhole normal, pointing into the sleeve.
+        radius: ``(B,)`` armhole radius.
+        reach: how far from the centre, in radii, a crossing still counts as
+            inside the opening (the ring deforms into an ellipse under load).
+
+    Returns:
+        ``(B,)`` dressed distance, metres.
+
+    Examples:
+        >>> arm = torch.tensor([[[0.0, 0, 0], [0.2, 0, 0], [0.5, 0, 0]]])
+        >>> ring = torch.tensor([[0.3, 0, 0]]), torch.tensor([[-1.0, 0, 0]]), torch.tensor([0.1])
+        >>> dressed_distance(arm, *ring)
+        tensor([0.3000])
+    """
+    side = ((polyline - centre.unsqueeze(1)) * normal.unsqueeze(1)).sum(-1)  # (B, V)
+    s0, s1 = side[:, :-1], side[:, 1:]
+    seg, cum = polyline_lengths(polyline)
+    t = (s0 / (s0 - s1).clamp(min=_EPS)).clamp(0, 1)
+    hit = polyline[:, :-1] + t.unsqueeze(-1) * (polyline[:, 1:] - polyline[:, :-1])
+    inside = (hit - centre.unsqueeze(1)).norm(dim=-1) <= reach * radius.unsqueeze(1)
+    crossing = (s0 > 0) & (s1 <= 0) & inside
+    along = cum[:, :-1] + t * seg
+    dressed = torch.where(crossing, along, torch.zeros_like(along)).amax(-1)
+    at_end = (side > 0).all(-1) & ((polyline[:, -1] - centre).norm(dim=-1) <= reach * radius)
+    return torch.where(at_end, cum[:, -1], dressed)
+
+
+def capsule_distance(
+    points: Tensor, a: Tensor, b: Tensor, radius: Tensor, active: Tensor
+) -> Tensor:
+    """Signed distance ``(B,)`` of one point per env ``(B, 3)`` to the nearest
+    active capsule ``(B, C, ...)`` surface (``inf`` with none)."""
+    ab = b - a
+    t = (((points.unsqueeze(1) - a) * ab).sum(-1) / (ab * ab).sum(-1).clamp(min=_EPS)).clamp(0, 1)
+    closest = a + t.unsqueeze(-1) * ab
+    dist = (points.unsqueeze(1) - closest).norm(dim=-1) - radius
+    return torch.where(active, dist, torch.full_like(dist, float("inf"))).amin(-1)
+
+
+def push_out_of_capsules(
+    points: Tensor, a: Tensor, b: Tensor, radius: Tensor, active: Tensor, margin: float
+) -> Tensor:
+    """Moves each point ``(B, 3)`` out of every active capsule inflated by ``margin``.
+
+    Capsules are treated one after another (a limb and the torso can both be
+    close); a point on an axis is pushed straight up.
+    """
+    out = points
+    up = torch.tensor([0.0, 0.0, 1.0], device=points.device, dtype=points.dtype)
+    for c in range(a.shape[1]):
+        ab = b[:, c] - a[:, c]
+        t = (((out - a[:, c]) * ab).sum(-1) / (ab * ab).sum(-1).clamp(min=_EPS)).clamp(0, 1)
+        closest = a[:, c] + t.unsqueeze(-1) * ab
+        off = out - closest
+        dist = off.norm(dim=-1, keepdim=True)
+        direction = torch.where(dist > 1e-6, off / dist.clamp(min=_EPS), up)
+        need = radius[:, c : c + 1] + margin
+        inside = (dist < need) & active[:, c : c + 1]
+        out = torch.where(inside, closest + direction * need, out)
+    return out
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Weights of the dressing reward (after Wang et al., RSS 2023).
+
+    Args:
+        upper_arm_weight: weight of progress along the upper arm, relative to
+            the forearm (the harder, more valuable part).
+        proximity_distance: gripper-to-body distance below which proximity
+            is penalised, m.
+        proximity_weight: penalty at contact, per step (linear in the
+            intrusion into ``proximity_distance``).
+        force_threshold: force above which the force penalty starts, N.
+        force_weight: penalty per newton above ``force_threshold``.
+    """
+
+    upper_arm_weight: float = 2.0
+    proximity_distance: float = 0.04
+    proximity_weight: float = 0.1
+    force_threshold: float = 10.0
+    force_weight: float = 0.05
+
+
+def dressing_reward(
+    dressed: Tensor,
+    entered: Tensor,
+    fingertip_gap: Tensor,
+    forearm_length: Tensor,
+    gripper_gap: Tensor,
+    force: Tensor,
+    config: RewardConfig,
+) -> Tensor:
+    """Per-step reward ``(B,)``.
+
+    Before the fingertip enters the armhole it is minus the fingertip-to-armhole
+    distance; then the dressed distance along the hand and forearm; past the
+    elbow the forearm length plus ``upper_arm_weight`` times the distance up
+    the upper arm. Minus penalties for gripper-body proximity and for force
+    above a threshold.
+
+    Args:
+        dressed: ``(B,)`` dressed distance from the fingertip, m.
+        entered: ``(B,)`` bool, the fingertip is inside the sleeve.
+        fingertip_gap: ``(B,)`` fingertip to armhole-centre distance, m.
+        forearm_length: ``(B,)`` fingertip-to-elbow polyline length, m.
+        gripper_gap: ``(B,)`` gripper to body surface distance, m.
+        force: ``(B,)`` the constrained force, N.
+        config: the weights.
+    """
+    upper = (dressed - forearm_length).clamp(min=0)
+    progress = torch.minimum(dressed, forearm_length) + config.upper_arm_weight * upper
+    task = torch.where(entered, progress, -fingertip_gap)
+    intrusion = (1 - gripper_gap / config.proximity_distance).clamp(0, 1)
+    over = (force - config.force_threshold).clamp(min=0)
+    return task - config.proximity_weight * intrusion - config.force_weight * over

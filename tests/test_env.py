@@ -1,0 +1,160 @@
+"""The dressing env: specs, resets, seeding, bad actions, settling, the scripted
+controller, sim A against sim B, the registry and the gymnasium id."""
+
+from __future__ import annotations
+
+import gymnasium
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
+
+from fcvp_rl.envs import DressingEnv, ScriptedController, list_envs, make_env
+from fcvp_rl.envs.cloth import capsule_sdf
+
+FAST = {"settle_steps": 3, "substeps": 10}
+
+
+@pytest.fixture(scope="module")
+def env4():
+    return DressingEnv(num_envs=4, garments=("gown", "cardigan_1"), seed=0, **FAST)
+
+
+@pytest.mark.parametrize("num_envs", [1, 4])
+def test_check_env_specs(num_envs, env4):
+    env = env4 if num_envs == 4 else DressingEnv(num_envs=1, seed=0, **FAST)
+    check_env_specs(env)
+
+
+def test_observation_keys_follow_the_design(env4):
+    td = env4.reset()
+    Np = env4.num_points
+    assert td["pointcloud"].shape == (4, Np, 3)
+    assert td["point_class"].shape == (4, Np, 3) and td["point_mask"].shape == (4, Np)
+    real = td["point_mask"]
+    assert torch.equal(td["point_class"][real].sum(-1), torch.ones(int(real.sum())))
+    assert (td["point_class"][:, -1, 2] == 1).all()  # the gripper point, last
+    assert torch.allclose(td["pointcloud"][:, -1], td["gripper_pos"])
+    for key, shape in {"ee_force": 3, "arm_force": 1, "force": 1, "cost": 1}.items():
+        assert td[key].shape == (4, shape)
+    assert torch.allclose(td["ee_force"], torch.zeros(4, 3))  # tared at reset
+
+
+def test_partial_reset_only_touches_the_masked_envs(env4):
+    env4.reset()
+    td = env4.rand_step(env4.reset())
+    before = env4.garment_state.clone()
+    mask = torch.tensor([[True], [False], [False], [True]])
+    env4.reset(TensorDict({"_reset": mask}, batch_size=[4]))
+    after = env4.garment_state
+    for i in (1, 2):
+        assert torch.equal(after["pos"][i], before["pos"][i])
+    assert int(env4._steps[1]) == 1 and int(env4._steps[0]) == 0
+    assert td["next", "reward"].shape == (4, 1)
+
+
+def test_rollout_with_partial_resets_runs_past_episode_ends():
+    env = DressingEnv(num_envs=2, garments=("gown",), horizon=3, seed=1, **FAST)
+    td = env.rollout(7, break_when_any_done=False)
+    assert td.batch_size == (2, 7)
+    assert td["next", "truncated"][:, 2].all()  # horizon reached at step 3
+    assert torch.isfinite(td["next", "pointcloud"]).all()
+
+
+def _episode(seed: int, steps: int = 4):
+    env = DressingEnv(num_envs=2, garments=("gown", "cardigan_2"), seed=seed, **FAST)
+    torch.manual_seed(123)
+    return env.rollout(steps), env.body_ids
+
+
+def test_same_seed_same_episode():
+    (a, ids_a), (b, ids_b) = _episode(3), _episode(3)
+    assert ids_a == ids_b
+    for key in ("pointcloud", "ee_force", "arm_force", "reward", "dressed_ratio"):
+        assert torch.equal(a["next", key], b["next", key]), key
+    _, ids_c = _episode(4)
+    assert ids_c != ids_a
+
+
+def test_bad_actions_raise_clear_errors_and_out_of_range_is_clipped(env4):
+    env4.reset()
+    nan = torch.zeros(4, 6)
+    nan[2, 1] = float("nan")
+    with pytest.raises(ValueError, match=r"NaN/inf in env\(s\) \[2\]"):
+        env4.step(TensorDict({"action": nan}, batch_size=[4]))
+    with pytest.raises(ValueError, match="shape"):
+        env4.step(TensorDict({"action": torch.zeros(4, 5)}, batch_size=[4]))
+    start = env4.garment_state.clone()
+    big = env4.step(TensorDict({"action": torch.full((4, 6), 7.0)}, batch_size=[4]))["next"]
+    clipped_state = env4.garment_state.clone()
+    env4._state = start
+    unit = env4.step(TensorDict({"action": torch.ones(4, 6)}, batch_size=[4]))["next"]
+    assert torch.equal(clipped_state["target_pos"], env4.garment_state["target_pos"])
+    assert torch.equal(big["ee_force"], unit["ee_force"])
+
+
+def _min_clearance(env: DressingEnv) -> torch.Tensor:
+    """Smallest signed distance of any real particle to the body, per env."""
+    cols = env._read_colliders()
+    pos = env.garment_state["pos"]
+    best = torch.full((env.num_envs,), float("inf"))
+    for c in range(cols.num_capsules):
+        d, _ = capsule_sdf(
+            pos,
+            cols.capsule_a[:, c : c + 1],
+            cols.capsule_b[:, c : c + 1],
+            cols.capsule_radius[:, c : c + 1],
+        )
+        d = torch.where(env._particle_mask, d, torch.inf)
+        best = torch.minimum(best, d.amin(-1))
+    return best
+
+
+@pytest.mark.parametrize("region", [0, 1, 2, 3])
+def test_settled_garment_is_outside_the_body(region):
+    env = DressingEnv(
+        num_envs=2, garments=("gown", "cardigan_1"), regions=(region,), seed=region, settle_steps=10
+    )
+    env.reset()
+    assert (_min_clearance(env) > 0).all()
+    # the garment hangs from the gripper: the tare is about its weight, pointing down
+    weight = env.solver.model.cloth_mass * 9.81
+    assert (env._tare[:, 2] < -0.5 * weight).all()
+
+
+def test_scripted_controller_dresses_the_forearm():
+    env = DressingEnv(num_envs=2, garments=("gown", "cardigan_1"), regions=(0,), seed=0)
+    td = env.rollout(60, ScriptedController.for_env(env), break_when_any_done=False)
+    ratio = td["next", "dressed_ratio"].squeeze(-1)
+    assert (ratio[:, -1] > ratio[:, 0] + 0.3).all(), ratio[:, ::10]
+
+
+def test_sim_a_and_sim_b_read_different_forces_on_the_same_trajectory():
+    kw = {"num_envs": 1, "garments": ("cardigan_1",), "bodies": [(0, 0)], "seed": 0}
+    env_a = DressingEnv(physics="sim_a", **kw)
+    td_a = env_a.rollout(30, ScriptedController.for_env(env_a), break_when_any_done=False)
+    env_b = DressingEnv(physics="sim_b", **kw)
+    env_b.reset()
+    forces_b = []
+    for action in td_a["action"].unbind(1):
+        out = env_b.step(TensorDict({"action": action}, batch_size=[1]))["next"]
+        env_b_td = out
+        forces_b.append(env_b_td["ee_force"].norm(dim=-1))
+    ee_a = td_a["next", "ee_force"].norm(dim=-1).mean()
+    ee_b = torch.stack(forces_b).mean()
+    assert abs(ee_b - ee_a) > 0.2 * ee_a, (ee_a, ee_b)
+
+
+def test_registry_and_gymnasium_id():
+    assert "Dressing-v0" in list_envs()
+    with pytest.raises(ValueError, match="unknown env"):
+        make_env("Dresing-v0")
+    with pytest.raises(ValueError, match="unknown physics set"):
+        make_env("Dressing-v0", physics="sim_c")
+    env = make_env("Dressing-v0", num_envs=2, physics="sim_b", seed=0, **FAST)
+    assert env.batch_size == (2,) and env.physics.name == "sim_b"
+    genv = gymnasium.make("fcvp_rl/Dressing-v0", garments=("gown",), **FAST)
+    obs, _ = genv.reset(seed=0)
+    assert obs["pointcloud"].shape == (genv.unwrapped.env.num_points, 3)
+    obs, reward, terminated, truncated, _ = genv.step(genv.action_space.sample())
+    assert isinstance(reward, float) and not terminated
