@@ -1,7 +1,17 @@
-# fcvp-rl render: simulate a cloth scene and write a GIF (3D view + force panel).
-# For now the scene is the solver's reference sleeve on a bent arm; the dressing
-# environment's episodes come with the env.
-scene:
+# fcvp-rl render: simulate an episode and write a GIF (3D view, the policy's
+# point cloud, forces over time with the threshold lines), a PNG of the last
+# frame and a per-step CSV.
+source: env              # env: a DressingEnv episode; sleeve: the solver's reference scene
+env:                     # source=env
+  physics: sim_a         # a physics set in configs/env/
+  garment: gown          # gown, cardigan_1 .. cardigan_4
+  region: 1              # arm-pose region 0..3 (forward, bent, abducted, lowered)
+  body: 0                # body shape 0..44
+  policy: scripted       # scripted (privileged controller) or random
+  steps: 40              # at most; the episode may end sooner (success, safety stop)
+  seed: 0
+  options: {}            # more DressingEnv keywords, e.g. +env.options.substeps=10
+scene:                   # source=sleeve
   bend_deg: -30.0        # upper-arm bend in the xz plane (negative: down, gripper outside)
   path: follow           # follow: along forearm then upper arm; straight: into the elbow
   speed: 0.02            # gripper target motion per step, metres
@@ -9,11 +19,11 @@ scene:
   settle_steps: 5        # steps held still before the path starts
   n_around: 20
   n_along: 20
-solver:
+solver:                  # substeps and iterations: source=sleeve; compile: both
   substeps: 20
   iterations: 2
   compile: false
-cloth: {}                # ClothParams overrides, e.g. cloth.stiffness_scale=0.5
-threshold: 15.0          # N: the dashed line on the force panel
+cloth: {}                # source=sleeve: ClothParams overrides, e.g. cloth.stiffness_scale=0.5
+threshold: 15.0          # source=sleeve: N, the dashed line (an env draws its tau and safety limit)
 fps: 10
 output: episode.gif

@@ -11,7 +11,7 @@ import sapien
 import torch
 from omegaconf import OmegaConf
 from tensordict import TensorDict, TensorDictBase
-from torchrl.data import Bounded, Composite, Unbounded
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from .bodies import BODIES_PER_REGION, REGIONS, Body, SceneColliders, build_body, make_scene
@@ -221,8 +221,11 @@ class DressingEnv(EnvBase):
         insert_depth: how far behind the fingertip the armhole starts, m.
         settle_steps: steps the garment settles at reset.
         substeps: cloth substeps per env step.
-        iterations: cloth constraint iterations per substep.
-        compile: ``torch.compile`` the cloth substep.
+        iterations: cloth constraint iterations per substep (1: with tethers a
+            second one barely changes the drape and costs 1.3x).
+        compile_cloth: ``torch.compile`` the cloth substep (3-5x faster after a
+            30-50 s compile per batch shape, cached on disk). Not ``compile``:
+            TorchRL's ``EnvBase`` takes that keyword to compile the whole env.
         device: torch device.
 
     Examples:
@@ -262,8 +265,8 @@ class DressingEnv(EnvBase):
         insert_depth: float = 0.06,
         settle_steps: int = 15,
         substeps: int = 20,
-        iterations: int = 2,
-        compile: bool = False,
+        iterations: int = 1,
+        compile_cloth: bool = False,
         device: str | torch.device = "cpu",
     ) -> None:
         if num_envs < 1:
@@ -313,7 +316,7 @@ class DressingEnv(EnvBase):
             [g.mesh for g in self.garments], [g.grasp for g in self.garments], params, device=device
         )
         self.solver = ClothSolver(
-            model, dt=0.1, substeps=substeps, iterations=iterations, compile=compile
+            model, dt=0.1, substeps=substeps, iterations=iterations, compile=compile_cloth
         )
         dev = self.device
         triangles, tri_mask = _pad([g.mesh.triangles for g in self.garments])
@@ -379,6 +382,10 @@ class DressingEnv(EnvBase):
         )
         self.action_spec = Bounded(-1, 1, shape=(B, 6), dtype=f32, device=dev)
         self.reward_spec = Unbounded(shape=(B, 1), dtype=f32, device=dev)
+        flag = Categorical(2, shape=(B, 1), dtype=torch.bool, device=dev)
+        self.done_spec = Composite(
+            done=flag, terminated=flag.clone(), truncated=flag.clone(), shape=(B,), device=dev
+        )
 
     # ------------------------------------------------------------------ scenes
 

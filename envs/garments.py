@@ -74,7 +74,7 @@ class GarmentSpec:
     density: float
     stretch_modulus: float
     bend_modulus: float
-    resolution: float = 0.025
+    resolution: float = 0.028
     grasp_size: int = 3
 
     def __post_init__(self) -> None:

@@ -256,9 +256,11 @@ class PointCloudSensor:
         # Padded triangles may hold junk indices; point them at particle 0.
         idx = torch.where(tri_mask[..., None], triangles, torch.zeros_like(triangles))
         idx = idx + P * torch.arange(B, device=pos.device)[:, None, None]
-        corners = pos.reshape(B * P, 3).index_select(0, idx.flatten()).reshape(B * T, 3, 3)
-        tri_pts = (self._bary.to(pos) @ corners).reshape(B, T * k, 3)
-        valid_t = tri_mask[..., None].expand(-1, -1, k).reshape(B, T * k)
+        # Corner-major gather, so one (k, 3) @ (3, B*T*3) product gives all samples.
+        corners = pos.reshape(B * P, 3).index_select(0, idx.permute(2, 0, 1).flatten())
+        tri_pts = self._bary.to(pos) @ corners.reshape(3, B * T * 3)
+        tri_pts = tri_pts.reshape(k, B, T, 3).transpose(0, 1).reshape(B, k * T, 3)
+        valid_t = tri_mask.repeat(1, k)
         return torch.cat([pos, tri_pts], 1), torch.cat([valid_p, valid_t], 1)
 
     def garment_cloud(
@@ -283,8 +285,10 @@ class PointCloudSensor:
 
         Returns:
             ``points (B, num_points, 3)`` (zeros where padded) and ``mask (B, num_points)``
-            bool. Real points come first in each env; when nothing had to be dropped they
-            are in voxel-key order, so the same state gives the same cloud.
+            bool. Real points come first in each env, in voxel-key order, so without
+            noise, dropout or subsampling the same state gives the same cloud, whatever
+            the rest of the batch. The random draws are shared across the batch, so with
+            them an env's cloud also depends on the other envs.
 
         Raises:
             ValueError: if a particle position is NaN or infinite; names the env(s).
@@ -324,30 +328,31 @@ class PointCloudSensor:
             & (v < cam.height)
         )
 
-        # Occlusion by the body: the ray stops occluder_margin (in depth) short of the point.
+        # Self-occlusion: nearest depth per (env, cell) over all in-view samples, also those
+        # the body hides, since cloth behind the arm still covers cloth behind it.
+        px = cam.occlusion_pixel
+        cu = (u / px).floor().clamp(0, self._cells_x - 1).long()
+        cv = (v / px).floor().clamp(0, self._cells_y - 1).long()
+        num_cells = self._cells_x * self._cells_y
+        cell = cv * self._cells_x + cu + num_cells * torch.arange(B, device=device)[:, None]
+        z_in = torch.where(valid, z, math.inf)
+        zbuf = torch.full((B * num_cells,), math.inf, dtype=z.dtype, device=device)
+        zbuf.scatter_reduce_(0, cell.flatten(), z_in.flatten(), "amin")
+        valid = valid & (z <= zbuf[cell] + cam.occlusion_depth)
+
+        # The body test costs one segment-capsule test per sample and capsule: run it on
+        # the z-buffer survivors only, moved to the front of each env's rows.
+        pts, z, valid = _compact(valid, pts, z)
         ray = pts - origin
         seg = ray * (1.0 - cam.occluder_margin / z.clamp_min(cam.near))[..., None]
         a, b, radius, active = capsules
         if a.shape[1] > 0:
             valid = valid & ~_segment_hits_capsules(origin.expand(B, 3), seg, a, b, radius, active)
 
-        # Self-occlusion: nearest depth per (env, cell) over all in-view samples.
-        px = cam.occlusion_pixel
-        cu = (u / px).floor().clamp(0, self._cells_x - 1).long()
-        cv = (v / px).floor().clamp(0, self._cells_y - 1).long()
-        num_cells = self._cells_x * self._cells_y
-        env = torch.arange(B, device=device)[:, None]
-        cell = env * num_cells + cv * self._cells_x + cu
-        z_in = torch.where(valid, z, torch.full_like(z, math.inf))
-        zbuf = torch.full((B * num_cells,), math.inf, dtype=z.dtype, device=device)
-        zbuf.scatter_reduce_(0, cell.flatten(), z_in.flatten(), "amin")
-        valid = valid & (z <= zbuf[cell] + cam.occlusion_depth)
-
         if cam.depth_noise > 0:
             noise = torch.randn(z.shape, generator=generator, device=device, dtype=z.dtype)
             # Move along the ray so the pixel stays put and only the depth changes.
-            scale = 1.0 + noise * cam.depth_noise * z
-            pts = origin + ray * scale[..., None]
+            pts = origin + ray * (1.0 + noise * cam.depth_noise * z)[..., None]
         if cam.dropout > 0:
             keep = torch.rand(z.shape, generator=generator, device=device, dtype=z.dtype)
             valid = valid & (keep >= cam.dropout)
@@ -360,8 +365,8 @@ class PointCloudSensor:
         """One mean point per occupied (env, voxel), then at most ``num_points`` per env."""
         B, N = pts.shape[0], self.num_points
         device = pts.device
-        env_s, idx_s = valid.nonzero(as_tuple=True)
-        p = pts[env_s, idx_s]
+        env_s = torch.arange(B, device=device)[:, None].expand_as(valid)[valid]
+        p = pts[valid]
         q = ((p / self.voxel_size).floor().long() + _KEY_OFFSET).clamp(0, (1 << _KEY_BITS) - 1)
         key = env_s << (3 * _KEY_BITS)
         key = key | (q[:, 0] << (2 * _KEY_BITS)) | (q[:, 1] << _KEY_BITS) | q[:, 2]
@@ -373,25 +378,50 @@ class PointCloudSensor:
 
         # Voxels are sorted by env (the key's top bits), so per-env ranges are contiguous.
         per_env = torch.bincount(env_u, minlength=B)
-        start = torch.cumsum(per_env, 0) - per_env
-        keep = torch.ones(U, dtype=torch.bool, device=device)
+        rank = torch.arange(U, device=device) - (torch.cumsum(per_env, 0) - per_env)[env_u]
         if bool((per_env > N).any()):
-            # A uniform random subset per env: rank the voxels by a random score.
-            score = torch.rand(U, generator=generator, device=device, dtype=torch.float64)
-            order = torch.argsort(env_u.double() + score)
-            rank = torch.empty(U, dtype=torch.long, device=device)
-            rank[order] = torch.arange(U, device=device) - start[env_u[order]]
-            keep = rank < N
+            # A uniform random subset of N voxels per env: the N best random scores.
+            score = torch.full((B, int(per_env.max())), -1.0, dtype=pts.dtype, device=device)
+            score[env_u, rank] = torch.rand(U, generator=generator, device=device, dtype=pts.dtype)
+            chosen = torch.zeros_like(score, dtype=torch.bool)
+            chosen.scatter_(1, score.topk(N, dim=1).indices, True)
+            keep = chosen[env_u, rank]
+        else:
+            keep = torch.ones(U, dtype=torch.bool, device=device)
         kept_per_env = per_env.clamp(max=N)
         kept_before = torch.cumsum(kept_per_env, 0) - kept_per_env
-        slot = torch.cumsum(keep.long(), 0) - 1 - kept_before[env_u]
+        slot = torch.cumsum(keep, 0) - 1 - kept_before[env_u]
         # Dropped voxels go to one spare row that is cut off afterwards.
-        target = torch.where(keep, env_u * N + slot, torch.full_like(slot, B * N))
+        target = torch.where(keep, env_u * N + slot, B * N)
         out = torch.zeros(B * N + 1, 3, dtype=pts.dtype, device=device)
         out[target] = means
         mask = torch.zeros(B * N + 1, dtype=torch.bool, device=device)
         mask[target] = True
         return out[:-1].reshape(B, N, 3), mask[:-1].reshape(B, N)
+
+
+def _compact(valid: Tensor, pts: Tensor, z: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    """Moves each env's valid samples to the front, cutting to the largest count.
+
+    Args:
+        valid: ``(B, S)`` bool.
+        pts: ``(B, S, 3)``.
+        z: ``(B, S)``.
+
+    Returns:
+        ``pts (B, M, 3)``, ``z (B, M)`` and ``valid (B, M)``, ``M`` the largest count;
+        rows past an env's count are copies of its first sample, marked invalid.
+    """
+    B, S = valid.shape
+    count = valid.sum(1)
+    M = int(count.max()) if B > 0 else 0
+    slot = torch.where(valid, torch.cumsum(valid, 1) - 1, M)
+    src = torch.zeros(B, M + 1, dtype=torch.long, device=valid.device)
+    src.scatter_(1, slot, torch.arange(S, device=valid.device).expand(B, S))
+    flat = (src[:, :M] + S * torch.arange(B, device=valid.device)[:, None]).flatten()
+    pts = pts.reshape(B * S, 3).index_select(0, flat).reshape(B, M, 3)
+    z = z.flatten().index_select(0, flat).reshape(B, M)
+    return pts, z, torch.arange(M, device=valid.device) < count[:, None]
 
 
 def sample_capsule_surface(

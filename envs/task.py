@@ -29,13 +29,14 @@ def dressed_distance(
     centre: Tensor,
     normal: Tensor,
     radius: Tensor,
-    reach: float = 1.5,
+    reach: float = 1.1,
 ) -> Tensor:
     """Arm length inside the sleeve, measured along the polyline from its first vertex.
 
-    The dressed point is the last place where the polyline passes from the
-    sleeve side of the armhole plane (``normal . (p - centre) > 0``) to the
-    other side within ``reach * radius`` of the centre. An arm whose every
+    The dressed point is where the polyline passes from the sleeve side of the
+    armhole plane (``normal . (p - centre) > 0``) to the other side within
+    ``reach * radius`` of the centre (the crossing nearest the centre, should a
+    bent arm cross the plane twice). An arm whose every
     vertex is on the sleeve side with the opening at its last vertex (pulled to
     the shoulder) is fully dressed; one that never enters the opening has 0.
 
@@ -64,7 +65,10 @@ def dressed_distance(
     inside = (hit - centre.unsqueeze(1)).norm(dim=-1) <= reach * radius.unsqueeze(1)
     crossing = (s0 > 0) & (s1 <= 0) & inside
     along = cum[:, :-1] + t * seg
-    dressed = torch.where(crossing, along, torch.zeros_like(along)).amax(-1)
+    # a bent arm can cross the plane twice; the arm passes through the opening nearest its centre
+    off = torch.where(crossing, (hit - centre.unsqueeze(1)).norm(dim=-1), torch.inf)
+    nearest = off.argmin(-1, keepdim=True)
+    dressed = torch.where(crossing, along, torch.zeros_like(along)).gather(1, nearest).squeeze(1)
     at_end = (side > 0).all(-1) & ((polyline[:, -1] - centre).norm(dim=-1) <= reach * radius)
     return torch.where(at_end, cum[:, -1], dressed)
 

@@ -1,8 +1,11 @@
-"""``fcvp-rl render``: simulate a cloth scene and render it to a GIF.
+"""``fcvp-rl render``: simulate an episode and render it to a GIF.
 
-The GIF shows the cloth, the colliders and the gripper in 3D beside a panel of
-the force on the body and at the gripper over time, with the threshold line.
-Per-step forces go to ``forces.csv`` beside it, the last frame to a PNG.
+By default (``source=env``) one :class:`~fcvp_rl.envs.DressingEnv` episode
+driven by the scripted controller (or random actions); ``source=sleeve`` runs
+the cloth solver's reference sleeve-on-a-bent-arm scene. The GIF shows the
+cloth, the body and the gripper in 3D, the point cloud the policy sees (env
+only) and the forces over time with the threshold lines. Per-step forces go to
+``forces.csv`` beside it, the last frame to a PNG.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ from __future__ import annotations
 import csv
 import logging
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
@@ -61,8 +65,31 @@ def gripper_path(scene: Scene, kind: str, speed: float, steps: int) -> torch.Ten
     return waypoints[k] + frac.unsqueeze(-1) * seg[k]
 
 
-def simulate(cfg: DictConfig) -> tuple[Scene, dict[str, list]]:
-    """Runs the scene; returns it and per-step positions and forces (env 0)."""
+@dataclass
+class Recording:
+    """What a render draws: per-step cloth, colliders, gripper and forces.
+
+    Attributes:
+        triangles: ``(T, 3)`` cloth triangles.
+        dt: seconds per step.
+        frames: per step ``pos`` ``(P, 3)``, ``capsules`` (a, b, r), ``grip``,
+            ``target``, optionally ``cloud`` ``(N, 3)`` and ``cloud_class`` ``(N,)``.
+        forces: per-step force series, N, named as their CSV columns.
+        lines: named horizontal lines on the force panel (thresholds), N.
+        title: what the episode is.
+    """
+
+    triangles: torch.Tensor
+    dt: float
+    frames: list[dict] = field(default_factory=list)
+    forces: dict[str, list[float]] = field(default_factory=dict)
+    lines: dict[str, float] = field(default_factory=dict)
+    extra: dict[str, list[float]] = field(default_factory=dict)
+    title: str = ""
+
+
+def simulate(cfg: DictConfig) -> Recording:
+    """Runs the solver's reference sleeve scene (``source=sleeve``)."""
     params = ClothParams(**OmegaConf.to_container(cfg.cloth, resolve=True))
     sc = cfg.scene
     scene = sleeve_on_bent_arm(
@@ -76,17 +103,88 @@ def simulate(cfg: DictConfig) -> tuple[Scene, dict[str, list]]:
     )
     path = gripper_path(scene, sc.path, sc.speed, sc.steps)
     state = scene.state
-    record = {"pos": [], "grip": [], "target": [], "body_force": [], "grip_force": []}
+    cols = scene.colliders
+    capsules = (cols.capsule_a[0], cols.capsule_b[0], cols.capsule_radius[0])
+    rec = Recording(
+        scene.mesh.triangles,
+        scene.solver.dt,
+        forces={"body_force_N": [], "gripper_force_N": []},
+        lines={"threshold": float(cfg.threshold)},
+        title=f"sleeve, {sc.path} path",
+    )
     quat = state["target_quat"]
     targets = [state["target_pos"][0]] * sc.settle_steps + list(path)
     for target in tqdm(targets, desc="simulate"):
-        state, forces = scene.solver.step(state, target.view(1, 3), quat, scene.colliders)
-        record["pos"].append(state["pos"][0].clone())
-        record["grip"].append(state["grip_pos"][0].clone())
-        record["target"].append(target.clone())
-        record["body_force"].append(forces["contact_force_mag"][0].sum().item())
-        record["grip_force"].append(forces["pin_force"][0].norm().item())
-    return scene, record
+        state, forces = scene.solver.step(state, target.view(1, 3), quat, cols)
+        rec.frames.append(
+            {
+                "pos": state["pos"][0].clone(),
+                "capsules": capsules,
+                "grip": state["grip_pos"][0].clone(),
+                "target": target.clone(),
+            }
+        )
+        rec.forces["body_force_N"].append(forces["contact_force_mag"][0].sum().item())
+        rec.forces["gripper_force_N"].append(forces["pin_force"][0].norm().item())
+    return rec
+
+
+def simulate_env(cfg: DictConfig) -> Recording:
+    """Runs one :class:`~fcvp_rl.envs.DressingEnv` episode (``source=env``)."""
+    from fcvp_rl.envs import DressingEnv, ScriptedController
+
+    ec = cfg.env
+    if ec.policy not in ("scripted", "random"):
+        raise ValueError(f"env.policy must be 'scripted' or 'random', got {ec.policy!r}")
+    options = OmegaConf.to_container(ec.options, resolve=True)
+    env = DressingEnv(
+        num_envs=1,
+        physics=ec.physics,
+        garments=(ec.garment,),
+        bodies=[(int(ec.region), int(ec.body))],
+        seed=int(ec.seed),
+        compile_cloth=cfg.solver.compile,
+        **options,
+    )
+    controller = ScriptedController.for_env(env)
+    gen = torch.Generator().manual_seed(int(ec.seed))
+    garment = env.garments[0]
+    rec = Recording(
+        garment.mesh.triangles,
+        env.solver.dt,
+        forces={"arm_force_N": [], "ee_force_N": []},
+        lines={"tau": env.tau, "safety stop": env.safety_limit},
+        extra={"dressed_ratio": []},
+        title=f"{ec.garment} on body ({ec.region}, {ec.body}), {ec.physics}, {ec.policy}",
+    )
+    P = garment.num_particles
+    td = env.reset()
+    for _ in tqdm(range(int(ec.steps)), desc="simulate"):
+        if ec.policy == "scripted":
+            td = controller(td)
+        else:
+            td["action"] = 2 * torch.rand(1, 6, generator=gen) - 1
+        td = env.step(td)
+        nxt = td["next"]
+        cols = env._read_colliders()
+        mask = nxt["point_mask"][0]
+        rec.frames.append(
+            {
+                "pos": env.garment_state["pos"][0, :P].clone(),
+                "capsules": (cols.capsule_a[0], cols.capsule_b[0], cols.capsule_radius[0]),
+                "grip": nxt["gripper_pos"][0].clone(),
+                "target": env.garment_state["target_pos"][0].clone(),
+                "cloud": nxt["pointcloud"][0][mask].clone(),
+                "cloud_class": nxt["point_class"][0][mask].argmax(-1),
+            }
+        )
+        rec.forces["arm_force_N"].append(nxt["arm_force"].item())
+        rec.forces["ee_force_N"].append(nxt["ee_force"].norm().item())
+        rec.extra["dressed_ratio"].append(nxt["dressed_ratio"].item())
+        if nxt["done"].item():
+            break
+        td = td["next"]
+    return rec
 
 
 def _capsule_surface(a, b, r, n=12):
@@ -105,7 +203,10 @@ def _capsule_surface(a, b, r, n=12):
     return pts[..., 0].numpy(), pts[..., 1].numpy(), pts[..., 2].numpy()
 
 
-def render_gif(scene: Scene, record: dict, cfg: DictConfig, out: Path) -> None:
+CLASS_COLOURS = ("tab:blue", "tan", "red")  # garment, arm, gripper
+
+
+def render_gif(rec: Recording, out: Path, fps: int) -> None:
     """Draws every recorded step into ``out`` (GIF) and the last one beside it (PNG)."""
     import matplotlib
 
@@ -113,29 +214,41 @@ def render_gif(scene: Scene, record: dict, cfg: DictConfig, out: Path) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.animation import PillowWriter
 
-    tris = scene.mesh.triangles.numpy()
-    cols = scene.colliders
-    dt = scene.solver.dt
-    times = [dt * (i + 1) for i in range(len(record["pos"]))]
-    fig = plt.figure(figsize=(10, 4.6))
-    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-    axf = fig.add_subplot(1, 2, 2)
-    everything = torch.cat(
-        [torch.stack(record["pos"]).reshape(-1, 3), cols.capsule_a[0], cols.capsule_b[0]]
-    )
+    tris = rec.triangles.numpy()
+    times = [rec.dt * (i + 1) for i in range(len(rec.frames))]
+    has_cloud = "cloud" in rec.frames[0]
+    panels = 3 if has_cloud else 2
+    fig = plt.figure(figsize=(5 * panels, 4.6))
+    ax3 = fig.add_subplot(1, panels, 1, projection="3d")
+    axc = fig.add_subplot(1, panels, 2, projection="3d") if has_cloud else None
+    axf = fig.add_subplot(1, panels, panels)
+    a, b, _ = rec.frames[0]["capsules"]
+    arm = torch.cat([a, b])
+    everything = torch.cat([torch.stack([f["pos"] for f in rec.frames]).reshape(-1, 3), arm])
     lo, hi = everything.amin(0) - 0.05, everything.amax(0) + 0.05
     span = float((hi - lo).max())
     centre = (hi + lo) / 2
-    writer = PillowWriter(fps=cfg.fps)
+    top = max(max(max(v) for v in rec.forces.values()), *rec.lines.values())
+
+    def frame_axes(ax, title: str) -> None:
+        for k, setter in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
+            setter(float(centre[k]) - span / 2, float(centre[k]) + span / 2)
+        ax.set_box_aspect((1, 1, 1))
+        ax.view_init(elev=18, azim=-60)
+        ax.set_title(title, fontsize=9)
+
+    writer = PillowWriter(fps=fps)
     with writer.saving(fig, str(out), dpi=80):
         for i in tqdm(range(len(times)), desc="render"):
+            frame = rec.frames[i]
             ax3.cla()
-            for c in range(cols.num_capsules):
-                x, y, z = _capsule_surface(
-                    cols.capsule_a[0, c], cols.capsule_b[0, c], float(cols.capsule_radius[0, c])
-                )
+            ca, cb, cr = frame["capsules"]
+            for c in range(len(cr)):
+                if float(cr[c]) <= 0:
+                    continue
+                x, y, z = _capsule_surface(ca[c], cb[c], float(cr[c]))
                 ax3.plot_surface(x, y, z, color="tan", alpha=0.35, linewidth=0)
-            p = record["pos"][i].numpy()
+            p = frame["pos"].numpy()
             ax3.plot_trisurf(
                 p[:, 0],
                 p[:, 1],
@@ -146,21 +259,25 @@ def render_gif(scene: Scene, record: dict, cfg: DictConfig, out: Path) -> None:
                 linewidth=0.1,
                 edgecolor="navy",
             )
-            g, t = record["grip"][i].numpy(), record["target"][i].numpy()
+            g, t = frame["grip"].numpy(), frame["target"].numpy()
             ax3.scatter(*g, color="red", s=40, label="gripper")
             ax3.scatter(*t, color="black", marker="x", s=30, label="target")
-            for k, setter in enumerate((ax3.set_xlim, ax3.set_ylim, ax3.set_zlim)):
-                setter(float(centre[k]) - span / 2, float(centre[k]) + span / 2)
-            ax3.set_box_aspect((1, 1, 1))
-            ax3.view_init(elev=18, azim=-70)
-            ax3.set_title(f"t = {times[i]:.1f} s")
+            ratio = rec.extra.get("dressed_ratio")
+            status = f", dressed {ratio[i]:.2f}" if ratio else ""
+            frame_axes(ax3, f"{rec.title}\nt = {times[i]:.1f} s{status}")
             ax3.legend(loc="upper left", fontsize=7)
+            if axc is not None:
+                axc.cla()
+                cloud, cls = frame["cloud"].numpy(), frame["cloud_class"].numpy()
+                colours = [CLASS_COLOURS[k] for k in cls]
+                axc.scatter(cloud[:, 0], cloud[:, 1], cloud[:, 2], c=colours, s=4)
+                frame_axes(axc, "point cloud (garment / arm / gripper)")
             axf.cla()
-            axf.plot(times[: i + 1], record["body_force"][: i + 1], label="on the body")
-            axf.plot(times[: i + 1], record["grip_force"][: i + 1], label="at the gripper")
-            axf.axhline(cfg.threshold, color="red", linestyle="--", label="threshold")
+            for name, series in rec.forces.items():
+                axf.plot(times[: i + 1], series[: i + 1], label=name)
+            for (name, value), colour in zip(rec.lines.items(), ("red", "black"), strict=False):
+                axf.axhline(value, color=colour, linestyle="--", label=name)
             axf.set_xlim(0, times[-1])
-            top = max(max(record["body_force"]), max(record["grip_force"]), cfg.threshold)
             axf.set_ylim(0, 1.1 * top)
             axf.set_xlabel("time (s)")
             axf.set_ylabel("force (N)")
@@ -173,19 +290,21 @@ def render_gif(scene: Scene, record: dict, cfg: DictConfig, out: Path) -> None:
 
 def run(cfg: DictConfig) -> Path:
     """Simulates and renders; returns the GIF's path."""
+    if cfg.source not in ("env", "sleeve"):
+        raise ValueError(f"source must be 'env' or 'sleeve', got {cfg.source!r}")
     out_dir = Path(HydraConfig.get().runtime.output_dir)
-    scene, record = simulate(cfg)
+    rec = simulate_env(cfg) if cfg.source == "env" else simulate(cfg)
     with open(out_dir / "forces.csv", "w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(["step", "time_s", "body_force_N", "gripper_force_N"])
-        for i, (fb, fg) in enumerate(zip(record["body_force"], record["grip_force"], strict=True)):
-            writer.writerow([i, round(scene.solver.dt * (i + 1), 3), f"{fb:.4f}", f"{fg:.4f}"])
+        names = list(rec.forces) + list(rec.extra)
+        writer.writerow(["step", "time_s", *names])
+        series = [*rec.forces.values(), *rec.extra.values()]
+        for i in range(len(rec.frames)):
+            values = [f"{s[i]:.4f}" for s in series]
+            writer.writerow([i, round(rec.dt * (i + 1), 3), *values])
     gif = out_dir / cfg.output
-    render_gif(scene, record, cfg, gif)
-    log.info(
-        "peak force on the body %.2f N, at the gripper %.2f N",
-        max(record["body_force"]),
-        max(record["grip_force"]),
-    )
+    render_gif(rec, gif, cfg.fps)
+    peaks = ", ".join(f"{k} {max(v):.2f} N" for k, v in rec.forces.items())
+    log.info("peak force: %s", peaks)
     print(f"wrote {gif}")
     return gif

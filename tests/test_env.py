@@ -122,11 +122,12 @@ def test_settled_garment_is_outside_the_body(region):
     assert (env._tare[:, 2] < -0.5 * weight).all()
 
 
-def test_scripted_controller_dresses_the_forearm():
-    env = DressingEnv(num_envs=2, garments=("gown", "cardigan_1"), regions=(0,), seed=0)
-    td = env.rollout(60, ScriptedController.for_env(env), break_when_any_done=False)
+def test_scripted_controller_dresses_the_arm():
+    env = DressingEnv(num_envs=2, garments=("gown", "cardigan_1"), bodies=[(0, 0), (0, 1)])
+    td = env.rollout(35, ScriptedController.for_env(env), break_when_any_done=False)
     ratio = td["next", "dressed_ratio"].squeeze(-1)
-    assert (ratio[:, -1] > ratio[:, 0] + 0.3).all(), ratio[:, ::10]
+    assert td["next", "success"].squeeze(-1).any(1).all(), ratio[:, ::5]
+    assert (ratio.amax(1) >= env.success_ratio).all()
 
 
 def test_sim_a_and_sim_b_read_different_forces_on_the_same_trajectory():

@@ -128,15 +128,23 @@ def test_depth_noise_grows_the_depth_spread():
         assert lo <= float((z - 1.0).abs().mean()) <= hi
 
 
-def test_sheet_facing_camera_is_seen():
+@pytest.mark.parametrize("tilt_deg", [0.0, 60.0])
+def test_sheet_facing_camera_is_seen(tilt_deg):
+    """Seen whole, also when tilted: one layer does not hide itself in the z-buffer."""
     sensor = PointCloudSensor(num_points=2048)
-    pos, tris, tmask = batch_of(sheet(1.0, 0.4, 21))
-    points, mask = sensor.garment_cloud(pos, tris, tmask, no_capsules(1))
+    c, s = math.cos(math.radians(tilt_deg)), math.sin(math.radians(tilt_deg))
+    tilt = torch.tensor([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # about the image y axis
+    centre = torch.tensor([0.0, 0.0, 1.0])
+    flat, tris = sheet(0.0, 0.4, 21)
+    pos = to_world(to_camera(flat) @ tilt.T + centre)
+    points, mask = sensor.garment_cloud(*batch_of((pos, tris)), no_capsules(1))
     pc = visible(points[0], mask[0])
+    local = (pc - centre) @ tilt  # back to the sheet's own frame
     assert pc.shape[0] > 200
-    assert (pc[:, 2] - 1.0).abs().max() < 0.01
-    assert pc[:, :2].abs().max() < 0.2 + 1e-4
-    assert coverage(pc, grid_targets(1.0, -0.19, 0.19), 0.025) > 0.95
+    assert local[:, 2].abs().max() < 0.01
+    assert local[:, :2].abs().max() < 0.2 + 1e-4
+    targets = grid_targets(0.0, -0.19, 0.19) @ tilt.T + centre
+    assert coverage(pc, targets, 0.025) > 0.95
 
 
 def test_back_layer_is_hidden_by_front_layer():
@@ -208,6 +216,8 @@ def test_points_outside_view_or_depth_range_are_dropped():
     pos, tris, tmask = batch_of(far, near, behind, wide)
     points, mask = sensor.garment_cloud(pos, tris, tmask, no_capsules(4))
     assert mask[:3].sum() == 0
+    alone, alone_mask = sensor.garment_cloud(*batch_of(far), no_capsules(1))
+    assert alone.shape == (1, 4096, 3) and not alone_mask.any() and (alone == 0).all()
     pc = visible(points[3], mask[3])
     fx, fy, cx, cy = CAM.intrinsics
     u = fx * pc[:, 0] / pc[:, 2] + cx

@@ -9,6 +9,7 @@ import sys
 import pytest
 
 SMALL = [
+    "source=sleeve",
     "scene.steps=3",
     "scene.settle_steps=1",
     "scene.n_around=8",
@@ -43,6 +44,25 @@ def test_render_writes_gif_png_and_forces(tmp_path, path):
     assert all(float(r["body_force_N"]) >= 0 for r in rows)
 
 
+def test_render_env_episode_writes_gif_and_csv(tmp_path):
+    proc = fcvp_rl(
+        "render",
+        "env.steps=3",
+        "+env.options.settle_steps=2",
+        "+env.options.substeps=10",
+        f"hydra.run.dir={tmp_path}/run",
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 0, proc.stderr
+    run = tmp_path / "run"
+    assert (run / "episode.gif").read_bytes()[:6] in (b"GIF87a", b"GIF89a")
+    with open(run / "forces.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 3
+    assert {"arm_force_N", "ee_force_N", "dressed_ratio"} <= set(rows[0])
+    assert all(0 <= float(r["dressed_ratio"]) <= 1 for r in rows)
+
+
 def test_render_rejects_unknown_key_and_bad_path(tmp_path):
     proc = fcvp_rl("render", "scene.nonsense=1", cwd=tmp_path)
     assert proc.returncode != 0
@@ -52,3 +72,6 @@ def test_render_rejects_unknown_key_and_bad_path(tmp_path):
     )
     assert proc.returncode != 0
     assert "scene.path must be 'follow' or 'straight'" in proc.stderr
+    proc = fcvp_rl("render", "env.policy=clever", f"hydra.run.dir={tmp_path}/p", cwd=tmp_path)
+    assert proc.returncode != 0
+    assert "env.policy must be 'scripted' or 'random'" in proc.stderr

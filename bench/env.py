@@ -1,0 +1,120 @@
+"""Throughput of the full dressing env (cloth, SAPIEN colliders, sensor, task).
+
+Prints env-steps/s for each batch size and where the time of a step goes:
+the cloth solver, the point cloud sensor, reading colliders from SAPIEN, and
+the rest (actions, gripper sync, task, reward, TensorDict plumbing). Resets
+(settling) are timed separately. Random actions; episodes never end inside
+the timed window (long horizon, no safety stop).
+
+    python bench/env.py                     # B in {1, 16}, compiled cloth
+    python bench/env.py --batch 4 --eager   # quick look
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+from collections import defaultdict
+
+import torch
+from tensordict import TensorDict
+
+from fcvp_rl.envs import DressingEnv
+
+
+def timed(obj, name: str, totals: dict) -> None:
+    """Wraps ``obj.name`` so its wall time accumulates in ``totals[name]``."""
+    inner = getattr(obj, name)
+
+    def wrapper(*args, **kwargs):
+        start = time.perf_counter()
+        out = inner(*args, **kwargs)
+        totals[name] += time.perf_counter() - start
+        return out
+
+    setattr(obj, name, wrapper)
+
+
+def bench(batch: int, steps: int, warmup: int, compile: bool, garments: list[str]) -> dict:
+    env = DressingEnv(
+        num_envs=batch,
+        garments=garments,
+        horizon=10**6,
+        safety_limit=float("inf"),
+        success_ratio=2.0,
+        compile_cloth=compile,
+        seed=0,
+    )
+    start = time.perf_counter()
+    env.reset()
+    reset_s = time.perf_counter() - start
+    gen = torch.Generator().manual_seed(0)
+
+    def act() -> TensorDict:
+        action = 0.3 * (2 * torch.rand(batch, 6, generator=gen) - 1)
+        return TensorDict({"action": action}, batch_size=[batch])
+
+    for _ in range(warmup):  # compiles, fills caches
+        env.step(act())
+    totals: dict[str, float] = defaultdict(float)
+    timed(env.solver, "step", totals)
+    timed(env.sensor, "garment_cloud", totals)
+    timed(env, "_read_colliders", totals)
+    start = time.perf_counter()
+    for _ in range(steps):
+        env.step(act())
+    wall = time.perf_counter() - start
+    parts = {
+        "cloth": totals["step"],
+        "sensor": totals["garment_cloud"],
+        "colliders": totals["_read_colliders"],
+    }
+    parts["rest"] = wall - sum(parts.values())
+    return {
+        "batch": batch,
+        "particles": env.solver.model.num_particles,
+        "steps_per_s": batch * steps / wall,
+        "ms_per_step": 1e3 * wall / steps,
+        "parts": {k: v / wall for k, v in parts.items()},
+        "reset_s": reset_s,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--batch", type=int, nargs="+", default=[1, 16])
+    parser.add_argument("--steps", type=int, default=30)
+    parser.add_argument("--warmup", type=int, default=5)
+    parser.add_argument("--eager", action="store_true", help="do not compile the cloth substep")
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument(
+        "--garments",
+        nargs="+",
+        default=["gown", "cardigan_1", "cardigan_2", "cardigan_3", "cardigan_4"],
+    )
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    print(
+        f"torch {torch.__version__}, {args.threads} thread(s), "
+        f"{'eager' if args.eager else 'compiled'} cloth, garments {args.garments}"
+    )
+    print(
+        f"{'B':>3} {'P':>4} {'env-steps/s':>12} {'ms/step':>8} {'cloth':>6} {'sensor':>7} "
+        f"{'collid.':>8} {'rest':>5} {'reset s':>8}"
+    )
+    for b in args.batch:
+        r = bench(b, args.steps, args.warmup, not args.eager, args.garments)
+        p = r["parts"]
+        print(
+            f"{r['batch']:>3} {r['particles']:>4} {r['steps_per_s']:>12.1f}"
+            f" {r['ms_per_step']:>8.1f}"
+            f" {p['cloth']:>6.0%} {p['sensor']:>7.0%} {p['colliders']:>8.0%} {p['rest']:>5.0%}"
+            f" {r['reset_s']:>8.1f}"
+        )
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"peak RSS {peak:.0f} MB; target: >= 150 env-steps/s at B=16")
+
+
+if __name__ == "__main__":
+    main()
