@@ -13,7 +13,7 @@ import gymnasium
 
 from .dressing import DressingEnv, PhysicsConfig, load_env_config
 from .gym_env import GYM_ID, DressingGymEnv
-from .registry import list_envs, make_env, register_env
+from .registry import list_envs, make_env, make_env_from_config, register_env
 from .scripted import ScriptedController
 
 register_env("Dressing-v0")(DressingEnv)
@@ -29,5 +29,6 @@ __all__ = [
     "list_envs",
     "load_env_config",
     "make_env",
+    "make_env_from_config",
     "register_env",
 ]

@@ -28,8 +28,9 @@ from .task import (
     push_out_of_capsules,
 )
 
-ARM_CAPSULES = (2, 3, 4)  # upper arm, forearm, hand: the arm the camera cloud covers
-GRIPPER = "gripper"
+ARM_CAPSULES = (2, 3, 4)  # Body capsules upper arm, forearm, hand: the arm cloud's
+GRIPPER = "gripper"  # entity name; excluded from the cloth's colliders
+BODY = "body"  # entity-name prefix of the person's capsules: arm_force sums these
 
 
 @dataclass(frozen=True)
@@ -401,13 +402,26 @@ class DressingEnv(EnvBase):
         for entity in self._body_entities[i]:
             entity.remove_from_scene()
         body = _sample_body(region, index, seed=self.body_seed)
-        self._body_entities[i] = build_body(self.scenes[i], body)
+        self._body_entities[i] = build_body(self.scenes[i], body, name=BODY)
         self._bodies[i], self.body_ids[i] = body, (region, index)
-        self._colliders = None  # shapes changed: walk the scenes again
+        self.refresh_colliders()
+
+    def refresh_colliders(self) -> None:
+        """Walks the SAPIEN scenes for collision shapes again on the next step.
+
+        Call it after adding or removing entities in :attr:`scenes` (a chair, a
+        robot link): they then collide with the cloth. Moving an entity needs
+        no call, poses are read every step.
+        """
+        self._colliders = None
 
     def _read_colliders(self):
         if self._colliders is None:
             self._colliders = SceneColliders(self.scenes, exclude=(GRIPPER,), device=self.device)
+            names = self._colliders.names
+            self._body_slots = torch.tensor(
+                [[n.startswith(BODY + "/") for n in row] for row in names], device=self.device
+            )
         return self._colliders.read()
 
     def _sync_grippers(self, state: TensorDict) -> None:
@@ -464,7 +478,8 @@ class DressingEnv(EnvBase):
             )
             if k >= self.settle_steps - last:  # tare on the last few steps: a slow swing averages
                 pin = pin + forces["pin_force"] / last
-                contact = contact + forces["contact_force_mag"].sum(-1) / last
+                body = forces["contact_force_mag"] * self._body_slots
+                contact = contact + body.sum(-1) / last
         state["vel"] = torch.zeros_like(state["vel"])
         state["grip_vel"] = torch.zeros_like(state["grip_vel"])
         for i in envs:
@@ -499,8 +514,12 @@ class DressingEnv(EnvBase):
             self._steps[i] = 0
         idx = torch.tensor(envs, device=self.device)
         cols = self._read_colliders()
+        arm = [self._bodies[i] for i in envs]
         cloud = sample_capsule_surface(
-            *(t[idx][:, list(ARM_CAPSULES)] for t in _capsule_tuple(cols)),
+            torch.stack([b.capsule_a[list(ARM_CAPSULES)] for b in arm]).to(self.device),
+            torch.stack([b.capsule_b[list(ARM_CAPSULES)] for b in arm]).to(self.device),
+            torch.stack([b.capsule_radius[list(ARM_CAPSULES)] for b in arm]).to(self.device),
+            torch.ones(len(envs), len(ARM_CAPSULES), dtype=torch.bool, device=self.device),
             self.arm_points,
             generator=self._noise_rng,
         )
@@ -546,7 +565,10 @@ class DressingEnv(EnvBase):
         self._steps += 1
         out = self._observe(
             cols,
-            {"pin_force": forces["pin_force"], "contact": forces["contact_force_mag"].sum(-1)},
+            {
+                "pin_force": forces["pin_force"],
+                "contact": (forces["contact_force_mag"] * self._body_slots).sum(-1),
+            },
         )
         return out
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from torchrl.envs import EnvBase
@@ -59,3 +59,25 @@ def make_env(name: str, **kwargs: Any) -> EnvBase:
 def list_envs() -> list[str]:
     """The registered env ids, sorted."""
     return sorted(_REGISTRY)
+
+
+def make_env_from_config(config: Mapping[str, Any], **overrides: Any) -> EnvBase:
+    """Builds an env from a config of ``configs/env/`` (its ``id`` and keywords).
+
+    Args:
+        config: a mapping with ``id`` (a registered env) and the env's keywords, such
+            as :func:`~fcvp_rl.envs.dressing.load_env_config` or hydra's ``cfg.env``
+            (convert with ``OmegaConf.to_container`` first).
+        **overrides: keywords over the config's.
+
+    Examples:
+        >>> from fcvp_rl.envs import load_env_config
+        >>> env = make_env_from_config(load_env_config("sim_b"), settle_steps=2)
+        >>> env.physics.name
+        'sim_b'
+    """
+    options = dict(config)
+    if "id" not in options:
+        raise ValueError("an env config needs an 'id', e.g. id: Dressing-v0")
+    name = options.pop("id")
+    return make_env(name, **{**options, **overrides})

@@ -5,12 +5,20 @@ from __future__ import annotations
 
 import gymnasium
 import pytest
+import sapien
 import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
-from fcvp_rl.envs import DressingEnv, ScriptedController, list_envs, make_env
-from fcvp_rl.envs.cloth import capsule_sdf
+from fcvp_rl.envs import (
+    DressingEnv,
+    ScriptedController,
+    list_envs,
+    load_env_config,
+    make_env,
+    make_env_from_config,
+)
+from fcvp_rl.envs.cloth import box_sdf, capsule_sdf
 
 FAST = {"settle_steps": 3, "substeps": 10}
 
@@ -159,3 +167,48 @@ def test_registry_and_gymnasium_id():
     assert obs["pointcloud"].shape == (genv.unwrapped.env.num_points, 3)
     obs, reward, terminated, truncated, _ = genv.step(genv.action_space.sample())
     assert isinstance(reward, float) and not terminated
+
+
+@pytest.mark.parametrize("name", ["sim_a", "sim_b"])
+def test_packaged_env_configs_build(name):
+    env = make_env_from_config(load_env_config(name), num_envs=1, **FAST)
+    assert env.physics.name == name
+    assert env.garment_names == ["gown"]  # slot 0 of the configured garment list
+    with pytest.raises(ValueError, match="unknown physics key"):
+        make_env_from_config({"id": "Dressing-v0", "physics": {"stifness_scale": 2.0}})
+
+
+def test_a_repeated_reset_reuses_the_settled_garment():
+    env = DressingEnv(num_envs=1, garments=("gown",), bodies=[(2, 5)], **FAST)
+    first = env.reset()
+    calls = []
+    step = env.solver.step
+    env.solver.step = lambda *a: calls.append(1) or step(*a)
+    env.rand_step(first)
+    calls.clear()
+    again = env.reset()
+    assert calls == []  # no settling: the cached state came back
+    assert torch.equal(again["armhole_center"], first["armhole_center"])
+
+
+def test_shapes_added_to_a_sapien_scene_collide_with_the_cloth():
+    env = DressingEnv(num_envs=2, garments=("gown",), bodies=[(0, 0)], **FAST)
+    env.reset()
+    pos = env.garment_state["pos"][0]
+    low = pos[pos[:, 2].argmin()]
+    # a table whose top is 5 cm above the lowest cloth: it must lift the hem and carry weight
+    builder = env.scenes[0].create_actor_builder()
+    builder.add_box_collision(half_size=[0.5, 0.5, 0.05])
+    table = builder.build_kinematic(name="table")
+    table.set_pose(sapien.Pose([float(low[0]), float(low[1]), float(low[2])]))
+    env.refresh_colliders()
+    for _ in range(4):
+        out = env.step(TensorDict({"action": torch.zeros(2, 6)}, batch_size=[2]))["next"]
+    cols = env._read_colliders()
+    assert cols.num_boxes == 1 and cols.box_active.tolist() == [[True], [False]]
+    inside, _ = box_sdf(
+        env.garment_state["pos"][0], cols.box_center[0, 0], cols.box_rot[0, 0], cols.box_half[0, 0]
+    )
+    assert inside.min() > -1e-3  # nothing in the table
+    # env 1 is the same garment on the same body without a table: the table carries weight
+    assert out["ee_force"][0, 2] - out["ee_force"][1, 2] > 0.05
