@@ -2,8 +2,9 @@
 force gap between sim A and sim B on the same trajectories.
 
 Part 1 runs one episode per (region, body, garment) in sim A and prints, per
-region and garment, how many bodies reach ``dressed_ratio >= 0.8`` and the
-mean final ratio and peak force. Part 2 replays the sim-A actions open-loop in
+region and garment, how many bodies reach ``dressed_ratio >= 0.8``, the mean
+final ratio and peak force, and in how many episodes the arm ends poking
+through the cloth (``arm_through_cloth > 0``). Part 2 replays the sim-A actions open-loop in
 sim B (same bodies, same garment) and prints both sims' force readings.
 
     python bench/scripted.py                           # 10 bodies per region
@@ -47,6 +48,7 @@ def run_episodes(env: DressingEnv, controller, count: int) -> list[dict]:
                 rec["arm"].append(float(nxt["arm_force"][i]))
                 rec["ee"].append(float(nxt["ee_force"][i].norm()))
                 rec["ratio"] = float(nxt["dressed_ratio"][i])
+                rec["pierced"] = float(nxt["arm_through_cloth"][i]) > 0
         finished = nxt["done"].squeeze(-1)
         if not finished.any():
             td = nxt
@@ -79,7 +81,7 @@ def main() -> None:
     start = time.perf_counter()
     print(
         f"{'region':>10} {'garment':>11} {'>=0.8':>7} {'ratio':>6} {'peak arm N':>10}"
-        f" {'peak ee N':>9} {'steps':>6}"
+        f" {'peak ee N':>9} {'steps':>6} {'pierced':>8}"
     )
     replays = []
     for garment in args.garments:
@@ -98,12 +100,16 @@ def main() -> None:
             arm = sum(max(r["arm"]) for r in records) / len(records)
             ee = sum(max(r["ee"]) for r in records) / len(records)
             length = sum(len(r["arm"]) for r in records) / len(records)
+            pierced = sum(r["pierced"] for r in records)
             print(
                 f"{REGIONS[region]:>10} {garment:>11} {ok:>3}/{len(records):<3} {ratio:>6.2f}"
-                f" {arm:>10.2f} {ee:>9.2f} {length:>6.1f}",
+                f" {arm:>10.2f} {ee:>9.2f} {length:>6.1f} {pierced:>4}/{len(records):<3}",
                 flush=True,
             )
             replays += [(garment, r) for r in records if r["body"][1] < args.replay]
+    if not replays:
+        print(f"total {time.perf_counter() - start:.0f} s")
+        return
     print(
         f"\nsim A -> sim B, the sim-A scripted actions replayed open-loop ({len(replays)} episodes)"
     )

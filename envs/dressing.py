@@ -24,6 +24,7 @@ from .task import (
     capsule_distance,
     dressed_distance,
     dressing_reward,
+    polyline_face_crossings,
     polyline_lengths,
     push_out_of_capsules,
 )
@@ -189,7 +190,10 @@ class DressingEnv(EnvBase):
     ``point_class``, ``point_mask`` (garment cloud from the camera, the whole
     arm sampled at reset, one gripper point), ``ee_force``, ``arm_force``,
     ``force``, ``cost``, ``dressed_ratio``, ``force_violation``, ``success``,
-    and privileged state for scripted controllers and analysis:
+    ``arm_through_cloth`` (how many cloth faces the arm polyline passes through:
+    0 while the arm is inside the sleeve as it should be; particle collision lets
+    a limb poke through coarse cloth, and this makes it measurable), and
+    privileged state for scripted controllers and analysis:
     ``gripper_pos``, ``gripper_quat``, ``arm_polyline`` (fingertip, wrist,
     elbow, shoulder), ``armhole_center``, ``armhole_normal``.
 
@@ -373,6 +377,7 @@ class DressingEnv(EnvBase):
             dressed_ratio=Bounded(0, 1, shape=(B, 1), dtype=f32, device=dev),
             force_violation=vec(1),
             success=vec(1, dtype=torch.bool),
+            arm_through_cloth=vec(1),
             gripper_pos=vec(3),
             gripper_quat=vec(4),
             arm_polyline=vec(4, 3),
@@ -616,6 +621,7 @@ class DressingEnv(EnvBase):
             self.reward_config,
         )
         ratio = (dressed / arm_length).clamp(0, 1).unsqueeze(-1)
+        pierced = polyline_face_crossings(poly, pos, self._triangles, self._tri_mask)
         success = ratio >= self.success_ratio
         stop = force > self.safety_limit
         truncated = (self._steps >= self.horizon).unsqueeze(-1) & ~(success | stop)
@@ -641,6 +647,7 @@ class DressingEnv(EnvBase):
                 "dressed_ratio": ratio,
                 "force_violation": violation,
                 "success": success,
+                "arm_through_cloth": pierced.float().unsqueeze(-1),
                 "gripper_pos": state["grip_pos"].clone(),
                 "gripper_quat": state["target_quat"].clone(),
                 "arm_polyline": poly.clone(),

@@ -9,6 +9,7 @@ from fcvp_rl.envs.task import (
     capsule_distance,
     dressed_distance,
     dressing_reward,
+    polyline_face_crossings,
     push_out_of_capsules,
 )
 
@@ -66,3 +67,17 @@ def test_push_out_keeps_the_gripper_a_margin_outside_the_body():
     assert torch.allclose(capsule_distance(out, a, b, r, on), torch.tensor([0.02]), atol=1e-6)
     far = torch.tensor([[0.5, 0.0, 0.3]])
     assert torch.equal(push_out_of_capsules(far, a, b, r, on, margin=0.02), far)
+
+
+def test_face_crossings_count_an_arm_through_a_sheet_not_through_a_hole():
+    from fcvp_rl.envs.cloth import grid_mesh
+
+    sheet = grid_mesh(0.4, 0.4, 5, 5)  # in the z = 0 plane, centred on the origin
+    pos = sheet.vertices.unsqueeze(0)
+    tris = sheet.triangles.unsqueeze(0)
+    through = torch.tensor([[[0.01, 0.02, 0.3], [0.01, 0.02, -0.3], [0.3, 0.3, -0.3]]])
+    beside = through + torch.tensor([1.0, 0.0, 0.0])
+    mask = torch.ones(1, tris.shape[1], dtype=torch.bool)
+    assert polyline_face_crossings(through, pos, tris, mask).item() == 1
+    assert polyline_face_crossings(beside, pos, tris, mask).item() == 0
+    assert polyline_face_crossings(through, pos, tris, ~mask).item() == 0
