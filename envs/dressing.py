@@ -31,6 +31,7 @@ from .task import (
 
 ARM_CAPSULES = (2, 3, 4)  # Body capsules upper arm, forearm, hand: the arm cloud's
 GRIPPER = "gripper"  # entity name; excluded from the cloth's colliders
+TIP_CLEARANCE = 0.015  # m behind the fingertip where the arm_through_cloth test starts
 BODY = "body"  # entity-name prefix of the person's capsules: arm_force sums these
 
 
@@ -621,7 +622,12 @@ class DressingEnv(EnvBase):
             self.reward_config,
         )
         ratio = (dressed / arm_length).clamp(0, 1).unsqueeze(-1)
-        pierced = polyline_face_crossings(poly, pos, self._triangles, self._tri_mask)
+        # from just behind the fingertip: cloth pressed onto the fingertip (being pushed
+        # along, as it should) is not cloth the hand has poked through
+        tip = poly[:, 1] - poly[:, 0]
+        inner = poly.clone()
+        inner[:, 0] = poly[:, 0] + TIP_CLEARANCE * tip / tip.norm(dim=-1, keepdim=True)
+        pierced = polyline_face_crossings(inner, pos, self._triangles, self._tri_mask)
         success = ratio >= self.success_ratio
         stop = force > self.safety_limit
         truncated = (self._steps >= self.horizon).unsqueeze(-1) & ~(success | stop)
