@@ -134,8 +134,12 @@ def test_scripted_controller_dresses_the_arm():
     env = DressingEnv(num_envs=2, garments=("gown", "cardigan_1"), bodies=[(0, 0), (0, 1)])
     td = env.rollout(35, ScriptedController.for_env(env), break_when_any_done=False)
     ratio = td["next", "dressed_ratio"].squeeze(-1)
-    assert td["next", "success"].squeeze(-1).any(1).all(), ratio[:, ::5]
+    success = td["next", "success"].squeeze(-1)
+    assert success.any(1).all(), ratio[:, ::5]
     assert (ratio.amax(1) >= env.success_ratio).all()
+    # the gown's wide sleeve really goes onto the arm: the arm ends inside, through no face
+    first = int(success[0].float().argmax())
+    assert td["next", "arm_through_cloth"][0, first].item() == 0
 
 
 def test_sim_a_and_sim_b_read_different_forces_on_the_same_trajectory():
