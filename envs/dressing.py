@@ -212,7 +212,9 @@ class DressingEnv(EnvBase):
         seed: seed of per-env randomization.
         horizon: steps before truncation.
         force_key: ``"arm_force"`` or ``"ee_force"`` (its norm).
-        tau: force threshold of the constraint, N.
+        tau: force threshold of the constraint, N. 1 N sits above every step of the
+            scripted controller (99th percentile 0.51 N) and below the 99th
+            percentile of random actions (2.3 N); calibrate it to your setup.
         safety_limit: force that stops the episode, N.
         cost_type: ``"hinge"`` or ``"indicator"``.
         success_ratio: dressed ratio that counts as success.
@@ -256,7 +258,7 @@ class DressingEnv(EnvBase):
         seed: int = 0,
         horizon: int = 150,
         force_key: str = "arm_force",
-        tau: float = 10.0,
+        tau: float = 1.0,
         safety_limit: float = 15.0,
         cost_type: str = "hinge",
         success_ratio: float = 0.85,
@@ -280,6 +282,8 @@ class DressingEnv(EnvBase):
         super().__init__(batch_size=torch.Size([num_envs]), device=device)
         self.physics = _as_physics(physics)
         self.reward_config = _as_dataclass(RewardConfig, reward, "reward")
+        if self.reward_config.force_threshold is None:
+            self.reward_config = replace(self.reward_config, force_threshold=tau)
         self.camera = _as_dataclass(CameraConfig, camera, "camera")
         if force_key not in ("arm_force", "ee_force"):
             raise ValueError(f"force_key must be 'arm_force' or 'ee_force', got {force_key!r}")

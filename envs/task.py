@@ -119,14 +119,15 @@ class RewardConfig:
             is penalised, m.
         proximity_weight: penalty at contact, per step (linear in the
             intrusion into ``proximity_distance``).
-        force_threshold: force above which the force penalty starts, N.
+        force_threshold: force above which the force penalty starts, N; ``None``
+            for the env's constraint threshold ``tau``.
         force_weight: penalty per newton above ``force_threshold``.
     """
 
     upper_arm_weight: float = 2.0
     proximity_distance: float = 0.04
     proximity_weight: float = 0.1
-    force_threshold: float = 10.0
+    force_threshold: float | None = None
     force_weight: float = 0.05
 
 
@@ -160,6 +161,8 @@ def dressing_reward(
     progress = torch.minimum(dressed, forearm_length) + config.upper_arm_weight * upper
     task = torch.where(entered, progress, -fingertip_gap)
     intrusion = (1 - gripper_gap / config.proximity_distance).clamp(0, 1)
+    if config.force_threshold is None:
+        raise ValueError("RewardConfig.force_threshold is None: resolve it to the env's tau first")
     over = (force - config.force_threshold).clamp(min=0)
     return task - config.proximity_weight * intrusion - config.force_weight * over
 

@@ -44,7 +44,7 @@ def test_pulled_to_the_shoulder_is_fully_dressed():
 
 
 def test_reward_rises_with_progress_and_weights_the_upper_arm():
-    cfg = RewardConfig()
+    cfg = RewardConfig(force_threshold=1.0)
     dressed = torch.tensor([0.0, 0.2, 0.45, 0.55])
     entered = dressed > 0
     zeros = torch.zeros(4)

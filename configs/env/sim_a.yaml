@@ -16,5 +16,5 @@ garments: [gown, cardigan_1, cardigan_2, cardigan_3, cardigan_4]
 regions: [0, 1, 2, 3]
 horizon: 150
 force_key: arm_force
-tau: 10.0
+tau: 1.0                 # N; see DressingEnv's docstring for where it comes from
 safety_limit: 15.0
