@@ -31,7 +31,7 @@ from .task import (
 
 ARM_CAPSULES = (2, 3, 4)  # Body capsules upper arm, forearm, hand: the arm cloud's
 GRIPPER = "gripper"  # entity name; excluded from the cloth's colliders
-TIP_CLEARANCE = 0.015  # m behind the fingertip where the arm_through_cloth test starts
+TIP_CLEARANCE = 0.01  # m beyond the hand's radius behind the fingertip: arm_through_cloth
 BODY = "body"  # entity-name prefix of the person's capsules: arm_force sums these
 
 
@@ -191,9 +191,10 @@ class DressingEnv(EnvBase):
     ``point_class``, ``point_mask`` (garment cloud from the camera, the whole
     arm sampled at reset, one gripper point), ``ee_force``, ``arm_force``,
     ``force``, ``cost``, ``dressed_ratio``, ``force_violation``, ``success``,
-    ``arm_through_cloth`` (how many cloth faces the arm polyline passes through:
-    0 while the arm is inside the sleeve as it should be; particle collision lets
-    a limb poke through coarse cloth, and this makes it measurable), and
+    ``arm_through_cloth`` (how many cloth faces the arm polyline passes through,
+    from behind the fingertip's rounded end: 0 while the arm is inside the
+    sleeve as it should be; particle collision lets a limb poke through coarse
+    cloth, and this makes it measurable), and
     privileged state for scripted controllers and analysis:
     ``gripper_pos``, ``gripper_quat``, ``arm_polyline`` (fingertip, wrist,
     elbow, shoulder), ``armhole_center``, ``armhole_normal``.
@@ -358,6 +359,7 @@ class DressingEnv(EnvBase):
         self._arm_cloud = torch.zeros(B, arm_points, 3, device=self.device)
         self._arm_mask = torch.zeros(B, arm_points, dtype=torch.bool, device=self.device)
         self._polyline = torch.zeros(B, 4, 3, device=self.device)
+        self._tip_clearance = torch.zeros(B, device=self.device)
         self._steps = torch.zeros(B, dtype=torch.long, device=self.device)
         self._make_specs()
         self._set_seed(seed)
@@ -521,6 +523,7 @@ class DressingEnv(EnvBase):
                 self._settle_free(i)
             body = self._bodies[i]
             self._polyline[i] = body.arm_polyline.to(self.device)
+            self._tip_clearance[i] = float(body.capsule_radius[ARM_CAPSULES[-1]]) + TIP_CLEARANCE
             self._steps[i] = 0
         idx = torch.tensor(envs, device=self.device)
         cols = self._read_colliders()
@@ -626,11 +629,13 @@ class DressingEnv(EnvBase):
             self.reward_config,
         )
         ratio = (dressed / arm_length).clamp(0, 1).unsqueeze(-1)
-        # from just behind the fingertip: cloth pressed onto the fingertip (being pushed
-        # along, as it should) is not cloth the hand has poked through
+        # from behind the fingertip's rounded end: cloth capping the fingertip (pushed
+        # along, as it should be) is not cloth the hand has poked through
         tip = poly[:, 1] - poly[:, 0]
         inner = poly.clone()
-        inner[:, 0] = poly[:, 0] + TIP_CLEARANCE * tip / tip.norm(dim=-1, keepdim=True)
+        inner[:, 0] = poly[:, 0] + self._tip_clearance.unsqueeze(-1) * tip / tip.norm(
+            dim=-1, keepdim=True
+        )
         pierced = polyline_face_crossings(inner, pos, self._triangles, self._tri_mask)
         success = ratio >= self.success_ratio
         stop = force > self.safety_limit
