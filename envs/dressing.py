@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import importlib.resources
+import json
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
 
 import sapien
 import torch
@@ -13,6 +16,7 @@ from omegaconf import OmegaConf
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
+from tqdm import tqdm
 
 from .bodies import BODIES_PER_REGION, REGIONS, Body, SceneColliders, build_body, make_scene
 from .bodies import sample_body as _sample_body
@@ -684,9 +688,96 @@ class DressingEnv(EnvBase):
         """The cloth solver's current state (positions, velocities, gripper), batch ``[B]``."""
         return self._state
 
-    def config(self) -> dict:
-        """The physics set as a dict (logged with results)."""
-        return asdict(self.physics)
+    def settle_all(self) -> int:
+        """Settles every (body, garment slot) this env can reset to, filling the cache.
+
+        Bodies are the ``bodies`` list or ``regions`` x ``body_indices``; slots with
+        the same garment share the work, ``B`` settles at a time. Afterwards the
+        env must be reset. Pair it with :meth:`save_settled` to pay this once.
+
+        Returns:
+            The number of states settled (0 when all were cached already).
+        """
+        bodies = self.bodies or [(r, i) for r in self.regions for i in self.body_indices]
+        groups: dict[tuple, list[int]] = {}
+        for i in range(self.num_envs):
+            groups.setdefault((self.garment_names[i], self.elastic_scales[i]), []).append(i)
+        work: dict[int, list[tuple[int, int]]] = {i: [] for i in range(self.num_envs)}
+        for (garment, scale), slots in groups.items():
+            todo = [b for b in bodies if (*b, garment, scale, self.physics) not in self._settled]
+            for k, body in enumerate(todo):
+                work[slots[k % len(slots)]].append(body)
+        done = 0
+        for _ in tqdm(range(max(len(w) for w in work.values())), desc="settle", leave=False):
+            envs = [i for i in range(self.num_envs) if work[i]]
+            for i in envs:
+                self._set_body(i, *work[i].pop(0))
+            self._settle(envs)
+            done += len(envs)
+        return done
+
+    def _fingerprint(self) -> dict:
+        """Everything besides the cache key that a settled state depends on."""
+        return {
+            "body_seed": self.body_seed,
+            "insert_depth": self.insert_depth,
+            "settle_steps": self.settle_steps,
+            "substeps": self.solver.substeps,
+            "iterations": self.solver.iterations,
+            "particles": {
+                n: g.num_particles for n, g in zip(self.garment_names, self.garments, strict=True)
+            },
+        }
+
+    def save_settled(self, path: str | Path) -> int:
+        """Writes the settled-state cache to ``path`` atomically; returns its size."""
+        path = Path(path)
+        states = {
+            json.dumps([*key[:4], asdict(key[4])]): {
+                "state": state.to_dict(),
+                "tare": tare,
+                "contact": contact,
+            }
+            for key, (state, tare, contact) in self._settled.items()
+        }
+        payload = {"fingerprint": self._fingerprint(), "states": states}
+        tmp = path.with_name(path.name + ".tmp")
+        torch.save(payload, tmp)
+        os.replace(tmp, path)  # a reader never sees half a file
+        return len(states)
+
+    def load_settled(self, path: str | Path) -> int:
+        """Adds the settled states saved by :meth:`save_settled` to the cache.
+
+        Raises:
+            ValueError: if the file is unreadable or was written by an env whose
+                settling differs (body seed, insert depth, settle steps, substeps,
+                iterations or garment meshes); the cache is left unchanged.
+        """
+        try:
+            payload = torch.load(path, weights_only=True)
+            fingerprint, states = payload["fingerprint"], payload["states"]
+        except Exception as err:  # noqa: BLE001 - any failure to read means a bad file
+            raise ValueError(f"cannot read the settled-state cache {path}: {err}") from err
+        mine = self._fingerprint()
+        differ = sorted(k for k in mine if k != "particles" and fingerprint.get(k) != mine[k])
+        theirs = fingerprint.get("particles", {})
+        differ += [
+            f"particles of {n}" for n, p in mine["particles"].items() if theirs.get(n, p) != p
+        ]
+        if differ:
+            raise ValueError(f"settled-state cache {path} was made with other settings: {differ}")
+        loaded = {}
+        for key, entry in states.items():
+            region, index, garment, scale, physics = json.loads(key)
+            state = TensorDict(entry["state"], batch_size=[]).to(self.device)
+            loaded[(region, index, garment, scale, PhysicsConfig(**physics))] = (
+                state,
+                entry["tare"].to(self.device),
+                entry["contact"].to(self.device),
+            )
+        self._settled.update(loaded)
+        return len(loaded)
 
 
 def _as_physics(physics: str | Mapping | PhysicsConfig) -> PhysicsConfig:

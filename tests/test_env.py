@@ -216,3 +216,41 @@ def test_shapes_added_to_a_sapien_scene_collide_with_the_cloth():
     assert inside.min() > -1e-3  # nothing in the table
     # env 1 is the same garment on the same body without a table: the table carries weight
     assert out["ee_force"][0, 2] - out["ee_force"][1, 2] > 0.05
+
+
+def test_settle_all_and_a_saved_cache_make_resets_free(tmp_path):
+    kw = {"num_envs": 2, "garments": ("gown",), "bodies": [(0, 0), (0, 1), (3, 2)], **FAST}
+    env = DressingEnv(**kw)
+    assert env.settle_all() == 3
+    assert env.settle_all() == 0  # all cached
+    path = tmp_path / "settled.pt"
+    assert env.save_settled(path) == 3
+
+    fresh = DressingEnv(**kw)
+    assert fresh.load_settled(path) == 3
+    calls = []
+    step = fresh.solver.step
+    fresh.solver.step = lambda *a: calls.append(1) or step(*a)
+    for _ in range(3):
+        fresh.reset()
+    assert calls == []
+    assert fresh._settled.keys() == env._settled.keys()
+    for key, (state, tare, _) in env._settled.items():
+        assert torch.equal(fresh._settled[key][0]["pos"], state["pos"])
+        assert torch.equal(fresh._settled[key][1], tare)
+
+
+def test_a_bad_settle_cache_is_a_clear_error_and_loses_nothing(tmp_path):
+    kw = {"num_envs": 1, "garments": ("gown",), "bodies": [(0, 0)], **FAST}
+    env = DressingEnv(**kw)
+    env.settle_all()
+    good = tmp_path / "settled.pt"
+    env.save_settled(good)
+    broken = tmp_path / "broken.pt"
+    broken.write_bytes(good.read_bytes()[:100])
+    other = DressingEnv(**{**kw, "settle_steps": 4})
+    with pytest.raises(ValueError, match="cannot read"):
+        other.load_settled(broken)
+    with pytest.raises(ValueError, match="settle_steps"):
+        other.load_settled(good)
+    assert other._settled == {}
