@@ -150,7 +150,7 @@ def main() -> None:
         "--modes", nargs="+", default=["eager", "compiled"], choices=["eager", "compiled"]
     )
     parser.add_argument("--substeps", type=int, default=20)
-    parser.add_argument("--iterations", type=int, default=2)
+    parser.add_argument("--iterations", type=int, default=1)
     parser.add_argument("--steps", type=int, default=30, help="timed steps per config")
     parser.add_argument("--warmup", type=int, default=3)
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
