@@ -71,15 +71,7 @@ class PhysicsConfig:
     @classmethod
     def from_name(cls, name: str) -> PhysicsConfig:
         """Loads the ``physics`` block of ``configs/env/<name>.yaml``."""
-        return cls.from_dict(load_env_config(name)["physics"])
-
-    @classmethod
-    def from_dict(cls, values: Mapping) -> PhysicsConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(f"unknown physics key(s) {unknown}; known: {sorted(known)}")
-        return cls(**values)
+        return _as_dataclass(cls, load_env_config(name)["physics"], "physics")
 
     def cloth_params(self, garment: Garment, elastic_scale: float = 1.0) -> ClothParams:
         """The solver parameters of ``garment`` under this physics set."""
@@ -469,11 +461,10 @@ class DressingEnv(EnvBase):
     def _cache_key(self, i: int) -> tuple:
         return (*self.body_ids[i], self.garment_names[i], self.elastic_scales[i], self.physics)
 
-    def _settle(self, envs: list[int]) -> None:
-        """Places and settles the garments of ``envs`` on their (new) bodies, filling the cache."""
-        state = self._state.clone()
-        pos = state["pos"].clone()
-        grip_quat = state["target_quat"].clone()
+    def _placed(self, envs: list[int]) -> TensorDict:
+        """The current state with the garments of ``envs`` placed on their bodies, at rest."""
+        pos = self._state["pos"].clone()
+        grip_quat = self._state["target_quat"].clone()
         rest = self.solver.model.rest_positions
         for i in envs:
             rot, shift = garment_placement(self._bodies[i], self.insert_depth)
@@ -483,7 +474,11 @@ class DressingEnv(EnvBase):
         fresh = self.solver.init_state(pos=pos, grip_quat=grip_quat)
         keep = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
         keep[envs] = True
-        state = _where(keep, fresh, state)
+        return fresh.where(keep, self._state)
+
+    def _settle(self, envs: list[int]) -> None:
+        """Places and settles the garments of ``envs`` on their (new) bodies, filling the cache."""
+        state = self._placed(envs)
         colliders = self._read_colliders()
         pin = torch.zeros(self.num_envs, 3, device=self.device)
         contact = torch.zeros(self.num_envs, device=self.device)
@@ -548,12 +543,7 @@ class DressingEnv(EnvBase):
         return out
 
     def _settle_free(self, i: int) -> None:
-        rot, shift = garment_placement(self._bodies[i], self.insert_depth)
-        pos = self._state["pos"].clone()
-        quat = self._state["target_quat"].clone()
-        pos[i] = self.solver.model.rest_positions[i] @ rot.T.to(self.device) + shift.to(self.device)
-        quat[i] = _frame_quat(rot).to(self.device)
-        self._state[i] = self.solver.init_state(pos=pos, grip_quat=quat)[i]
+        self._state[i] = self._placed([i])[i]
         self._tare[i] = 0.0
         self._contact[i] = 0.0
 
@@ -781,11 +771,9 @@ class DressingEnv(EnvBase):
 
 
 def _as_physics(physics: str | Mapping | PhysicsConfig) -> PhysicsConfig:
-    if isinstance(physics, PhysicsConfig):
-        return physics
     if isinstance(physics, str):
         return PhysicsConfig.from_name(physics)
-    return PhysicsConfig.from_dict(physics)
+    return _as_dataclass(PhysicsConfig, physics, "physics")
 
 
 def _as_dataclass(cls, value, what: str):
@@ -810,19 +798,10 @@ def _pad(index_lists: Sequence[torch.Tensor], repeat_last: bool = False):
     out, mask = [], []
     for t in index_lists:
         t = torch.as_tensor(t, dtype=torch.long)
-        fill = (
-            t[-1:].expand(n - len(t), *t.shape[1:])
-            if repeat_last
-            else t[:1].expand(n - len(t), *t.shape[1:])
-        )
-        out.append(torch.cat([t, fill]))
+        edge = t[-1:] if repeat_last else t[:1]
+        out.append(torch.cat([t, edge.expand(n - len(t), *t.shape[1:])]))
         mask.append(torch.arange(n) < len(t))
     return torch.stack(out), torch.stack(mask)
-
-
-def _where(mask: torch.Tensor, a: TensorDict, b: TensorDict) -> TensorDict:
-    """Per-env choice between two TensorDicts with batch ``[B]``."""
-    return a.apply(lambda x, y: torch.where(mask.view(-1, *[1] * (x.dim() - 1)), x, y), b)
 
 
 __all__ = ["DressingEnv", "PhysicsConfig", "garment_placement", "load_env_config"]

@@ -76,8 +76,8 @@ class ScriptedController:
     def __call__(self, td: TensorDictBase) -> TensorDictBase:
         poly = td["arm_polyline"]
         centre, normal = td["armhole_center"], td["armhole_normal"]
-        seg_len, cum = polyline_lengths(poly)
-        s, seg = _project(poly, cum, centre)
+        _, cum = polyline_lengths(poly)
+        s, _ = _project(poly, cum, centre)
         goal_s = (s + self.lookahead).clamp(max=cum[:, -1] - self.stop_short)
         goal = _point_at(poly, cum, goal_s)
         move = goal - centre

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from .cloth import capsule_sdf
+
 _EPS = 1e-9
 
 
@@ -78,10 +80,7 @@ def capsule_distance(
 ) -> Tensor:
     """Signed distance ``(B,)`` of one point per env ``(B, 3)`` to the nearest
     active capsule ``(B, C, ...)`` surface (``inf`` with none)."""
-    ab = b - a
-    t = (((points.unsqueeze(1) - a) * ab).sum(-1) / (ab * ab).sum(-1).clamp(min=_EPS)).clamp(0, 1)
-    closest = a + t.unsqueeze(-1) * ab
-    dist = (points.unsqueeze(1) - closest).norm(dim=-1) - radius
+    dist, _ = capsule_sdf(points.unsqueeze(1), a, b, radius)
     return torch.where(active, dist, torch.full_like(dist, float("inf"))).amin(-1)
 
 
@@ -96,15 +95,12 @@ def push_out_of_capsules(
     out = points
     up = torch.tensor([0.0, 0.0, 1.0], device=points.device, dtype=points.dtype)
     for c in range(a.shape[1]):
-        ab = b[:, c] - a[:, c]
-        t = (((out - a[:, c]) * ab).sum(-1) / (ab * ab).sum(-1).clamp(min=_EPS)).clamp(0, 1)
-        closest = a[:, c] + t.unsqueeze(-1) * ab
-        off = out - closest
-        dist = off.norm(dim=-1, keepdim=True)
-        direction = torch.where(dist > 1e-6, off / dist.clamp(min=_EPS), up)
+        dist, normal = capsule_sdf(out, a[:, c], b[:, c], radius[:, c])
+        axis_dist = (dist + radius[:, c]).unsqueeze(-1)
+        direction = torch.where(axis_dist > 1e-6, normal, up)
         need = radius[:, c : c + 1] + margin
-        inside = (dist < need) & active[:, c : c + 1]
-        out = torch.where(inside, closest + direction * need, out)
+        inside = (axis_dist < need) & active[:, c : c + 1]
+        out = torch.where(inside, out + direction * (need - axis_dist), out)
     return out
 
 
