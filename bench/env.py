@@ -36,7 +36,9 @@ def timed(obj, name: str, totals: dict) -> None:
     setattr(obj, name, wrapper)
 
 
-def bench(batch: int, steps: int, warmup: int, compile: bool, garments: list[str]) -> dict:
+def bench(
+    batch: int, steps: int, warmup: int, compile: bool, garments: list[str], substeps: int
+) -> dict:
     env = DressingEnv(
         num_envs=batch,
         garments=garments,
@@ -44,6 +46,7 @@ def bench(batch: int, steps: int, warmup: int, compile: bool, garments: list[str
         safety_limit=float("inf"),
         success_ratio=2.0,
         compile_cloth=compile,
+        substeps=substeps,
         seed=0,
     )
     start = time.perf_counter()
@@ -88,6 +91,7 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=5)
     parser.add_argument("--eager", action="store_true", help="do not compile the cloth substep")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--substeps", type=int, default=20, help="cloth substeps per env step")
     parser.add_argument(
         "--garments",
         nargs="+",
@@ -104,7 +108,7 @@ def main() -> None:
         f"{'collid.':>8} {'rest':>5} {'reset s':>8}"
     )
     for b in args.batch:
-        r = bench(b, args.steps, args.warmup, not args.eager, args.garments)
+        r = bench(b, args.steps, args.warmup, not args.eager, args.garments, args.substeps)
         p = r["parts"]
         print(
             f"{r['batch']:>3} {r['particles']:>4} {r['steps_per_s']:>12.1f}"

@@ -18,6 +18,8 @@ from fcvp_rl.envs.cloth import (
     capsule_sdf,
     capsule_time_of_impact,
     grid_mesh,
+    segment_capsule_sdf,
+    segment_crosses_triangle,
     tube_mesh,
 )
 from fcvp_rl.envs.cloth.scenes import (
@@ -325,3 +327,51 @@ def test_cuda_matches_cpu():
         s_c, _ = cpu.solver.step(s_c, target, s_c["target_quat"], cpu.colliders)
         s_g, _ = gpu.solver.step(s_g, target.cuda(), s_g["target_quat"], gpu.colliders)
     torch.testing.assert_close(s_g["pos"].cpu(), s_c["pos"], atol=1e-3, rtol=0)
+
+
+def _poke_sheet(edge_collision: bool, steps: int = 25) -> tuple[list[int], list[float]]:
+    """A hanging sheet (3 cm edges) pulled onto the rounded tip of a 1.2 cm rod aimed
+    between its particles: faces the rod's axis passes through, body force, per step."""
+    grid = grid_mesh(0.3, 0.3, 11, 11)
+    verts = torch.stack([torch.zeros(len(grid.vertices)), *grid.vertices[:, :2].T], -1)
+    mesh = ClothMesh.from_triangles(verts, grid.triangles)
+    top = torch.nonzero(verts[:, 2] > 0.149).flatten()
+    model = ClothModel.from_meshes(mesh, top, ClothParams(stretch_modulus=300.0), num_envs=1)
+    solver = ClothSolver(model, edge_collision=edge_collision)
+    a, b = torch.tensor([[[0.062, 0.015, 0.015]]]), torch.tensor([[[0.6, 0.015, 0.015]]])
+    rod = Colliders.build(1, capsules=(a, b, torch.full((1, 1), 0.012)))
+    state, crossed, force = solver.init_state(), [], []
+    for _ in range(steps):
+        target = state["target_pos"] + torch.tensor([[0.02, 0.0, 0.0]])
+        state, forces = solver.step(state, target, state["target_quat"], rod)
+        x = state["pos"][0][mesh.triangles]  # (T, 3 corners, 3)
+        hit = segment_crosses_triangle(a[0, 0], b[0, 0] - a[0, 0], *x.unbind(1))
+        crossed.append(int(hit.sum()))
+        force.append(forces["contact_force_mag"].sum().item())
+    return crossed, force
+
+
+def test_thin_rod_tip_tents_cloth_instead_of_slipping_between_particles():
+    # particle collision alone: the rod slides between particles, touching none
+    crossed, force = _poke_sheet(edge_collision=False)
+    assert crossed[-1] > 0 and max(force) < 0.05
+    # edges and faces collide too: the sheet tents over the tip and the load keeps rising
+    crossed, force = _poke_sheet(edge_collision=True)
+    assert max(crossed) == 0
+    assert force[-1] > 2.0 and force[-1] > force[-10] > force[5]
+
+
+def test_segment_capsule_distance_matches_dense_sampling():
+    gen = torch.Generator().manual_seed(0)
+    p, q, a, b = (torch.rand(200, 3, generator=gen) for _ in range(4))
+    radius = torch.full((200,), 0.1)
+    dist, normal, s = segment_capsule_sdf(p, q, a, b, radius)
+    u = torch.linspace(0, 1, 401).view(1, -1, 1)
+    samples = p.unsqueeze(1) + u * (q - p).unsqueeze(1)  # (200, 401, 3)
+    dense, _ = capsule_sdf(samples, a.unsqueeze(1), b.unsqueeze(1), radius.unsqueeze(1))
+    torch.testing.assert_close(dist, dense.amin(1), atol=2e-3, rtol=0)
+    # the normal points from the axis to the segment's closest point
+    closest = p + s.unsqueeze(-1) * (q - p)
+    d_closest, n_closest = capsule_sdf(closest, a, b, radius)
+    torch.testing.assert_close(d_closest, dist, atol=1e-4, rtol=0)
+    torch.testing.assert_close(normal, n_closest, atol=1e-3, rtol=0)

@@ -125,9 +125,17 @@ def test_settled_garment_is_outside_the_body(region):
     )
     env.reset()
     assert (_min_clearance(env) > 0).all()
-    # the garment hangs from the gripper: the tare is about its weight, pointing down
+    # at rest, the gripper and the arm together carry the garment's weight; the tare
+    # is the gripper's share (less where the sleeve lies on a bent forearm), pointing down
+    state, cols = env._state, env._read_colliders()
+    pin, body = torch.zeros(2, 3), torch.zeros(2, 3)
+    for _ in range(5):
+        state, forces = env.solver.step(state, state["target_pos"], state["target_quat"], cols)
+        pin += forces["pin_force"] / 5
+        body += forces["contact_force"].sum(1) / 5
     weight = env.solver.model.cloth_mass * 9.81
-    assert (env._tare[:, 2] < -0.5 * weight).all()
+    torch.testing.assert_close(-(pin[:, 2] + body[:, 2]), weight, rtol=0.05, atol=0.0)
+    assert (env._tare[:, 2] < -0.1 * weight).all()
 
 
 def test_scripted_controller_dresses_the_arm():
@@ -137,9 +145,10 @@ def test_scripted_controller_dresses_the_arm():
     success = td["next", "success"].squeeze(-1)
     assert success.any(1).all(), ratio[:, ::5]
     assert (ratio.amax(1) >= env.success_ratio).all()
-    # the gown's wide sleeve really goes onto the arm: the arm ends inside, through no face
-    first = int(success[0].float().argmax())
-    assert td["next", "arm_through_cloth"][0, first].item() == 0
+    # both sleeves really go onto the arm: at success the arm is inside, through no face
+    for i in range(2):
+        first = int(success[i].float().argmax())
+        assert td["next", "arm_through_cloth"][i, : first + 1].max().item() == 0
 
 
 def test_sim_a_and_sim_b_read_different_forces_on_the_same_trajectory():

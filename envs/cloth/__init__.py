@@ -10,6 +10,8 @@ from .colliders import (
     box_time_of_impact,
     capsule_sdf,
     capsule_time_of_impact,
+    segment_capsule_sdf,
+    segment_crosses_triangle,
 )
 from .mesh import ClothMesh, grid_mesh, tube_mesh
 from .rotations import axis_angle_to_quat, quat_mul, quat_to_matrix, slerp
@@ -29,6 +31,8 @@ __all__ = [
     "grid_mesh",
     "quat_mul",
     "quat_to_matrix",
+    "segment_capsule_sdf",
+    "segment_crosses_triangle",
     "slerp",
     "tube_mesh",
 ]

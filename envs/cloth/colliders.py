@@ -214,6 +214,78 @@ def capsule_sdf(
     return norm - radius, normal
 
 
+def segment_capsule_sdf(
+    p: Tensor, q: Tensor, a: Tensor, b: Tensor, radius: Tensor, dim: int = -1
+) -> tuple[Tensor, Tensor, Tensor]:
+    """Signed distance, normal and closest point of segments ``pq`` to capsules.
+
+    The closest pair of points between each segment and each capsule axis
+    (Ericson, *Real-Time Collision Detection*, 5.1.9, the axis parameter
+    clamped first); a segment crossing a capsule whose end points both lie
+    outside it is found here, not by :func:`capsule_sdf`.
+
+    Args:
+        p, q: segment end points, ``(..., 3)`` (or ``(3, ...)`` with ``dim=0``).
+        a, b: capsule axis end points, broadcastable against ``p``.
+        radius: broadcastable against the distance.
+        dim: the vector axis, ``-1`` or ``0``.
+
+    Returns:
+        ``(dist, normal, s)``: ``dist < 0`` where the segment enters the capsule;
+        the outward normal at the segment's closest point ``p + s (q - p)``
+        (zero if that point lies on the axis).
+
+    Examples:
+        >>> p, q = torch.tensor([-1.0, 0.5, 0.0]), torch.tensor([1.0, 0.5, 0.0])
+        >>> a, b = torch.tensor([0.0, 0.0, -1.0]), torch.tensor([0.0, 0.0, 1.0])
+        >>> d, n, s = segment_capsule_sdf(p, q, a, b, torch.tensor(0.6))
+        >>> round(d.item(), 3), n.tolist(), s.item()
+        (-0.1, [0.0, 1.0, 0.0], 0.5)
+    """
+    d1, d2, r = q - p, b - a, p - a
+    aa, ee, bb = _dot(d1, d1, dim), _dot(d2, d2, dim), _dot(d1, d2, dim)
+    cc, ff = _dot(d1, r, dim), _dot(d2, r, dim)
+    s = ((bb * ff - cc * ee) / (aa * ee - bb * bb).clamp(min=1e-12)).clamp(0.0, 1.0)
+    t = ((bb * s + ff) / ee.clamp(min=1e-12)).clamp(0.0, 1.0)
+    s = ((bb * t - cc) / aa.clamp(min=1e-12)).clamp(0.0, 1.0)
+    diff = r + s.unsqueeze(dim) * d1 - t.unsqueeze(dim) * d2
+    dist = _dot(diff, diff, dim).sqrt()
+    return dist - radius, diff / dist.clamp(min=1e-9).unsqueeze(dim), s
+
+
+def segment_crosses_triangle(
+    start: Tensor, move: Tensor, v0: Tensor, v1: Tensor, v2: Tensor, dim: int = -1
+) -> Tensor:
+    """Whether segments ``start -> start + move`` pass through triangles (Moeller-Trumbore).
+
+    Args:
+        start, move: ``(..., 3)`` (or ``(3, ...)`` with ``dim=0``), broadcastable
+            against the triangle corners ``v0, v1, v2``.
+        dim: the vector axis, ``-1`` or ``0``.
+
+    Returns:
+        A bool tensor, the broadcast shape without the vector axis.
+
+    Examples:
+        >>> tri = [torch.tensor(v) for v in ([0.0, 0, 0], [1.0, 0, 0], [0.0, 1, 0])]
+        >>> start, move = torch.tensor([0.2, 0.2, -1.0]), torch.tensor([0.0, 0.0, 2.0])
+        >>> segment_crosses_triangle(start, move, *tri).item()
+        True
+    """
+    e1, e2 = v1 - v0, v2 - v0
+    shape = torch.broadcast_shapes(move.shape, e2.shape)
+    h = torch.linalg.cross(move.expand(shape), e2.expand(shape), dim=dim)
+    a = _dot(e1, h, dim)
+    ok = a.abs() > 1e-12
+    inv = 1.0 / torch.where(ok, a, torch.ones_like(a))
+    s = start - v0
+    u = inv * _dot(s, h, dim)
+    q = torch.linalg.cross(s.expand(shape), e1.expand(shape), dim=dim)
+    v = inv * _dot(move, q, dim)
+    t = inv * _dot(e2, q, dim)
+    return ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
+
+
 def box_sdf(
     x: Tensor, center: Tensor, rot: Tensor, half: Tensor, dim: int = -1
 ) -> tuple[Tensor, Tensor]:

@@ -38,11 +38,15 @@ from .colliders import (
     box_time_of_impact,
     capsule_sdf,
     capsule_time_of_impact,
+    segment_capsule_sdf,
+    segment_crosses_triangle,
 )
 from .mesh import ClothMesh
 from .rotations import quat_to_matrix, slerp
 
 _EPS = 1e-9
+FACE_CANDIDATES = 64  # most stretched faces per env tested against the limbs' axes
+SIDE_PASSES = 3
 
 
 @dataclass
@@ -137,6 +141,20 @@ def _geodesic_from(mesh: ClothMesh, sources: Tensor) -> Tensor:
     return dist
 
 
+def _color_edges(pairs: Tensor) -> Tensor:
+    """Greedy edge colouring: ``(E,)`` colours such that no two edges of one colour
+    share a particle (at most ``2 * max_degree - 1`` colours)."""
+    used: dict[int, int] = {}  # particle -> bitmask of the colours at it
+    colors = []
+    for i, j in pairs.tolist():
+        taken = used.get(i, 0) | used.get(j, 0)
+        c = (~taken & (taken + 1)).bit_length() - 1  # lowest free colour
+        used[i] = used.get(i, 0) | (1 << c)
+        used[j] = used.get(j, 0) | (1 << c)
+        colors.append(c)
+    return torch.tensor(colors, dtype=torch.long)
+
+
 @dataclass
 class ClothModel:
     """Static, batched description of ``B`` garments: topology, masses, parameters.
@@ -158,6 +176,9 @@ class ClothModel:
     con_compliance: Tensor
     con_relax: Tensor
     con_unilateral: Tensor  # bool: tethers only resist stretching
+    con_color: Tensor  # (N,) long: Gauss-Seidel colour of a stretch edge, -1 for Jacobi
+    edges: Tensor  # (B, E, 2) mesh edges, particle indices within the env (padding: 0, 0)
+    faces: Tensor  # (B, T, 3) triangles, particle indices within the env (padding: 0, 0, 0)
     pin_index: Tensor  # (B, K) particle index within the env (0 for padding)
     pin_mask: Tensor  # (B, K) bool
     body_mass: Tensor  # (B,) gripper proxy mass + grasped cloth mass
@@ -182,6 +203,7 @@ class ClothModel:
         params: ClothParams | Sequence[ClothParams] = ClothParams(),  # noqa: B008
         num_envs: int | None = None,
         relaxation: float = 1.5,
+        gauss_seidel: bool = True,
         device: torch.device | str = "cpu",
     ) -> ClothModel:
         """Builds the batched model.
@@ -193,6 +215,14 @@ class ClothModel:
             num_envs: ``B`` when everything above is shared.
             relaxation: Jacobi over-relaxation ``omega`` (1.5 converges faster than 1
                 and stays stable; 3 diverges).
+            gauss_seidel: solve the stretch edges between free particles
+                Gauss-Seidel, colour by colour (edges of one colour share no
+                particle, so each colour is one batched projection); the bending
+                pairs, tethers and edges at the grasp stay Jacobi. Jacobi's
+                averaging leaves light cloth soft under a concentrated load
+                (``~ omega m / h^2`` per particle): a fingertip then stretches a
+                cardigan's sleeve around itself. Colouring made it 4-5x stiffer
+                per substep.
             device: torch device for every tensor.
 
         Examples:
@@ -232,6 +262,8 @@ class ClothModel:
         body_mass = torch.zeros(num)
         patch_mass = torch.zeros(num)
         cons: list[tuple[Tensor, ...]] = []
+        edges: list[Tensor] = []
+        faces: list[Tensor] = []
         for b, (mesh, pins, prm) in enumerate(zip(mesh_list, pin_list, param_list, strict=True)):
             pins = torch.as_tensor(pins, dtype=torch.long).flatten()
             n = mesh.num_particles
@@ -250,6 +282,8 @@ class ClothModel:
             pin_index[b, : len(pins)] = pins
             pin_mask[b, : len(pins)] = True
 
+            edges.append(mesh.edges)
+            faces.append(mesh.triangles)
             # (pairs, area or max length, modulus, unilateral, counts towards relaxation)
             scale = prm.stiffness_scale
             groups = [
@@ -273,19 +307,33 @@ class ClothModel:
                     k = modulus * area_or_len / rest_len**2
                     compliance = torch.where(k > 0, 1.0 / k.clamp(min=1e-30), math.inf)
                 flag = torch.ones(len(i), dtype=torch.bool)
+                color = torch.full((len(i),), -1, dtype=torch.long)
+                if gauss_seidel and pairs is mesh.edges:
+                    both_free = free[b, i] & free[b, j]
+                    color[both_free] = _color_edges(pairs[both_free])
                 cons.append(
-                    (i + b * P, j + b * P, rest_len, compliance, flag & unilateral, flag & stiff)
+                    (
+                        i + b * P,
+                        j + b * P,
+                        rest_len,
+                        compliance,
+                        flag & unilateral,
+                        flag & stiff,
+                        color,
+                    )
                 )
-        con_i, con_j, con_rest, con_compliance, con_unilateral, con_stiff = (
-            torch.cat([c[k] for c in cons]) for k in range(6)
+        con_i, con_j, con_rest, con_compliance, con_unilateral, con_stiff, con_color = (
+            torch.cat([c[k] for c in cons]) for k in range(7)
         )
         con_rest, con_compliance = con_rest.float(), con_compliance.float()
         # Relaxation from the number of stiff (stretch/tether) constraints at each end; one
         # factor per constraint keeps sum(m dx) = 0, so measured forces balance. Grasped
         # particles are one heavy rigid body that barely moves per constraint: counting the
         # constraints (tethers!) anchored there would starve the edges that carry the load.
+        # Edges solved Gauss-Seidel are projected whole and do not count.
+        jacobi = con_stiff & (con_color < 0)
         count = torch.bincount(
-            torch.cat([con_i[con_stiff], con_j[con_stiff]]), minlength=num * P
+            torch.cat([con_i[jacobi], con_j[jacobi]]), minlength=num * P
         ).float()
         count = torch.where(free.flatten(), count, torch.ones_like(count)).clamp(min=1)
         con_relax = relaxation / torch.maximum(count[con_i], count[con_j])
@@ -314,6 +362,9 @@ class ClothModel:
             con_compliance=con_compliance[keep],
             con_relax=con_relax[keep],
             con_unilateral=con_unilateral[keep],
+            con_color=con_color[keep],
+            edges=torch.nn.utils.rnn.pad_sequence(edges, batch_first=True),
+            faces=torch.nn.utils.rnn.pad_sequence(faces, batch_first=True),
             pin_index=pin_index,
             pin_mask=pin_mask,
             body_mass=body_mass,
@@ -386,10 +437,12 @@ class ClothSolver:
         iterations: int = 1,
         compile: bool = False,
         kernel_threads: int | None = 1,
+        edge_collision: bool = True,
     ) -> None:
         if iterations < 1:
             raise ValueError(f"need iterations >= 1, got {iterations}")
         self.iterations = iterations
+        self.edge_collision = edge_collision
         if substeps < 1 or not dt > 0:
             raise ValueError(f"need substeps >= 1 and dt > 0, got {substeps}, {dt}")
         self.model = model
@@ -401,8 +454,23 @@ class ClothSolver:
         w = model.inv_mass.reshape(-1)
         self._con_wi = w.index_select(0, model.con_i)
         self._con_wj = w.index_select(0, model.con_j)
-        self._con_scale = model.con_relax / (
-            self._con_wi + self._con_wj + model.con_compliance / self._h**2
+        scale = model.con_relax / (self._con_wi + self._con_wj + model.con_compliance / self._h**2)
+        # Gauss-Seidel colours: (i, j, rest, w_i, w_j, full-projection scale) each
+        self._colors = []
+        num_colors = int(model.con_color.max()) + 1 if len(model.con_color) else 0
+        for c in range(num_colors):
+            sel = torch.nonzero(model.con_color == c).flatten()
+            full = 1.0 / (
+                self._con_wi[sel] + self._con_wj[sel] + model.con_compliance[sel] / self._h**2
+            )
+            self._colors.append(
+                (model.con_i[sel], model.con_j[sel], model.con_rest[sel],
+                 self._con_wi[sel], self._con_wj[sel], full)
+            )
+        jac = torch.nonzero(model.con_color < 0).flatten()
+        self._jac = (
+            model.con_i[jac], model.con_j[jac], model.con_rest[jac],
+            model.con_unilateral[jac], self._con_wi[jac], self._con_wj[jac], scale[jac],
         )
         self._fracs = torch.arange(1, substeps + 1, device=dev, dtype=torch.float32) / substeps
         self.gravity = torch.tensor([0.0, 0.0, -9.81], device=dev)
@@ -676,6 +744,118 @@ class ClothSolver:
             normal = torch.where(ci == c, n, normal)
         return t_min, normal, ci
 
+    def _collide_edges(self, xp, cols, f_vec, f_mag, inv_h2):
+        """Pushes mesh edges out of the capsule nearest their midpoints.
+
+        Particle collision alone lets a capsule slip between two particles
+        that both sit on its surface (a fingertip through a stretched edge).
+        This finds each edge's closest point to the axis and, where it lies
+        inside the capsule itself (not just its thickness margin: a chord between
+        two particles resting on the margin dips into it), moves the edge's free
+        end points out along the normal, split by their barycentric weights
+        (averaged over the edges that push a particle).
+        """
+        m = self.model
+        B, P = m.num_envs, m.num_particles
+        E = m.edges.shape[1]
+        i, j = m.edges[..., 0], m.edges[..., 1]  # (B, E)
+        p = xp.gather(2, i.unsqueeze(0).expand(3, B, E))
+        q = xp.gather(2, j.unsqueeze(0).expand(3, B, E))
+        cap_a, cap_b, cap_r, cap_on = cols[:4]
+        # the nearest capsule to the midpoint; a full segment test against all is 2x dearer
+        gap, _ = capsule_sdf(
+            (0.5 * (p + q)).unsqueeze(-1), cap_a.unsqueeze(2), cap_b.unsqueeze(2),
+            cap_r.unsqueeze(1), dim=0,
+        )
+        c = torch.where(cap_on.unsqueeze(1), gap, torch.full_like(gap, math.inf)).argmin(-1)
+        pick = c.unsqueeze(0).expand(3, B, E)
+        dist, nrm, s = segment_capsule_sdf(
+            p, q, cap_a.gather(2, pick), cap_b.gather(2, pick),
+            cap_r.gather(1, c), dim=0,
+        )
+        on = cap_on.gather(1, c)
+        wi, wj = m.free.float().gather(1, i), m.free.float().gather(1, j)
+        # an end point in contact is the particle pass's; only the span between counts
+        pen = (-dist).clamp(min=0.0) * (on & (s > 0.0) & (s < 1.0)).float()
+        denom = ((1 - s) ** 2 * wi + s**2 * wj).clamp(min=_EPS)
+        # next to a grasped end the free end would move pen / (1 - s): cap it at 2 pen
+        move_i = ((1 - s) * wi / denom).clamp(max=2.0) * pen
+        move_j = (s * wj / denom).clamp(max=2.0) * pen
+        hit = (pen > 0).float()
+        count = torch.zeros(B, P, device=xp.device).scatter_add(1, i, hit).scatter_add(1, j, hit)
+        move_i = move_i / count.gather(1, i).clamp(min=1.0)  # averaged over a particle's edges
+        move_j = move_j / count.gather(1, j).clamp(min=1.0)
+        dx = torch.zeros_like(xp)
+        dx = dx.scatter_add(2, i.unsqueeze(0).expand(3, B, E), nrm * move_i)
+        dx = dx.scatter_add(2, j.unsqueeze(0).expand(3, B, E), nrm * move_j)
+        # the force of each edge's push goes to its capsule
+        push = m.mass.gather(1, i) * move_i + m.mass.gather(1, j) * move_j  # (B, E)
+        onehot = torch.nn.functional.one_hot(c, cap_a.shape[-1]).float()  # (B, E, C)
+        nc = onehot.shape[-1]
+        f_vec = f_vec.clone()
+        f_vec[..., :nc] -= torch.einsum("xbe,bec->xbc", nrm * push, onehot) * inv_h2
+        f_mag = f_mag.clone()
+        f_mag[:, :nc] += torch.einsum("be,bec->bc", push, onehot) * inv_h2
+        return xp + dx, f_vec, f_mag
+
+    def _keep_sides(self, x, xp, cols, f_vec, f_mag, inv_h2):
+        """Undoes this substep's motion of the triangles that a capsule axis newly passes
+        through, so cloth stays on its side of a limb however far it stretches.
+
+        Corners of crossing faces are undone in ``SIDE_PASSES`` passes (undoing one
+        face's corners can make a neighbour cross); an env where a face still
+        crosses after them keeps all its cloth where it was for this substep.
+        Only the ``FACE_CANDIDATES`` faces with the longest edges are tested: a
+        triangle whose corners lie outside a capsule of radius ``r`` can contain a
+        point of its axis only if an edge is at least ``sqrt(3) r`` long (one edge
+        subtends 120 degrees or more at that point).
+        """
+        m = self.model
+        B, P = m.num_envs, m.num_particles
+        C = cols[0].shape[-1]
+        tri = m.faces.reshape(B, -1)  # (B, 3T)
+        T = tri.shape[1] // 3
+        K = min(FACE_CANDIDATES, T)
+        a, b = cols[0].unsqueeze(2), cols[1].unsqueeze(2)  # (3, B, 1, C)
+        on = cols[3].unsqueeze(1)  # (B, 1, C)
+        free = m.free
+        held = torch.zeros(B, C, device=x.device)  # crossings undone, per capsule
+        stuck = torch.zeros(B, P, dtype=torch.bool, device=x.device)
+        rows = torch.arange(B, device=x.device).unsqueeze(-1)
+
+        def candidates(pos):  # (B, 3K) corners of the K faces with the longest edges
+            v = pos.gather(2, tri.unsqueeze(0).expand(3, B, -1)).view(3, B, T, 3)
+            edge = v - v.roll(1, dims=3)
+            idx = (edge * edge).sum(0).amax(-1).topk(K, dim=-1).indices  # (B, K)
+            return tri.view(B, T, 3)[rows, idx].reshape(B, -1)
+
+        def crossing(pos, flat):  # (B, K, C)
+            corner = pos.gather(2, flat.unsqueeze(0).expand(3, B, -1)).view(3, B, K, 3, 1)
+            return segment_crosses_triangle(a, b - a, *corner.unbind(3), dim=0)
+
+        out = xp
+        for _ in range(SIDE_PASSES):  # undoing some corners may make a neighbour cross
+            flat = candidates(out)
+            new = (crossing(out, flat) & ~crossing(x, flat) & on).float()  # (B, K, C)
+            held = held + new.sum(1)
+            hit = new.amax(-1).repeat_interleave(3, dim=1)  # (B, 3K)
+            stuck = stuck | (torch.zeros(B, P, device=x.device).scatter_add(1, flat, hit) > 0)
+            out = torch.where((stuck & free).unsqueeze(0), x, xp)
+        # still crossing after the passes: that env's cloth does not move this substep
+        flat = candidates(out)
+        left = (crossing(out, flat) & ~crossing(x, flat) & on).float().sum(1)  # (B, C)
+        frozen = (left.sum(-1, keepdim=True) > 0) & free
+        out = torch.where(frozen.unsqueeze(0), x, out)
+        held = held + left
+        # the force of what was held back goes to the capsules crossed, per env
+        share = held / held.sum(-1, keepdim=True).clamp(min=1.0)  # (B, C)
+        f = (m.mass * (out - xp)).sum(-1)  # (3, B)
+        f_vec = f_vec.clone()
+        f_vec[..., :C] -= f.unsqueeze(-1) * share * inv_h2
+        f_mag = f_mag.clone()
+        f_mag[:, :C] += (m.mass * (out - xp).norm(dim=0)).sum(-1, keepdim=True) * share * inv_h2
+        return out, f_vec, f_mag
+
     def _substep(self, x, v, gp, gv, rel, target, v_target, cols, h):
         """One substep on structure-of-arrays tensors: particles ``(3, B, P)``,
         gripper ``(3, B)``, grasped offsets ``rel`` ``(3, B, K)``."""
@@ -710,17 +890,23 @@ class ClothSolver:
         xp = self._scatter_pins(xp, gpp.unsqueeze(-1) + rel)
 
         # 3. distance constraints, Jacobi; grasped particles respond as the gripper body
-        wi, wj, scale = self._con_wi, self._con_wj, self._con_scale
+        ci_, cj_, rest_, unilateral, wi, wj, scale = self._jac
         for _ in range(self.iterations):
             xf = xp.reshape(3, -1)
-            d = xf.index_select(1, m.con_i) - xf.index_select(1, m.con_j)
+            for i, j, rest, w_i, w_j, full in self._colors:  # free-free edges, whole
+                d = xf.index_select(1, i) - xf.index_select(1, j)
+                length = (d * d).sum(0).sqrt()
+                impulse = (-(length - rest) * full / (length + _EPS)) * d
+                xf = xf.index_add(1, i, w_i * impulse).index_add(1, j, -w_j * impulse)
+            xp = xf.view(3, B, P)
+            d = xf.index_select(1, ci_) - xf.index_select(1, cj_)
             length = (d * d).sum(0).sqrt()
-            c = length - m.con_rest
-            c = torch.where(m.con_unilateral, c.clamp(min=0.0), c)
+            c = length - rest_
+            c = torch.where(unilateral, c.clamp(min=0.0), c)
             impulse = (-c * scale / (length + _EPS)) * d
             dx = torch.zeros_like(xf)
-            dx = dx.index_add(1, m.con_i, wi * impulse)
-            dx = dx.index_add(1, m.con_j, -wj * impulse)
+            dx = dx.index_add(1, ci_, wi * impulse)
+            dx = dx.index_add(1, cj_, -wj * impulse)
             dx = dx.view(3, B, P)
             gpp = gpp + (self._gather_pins(dx) * self._pin_maskf).sum(-1)
             xp = self._scatter_pins(xp + dx, gpp.unsqueeze(-1) + rel)
@@ -787,7 +973,11 @@ class ClothSolver:
             corr = nrm * pen - tangent * frac
             f_vec[:, :, ci] -= (mass * corr).sum(-1) * inv_h2
             f_mag[:, ci] += (mass * (corr * corr).sum(0).sqrt()).sum(-1) * inv_h2
+        if self.edge_collision and cols[0].shape[-1]:
+            xp, f_vec, f_mag = self._collide_edges(xp, cols, f_vec, f_mag, inv_h2)
         xp = self._scatter_pins(xp, patch)
+        if self.edge_collision and cols[0].shape[-1]:
+            xp, f_vec, f_mag = self._keep_sides(x, xp, cols, f_vec, f_mag, inv_h2)
 
         # 6. velocities from positions
         v = (xp - x) / h
