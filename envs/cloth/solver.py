@@ -332,9 +332,7 @@ class ClothModel:
         # constraints (tethers!) anchored there would starve the edges that carry the load.
         # Edges solved Gauss-Seidel are projected whole and do not count.
         jacobi = con_stiff & (con_color < 0)
-        count = torch.bincount(
-            torch.cat([con_i[jacobi], con_j[jacobi]]), minlength=num * P
-        ).float()
+        count = torch.bincount(torch.cat([con_i[jacobi], con_j[jacobi]]), minlength=num * P).float()
         count = torch.where(free.flatten(), count, torch.ones_like(count)).clamp(min=1)
         con_relax = relaxation / torch.maximum(count[con_i], count[con_j])
         keep = torch.isfinite(con_compliance)
@@ -464,13 +462,24 @@ class ClothSolver:
                 self._con_wi[sel] + self._con_wj[sel] + model.con_compliance[sel] / self._h**2
             )
             self._colors.append(
-                (model.con_i[sel], model.con_j[sel], model.con_rest[sel],
-                 self._con_wi[sel], self._con_wj[sel], full)
+                (
+                    model.con_i[sel],
+                    model.con_j[sel],
+                    model.con_rest[sel],
+                    self._con_wi[sel],
+                    self._con_wj[sel],
+                    full,
+                )
             )
         jac = torch.nonzero(model.con_color < 0).flatten()
         self._jac = (
-            model.con_i[jac], model.con_j[jac], model.con_rest[jac],
-            model.con_unilateral[jac], self._con_wi[jac], self._con_wj[jac], scale[jac],
+            model.con_i[jac],
+            model.con_j[jac],
+            model.con_rest[jac],
+            model.con_unilateral[jac],
+            self._con_wi[jac],
+            self._con_wj[jac],
+            scale[jac],
         )
         self._fracs = torch.arange(1, substeps + 1, device=dev, dtype=torch.float32) / substeps
         self.gravity = torch.tensor([0.0, 0.0, -9.81], device=dev)
@@ -764,14 +773,21 @@ class ClothSolver:
         cap_a, cap_b, cap_r, cap_on = cols[:4]
         # the nearest capsule to the midpoint; a full segment test against all is 2x dearer
         gap, _ = capsule_sdf(
-            (0.5 * (p + q)).unsqueeze(-1), cap_a.unsqueeze(2), cap_b.unsqueeze(2),
-            cap_r.unsqueeze(1), dim=0,
+            (0.5 * (p + q)).unsqueeze(-1),
+            cap_a.unsqueeze(2),
+            cap_b.unsqueeze(2),
+            cap_r.unsqueeze(1),
+            dim=0,
         )
         c = torch.where(cap_on.unsqueeze(1), gap, torch.full_like(gap, math.inf)).argmin(-1)
         pick = c.unsqueeze(0).expand(3, B, E)
         dist, nrm, s = segment_capsule_sdf(
-            p, q, cap_a.gather(2, pick), cap_b.gather(2, pick),
-            cap_r.gather(1, c), dim=0,
+            p,
+            q,
+            cap_a.gather(2, pick),
+            cap_b.gather(2, pick),
+            cap_r.gather(1, c),
+            dim=0,
         )
         on = cap_on.gather(1, c)
         wi, wj = m.free.float().gather(1, i), m.free.float().gather(1, j)
