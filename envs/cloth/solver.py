@@ -7,14 +7,17 @@ constraint iteration each ("small steps", Macklin et al. 2019). Per substep:
 2. gripper: a proxy body (gravity-compensated, like a robot's impedance
    controller) is pulled to the commanded pose by a compliant XPBD pin; the
    grasped patch of cloth moves with it as one rigid body;
-3. stretch, shear, bending (and optional tether) distance constraints, Jacobi
-   with a per-constraint relaxation ``omega / max(n_i, n_j)`` that keeps the
+3. stretch, shear, bending (and optional tether) distance constraints: the
+   stretch edges between free particles Gauss-Seidel, colour by colour, the rest
+   Jacobi with a per-constraint relaxation ``omega / max(n_i, n_j)``; both keep the
    corrections momentum-conserving, so measured forces balance exactly;
 4. swept (continuous) collision of the grasped patch's motion against the
    colliders, collide-and-slide with Coulomb friction: a gripper cannot drag
    cloth through a limb, however hard it pulls;
 5. discrete collision of every other particle with a thickness margin and
-   Coulomb friction (static and dynamic), solved last, collider by collider;
+   Coulomb friction (static and dynamic), collider by collider; then (with
+   ``edge_collision``) every mesh edge against its nearest capsule, and the
+   keep-sides rule: no triangle may newly cross a capsule's axis;
 6. velocities from positions.
 
 Forces come from the corrections the solver applied, ``f = m dx / h^2``,
@@ -400,6 +403,10 @@ class ClothSolver:
             ``cpp.threads``); ``None`` uses torch's. A substep is many small
             kernels, which on a 2-core machine ran 1.8x faster (B=1) and 1.25x
             faster (B=16) on one thread than on two.
+        edge_collision: collide mesh edges with capsules and keep every triangle on
+            its side of each capsule's axis (see :meth:`_keep_sides`): without it a
+            capsule thinner than the mesh spacing slips between particles. About
+            2.5x the cost of a substep without it.
 
     State keys (batch ``[B]``): ``pos`` ``(P, 3)``, ``vel`` ``(P, 3)``,
     ``grip_pos`` ``(3,)`` and ``grip_vel`` ``(3,)`` of the gripper body,
