@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from .cloth import capsule_sdf
+from .cloth import capsule_sdf, segment_crosses_triangle
 
 _EPS = 1e-9
 
@@ -180,18 +180,7 @@ def polyline_face_crossings(
     """
     B = pos.shape[0]
     rows = torch.arange(B, device=pos.device).view(B, 1)
-    v0, v1, v2 = (pos[rows, triangles[..., k]] for k in range(3))  # (B, T, 3)
-    e1, e2 = (v1 - v0).unsqueeze(1), (v2 - v0).unsqueeze(1)  # (B, 1, T, 3)
-    start = polyline[:, :-1].unsqueeze(2)  # (B, S, 1, 3)
-    d = (polyline[:, 1:] - polyline[:, :-1]).unsqueeze(2)
-    # Moeller-Trumbore, every segment against every face
-    h = torch.linalg.cross(d.expand(-1, -1, e2.shape[2], -1), e2.expand(-1, d.shape[1], -1, -1))
-    a = (e1 * h).sum(-1)
-    inv = 1.0 / torch.where(a.abs() > 1e-12, a, torch.ones_like(a))
-    s = start - v0.unsqueeze(1)
-    u = inv * (s * h).sum(-1)
-    q = torch.linalg.cross(s, e1.expand_as(s))
-    v = inv * (d * q).sum(-1)
-    t = inv * (e2 * q).sum(-1)
-    hit = (a.abs() > 1e-12) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
+    v0, v1, v2 = (pos[rows, triangles[..., k]].unsqueeze(1) for k in range(3))  # (B, 1, T, 3)
+    start = polyline[:, :-1].unsqueeze(2)  # (B, S, 1, 3): every segment against every face
+    hit = segment_crosses_triangle(start, polyline[:, 1:].unsqueeze(2) - start, v0, v1, v2)
     return (hit & tri_mask.unsqueeze(1)).sum((1, 2))
