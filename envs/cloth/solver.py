@@ -457,24 +457,21 @@ class ClothSolver:
         self._h = torch.tensor(dt / substeps, device=dev)
         # XPBD denominators depend only on the model and h: computed once, not per substep
         w = model.inv_mass.reshape(-1)
-        self._con_wi = w.index_select(0, model.con_i)
-        self._con_wj = w.index_select(0, model.con_j)
-        scale = model.con_relax / (self._con_wi + self._con_wj + model.con_compliance / self._h**2)
+        wi, wj = w.index_select(0, model.con_i), w.index_select(0, model.con_j)
+        scale = model.con_relax / (wi + wj + model.con_compliance / self._h**2)
         # Gauss-Seidel colours: (i, j, rest, w_i, w_j, full-projection scale) each
         self._colors = []
         num_colors = int(model.con_color.max()) + 1 if len(model.con_color) else 0
         for c in range(num_colors):
             sel = torch.nonzero(model.con_color == c).flatten()
-            full = 1.0 / (
-                self._con_wi[sel] + self._con_wj[sel] + model.con_compliance[sel] / self._h**2
-            )
+            full = 1.0 / (wi[sel] + wj[sel] + model.con_compliance[sel] / self._h**2)
             self._colors.append(
                 (
                     model.con_i[sel],
                     model.con_j[sel],
                     model.con_rest[sel],
-                    self._con_wi[sel],
-                    self._con_wj[sel],
+                    wi[sel],
+                    wj[sel],
                     full,
                 )
             )
@@ -484,8 +481,8 @@ class ClothSolver:
             model.con_j[jac],
             model.con_rest[jac],
             model.con_unilateral[jac],
-            self._con_wi[jac],
-            self._con_wj[jac],
+            wi[jac],
+            wj[jac],
             scale[jac],
         )
         self._fracs = torch.arange(1, substeps + 1, device=dev, dtype=torch.float32) / substeps
@@ -912,7 +909,8 @@ class ClothSolver:
         f_robot = f_robot + dl * inv_h2
         xp = self._scatter_pins(xp, gpp.unsqueeze(-1) + rel)
 
-        # 3. distance constraints, Jacobi; grasped particles respond as the gripper body
+        # 3. distance constraints: free-free stretch edges Gauss-Seidel by colour, the rest
+        #    Jacobi; grasped particles respond as the gripper body
         ci_, cj_, rest_, unilateral, wi, wj, scale = self._jac
         for _ in range(self.iterations):
             xf = xp.reshape(3, -1)
