@@ -167,6 +167,10 @@ class Colliders:
                 envs = torch.nonzero(bad).flatten().tolist()
                 raise ValueError(f"colliders.{name} is negative in env(s) {envs}")
 
+    def chunk(self, start: int, stop: int) -> Colliders:
+        """The colliders of envs ``start:stop``."""
+        return Colliders(**{k: v[start:stop] for k, v in self.__dict__.items()})
+
     def to(self, device: torch.device | str) -> Colliders:
         return Colliders(**{k: v.to(device) for k, v in self.__dict__.items()})
 

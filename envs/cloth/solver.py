@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import torch
@@ -375,6 +376,44 @@ class ClothModel:
         )
         return model.to(device)
 
+    def chunk(self, start: int, stop: int) -> ClothModel:
+        """The model of envs ``start:stop`` alone (same padding ``P``, ``K``)."""
+        if not 0 <= start < stop <= self.num_envs:
+            raise ValueError(f"need 0 <= start < stop <= {self.num_envs}, got {start}, {stop}")
+        P = self.num_particles
+        lo, hi = start * P, stop * P
+        own = (self.con_i >= lo) & (self.con_i < hi)  # constraints never span envs
+        per_con = {
+            name: getattr(self, name)[own]
+            for name in ("con_rest", "con_compliance", "con_relax", "con_unilateral", "con_color")
+        }
+        per_env = {
+            name: getattr(self, name)[start:stop]
+            for name in (
+                "rest_positions",
+                "mass",
+                "inv_mass",
+                "free",
+                "edges",
+                "faces",
+                "pin_index",
+                "pin_mask",
+                "body_mass",
+                "patch_mass",
+                "params",
+            )
+        }
+        return ClothModel(
+            num_envs=stop - start,
+            num_particles=P,
+            num_pins=self.num_pins,
+            con_i=self.con_i[own] - lo,
+            con_j=self.con_j[own] - lo,
+            params_list=self.params_list[start:stop],
+            **per_con,
+            **per_env,
+        )
+
     def to(self, device: torch.device | str) -> ClothModel:
         moved = {
             k: (v.to(device) if isinstance(v, Tensor | TensorDict) else v)
@@ -407,6 +446,10 @@ class ClothSolver:
             its side of each capsule's axis (see :meth:`_keep_sides`): without it a
             capsule thinner than the mesh spacing slips between particles. About
             2.5x the cost of a substep without it.
+        workers: step the batch as this many chunks of envs, each in its own
+            thread (at most one chunk per env). Compiled CPU kernels release the
+            GIL, so on 2 cores 2 workers ran a 16-env batch 1.5-1.8x faster; each
+            chunk compiles its own kernels, so the first step takes longer.
 
     State keys (batch ``[B]``): ``pos`` ``(P, 3)``, ``vel`` ``(P, 3)``,
     ``grip_pos`` ``(3,)`` and ``grip_vel`` ``(3,)`` of the gripper body,
@@ -443,9 +486,12 @@ class ClothSolver:
         compile: bool = False,
         kernel_threads: int | None = 1,
         edge_collision: bool = True,
+        workers: int = 1,
     ) -> None:
         if iterations < 1:
             raise ValueError(f"need iterations >= 1, got {iterations}")
+        if workers < 1:
+            raise ValueError(f"need workers >= 1, got {workers}")
         self.iterations = iterations
         self.edge_collision = edge_collision
         if substeps < 1 or not dt > 0:
@@ -495,6 +541,24 @@ class ClothSolver:
         self._pin_maskf = model.pin_mask.float()  # (B, K)
         self._pin_shape = (B, K)
         self._compiled = None
+        self._parts: list[tuple[int, int, ClothSolver]] = []
+        workers = min(workers, B)
+        if workers > 1:
+            bounds = [round(k * B / workers) for k in range(workers + 1)]
+            for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+                part = ClothSolver(
+                    model.chunk(lo, hi),
+                    dt,
+                    substeps,
+                    iterations,
+                    compile,
+                    kernel_threads,
+                    edge_collision,
+                )
+                self._parts.append((lo, hi, part))
+            self._pool = ThreadPoolExecutor(workers, thread_name_prefix="cloth")
+            self._warm: set[int] = set()  # collider counts every part has compiled for
+            return
         if compile:
             # Every (B, P, colliders) shape is its own graph of one shared function; past
             # dynamo's default limit of 8 it would silently fall back to eager.
@@ -503,7 +567,10 @@ class ClothSolver:
             options = {} if kernel_threads is None else {"cpp.threads": kernel_threads}
             # launch the substep's many small kernels from C++, not Python: 1.4-1.8x on CPU
             options["cpp_wrapper"] = model.device.type == "cpu"
-            self._compiled = torch.compile(self._substep, dynamic=False, options=options)
+            self._compiled = {
+                fn: torch.compile(fn, dynamic=False, options=options)
+                for fn in (self._substep, self._keep_sides)
+            }
 
     # ------------------------------------------------------------------ state
 
@@ -627,7 +694,29 @@ class ClothSolver:
             raise ValueError(
                 f"cloth state is NaN/inf in env(s) {torch.nonzero(bad).flatten().tolist()}"
             )
+        if not self._parts:
+            return self._advance(state, target_pos, target_quat, colliders)
 
+        def run(part: tuple[int, int, ClothSolver]) -> tuple[TensorDict, TensorDict]:
+            lo, hi, solver = part
+            return solver._advance(
+                state[lo:hi], target_pos[lo:hi], target_quat[lo:hi], colliders.chunk(lo, hi)
+            )
+
+        if colliders.num_colliders in self._warm:
+            outs = list(self._pool.map(run, self._parts))
+        else:  # compiling is not thread-safe: the first step of a collider count is serial
+            outs = [run(part) for part in self._parts]
+            self._warm.add(colliders.num_colliders)
+        states, forces = zip(*outs, strict=True)
+        return torch.cat(states), torch.cat(forces)
+
+    def _advance(
+        self, state: TensorDict, target_pos: Tensor, target_quat: Tensor, colliders: Colliders
+    ) -> tuple[TensorDict, TensorDict]:
+        """:meth:`step` on checked inputs, one thread."""
+        m = self.model
+        B = m.num_envs
         # Inside the substeps everything is structure-of-arrays, (3, B, ...).
         S = self.substeps
         start_pos = state["target_pos"]
@@ -684,10 +773,24 @@ class ClothSolver:
         )
         return new_state, forces
 
-    def _run_substep(self, *args):
+    def _run_substep(self, x, v, gp, gv, rel, target, v_target, cols, h):
+        xp, gpp, f_robot, f_vec, f_mag, crossings = self._call(
+            self._substep, x, v, gp, gv, rel, target, v_target, cols, h
+        )
+        # a face newly crossing an axis is rare: the passes that undo it run only then
+        if crossings is not None and bool(crossings[1].any()):
+            xp, f_vec, f_mag = self._call(
+                self._keep_sides, x, xp, cols, f_vec, f_mag, 1.0 / (h * h), *crossings
+            )
+        v = (xp - x) / h
+        gv = (gpp - gp) / h
+        return xp, v, gpp, gv, f_robot, f_vec, f_mag
+
+    def _call(self, fn, *args):
+        """``fn(*args)``, compiled where it compiles."""
         if self._compiled is not None:
             try:
-                return self._compiled(*args)
+                return self._compiled[fn](*args)
             except Exception as err:  # noqa: BLE001 - any compiler failure means: run eager
                 warnings.warn(
                     f"torch.compile of the cloth substep failed ({type(err).__name__}: {err}); "
@@ -696,7 +799,7 @@ class ClothSolver:
                     stacklevel=3,
                 )
                 self._compiled = None
-        return self._substep(*args)
+        return fn(*args)
 
     def _sdf(self, pts: Tensor, cols: tuple, c: int) -> tuple[Tensor, Tensor, Tensor]:
         """Distance ``(B, K)``, normal ``(3, B, K)`` and activity ``(B,)`` of collider
@@ -818,56 +921,69 @@ class ClothSolver:
         f_mag[:, :nc] += torch.einsum("be,bec->bc", push, onehot) * inv_h2
         return xp + dx, f_vec, f_mag
 
-    def _keep_sides(self, x, xp, cols, f_vec, f_mag, inv_h2):
+    def _face_candidates(self, pos: Tensor) -> Tensor:
+        """``(B, 3K)`` corners of the ``FACE_CANDIDATES`` faces with the longest edges.
+
+        A triangle whose corners lie outside a capsule of radius ``r`` can contain a
+        point of its axis only if an edge is at least ``sqrt(3) r`` long (one edge
+        subtends 120 degrees or more at that point), so no crossing is missed while
+        fewer faces than that are stretched that far.
+        """
+        m = self.model
+        B = m.num_envs
+        tri = m.faces.reshape(B, -1)  # (B, 3T)
+        T = tri.shape[1] // 3
+        v = pos.gather(2, tri.unsqueeze(0).expand(3, B, -1)).view(3, B, T, 3)
+        edge = v - v.roll(1, dims=3)
+        idx = (edge * edge).sum(0).amax(-1).topk(min(FACE_CANDIDATES, T), dim=-1).indices
+        rows = torch.arange(B, device=pos.device).unsqueeze(-1)
+        return tri.view(B, T, 3)[rows, idx].reshape(B, -1)
+
+    def _new_crossings(self, x: Tensor, pos: Tensor, cols: tuple, flat: Tensor) -> Tensor:
+        """``(B, K, C)`` bool: candidate face ``k`` (corners ``flat``) crosses capsule
+        ``c``'s axis at ``pos`` but did not at the substep's start ``x``."""
+        B = self.model.num_envs
+        a, b = cols[0].unsqueeze(2), cols[1].unsqueeze(2)  # (3, B, 1, C)
+
+        def crossing(p):
+            corner = p.gather(2, flat.unsqueeze(0).expand(3, B, -1)).view(3, B, -1, 3, 1)
+            return segment_crosses_triangle(a, b - a, *corner.unbind(3), dim=0)
+
+        return crossing(pos) & ~crossing(x) & cols[3].unsqueeze(1)
+
+    def _keep_sides(self, x, xp, cols, f_vec, f_mag, inv_h2, flat, new):
         """Undoes this substep's motion of the triangles that a capsule axis newly passes
         through, so cloth stays on its side of a limb however far it stretches.
 
         Corners of crossing faces are undone in ``SIDE_PASSES`` passes (undoing one
         face's corners can make a neighbour cross); an env where a face still
         crosses after them keeps all its cloth where it was for this substep.
-        Only the ``FACE_CANDIDATES`` faces with the longest edges are tested: a
-        triangle whose corners lie outside a capsule of radius ``r`` can contain a
-        point of its axis only if an edge is at least ``sqrt(3) r`` long (one edge
-        subtends 120 degrees or more at that point).
+        Faces tested: :meth:`_face_candidates`; ``flat`` and ``new`` are the first
+        pass's candidates and crossings at ``xp``.
         """
         m = self.model
         B, P = m.num_envs, m.num_particles
-        C = cols[0].shape[-1]
-        tri = m.faces.reshape(B, -1)  # (B, 3T)
-        T = tri.shape[1] // 3
-        K = min(FACE_CANDIDATES, T)
-        a, b = cols[0].unsqueeze(2), cols[1].unsqueeze(2)  # (3, B, 1, C)
-        on = cols[3].unsqueeze(1)  # (B, 1, C)
         free = m.free
-        held = torch.zeros(B, C, device=x.device)  # crossings undone, per capsule
+        held = torch.zeros(B, cols[0].shape[-1], device=x.device)  # undone, per capsule
         stuck = torch.zeros(B, P, dtype=torch.bool, device=x.device)
-        rows = torch.arange(B, device=x.device).unsqueeze(-1)
-
-        def candidates(pos):  # (B, 3K) corners of the K faces with the longest edges
-            v = pos.gather(2, tri.unsqueeze(0).expand(3, B, -1)).view(3, B, T, 3)
-            edge = v - v.roll(1, dims=3)
-            idx = (edge * edge).sum(0).amax(-1).topk(K, dim=-1).indices  # (B, K)
-            return tri.view(B, T, 3)[rows, idx].reshape(B, -1)
-
-        def crossing(pos, flat):  # (B, K, C)
-            corner = pos.gather(2, flat.unsqueeze(0).expand(3, B, -1)).view(3, B, K, 3, 1)
-            return segment_crosses_triangle(a, b - a, *corner.unbind(3), dim=0)
-
         out = xp
-        for _ in range(SIDE_PASSES):  # undoing some corners may make a neighbour cross
-            flat = candidates(out)
-            new = (crossing(out, flat) & ~crossing(x, flat) & on).float()  # (B, K, C)
-            held = held + new.sum(1)
-            hit = new.amax(-1).repeat_interleave(3, dim=1)  # (B, 3K)
-            stuck = stuck | (torch.zeros(B, P, device=x.device).scatter_add(1, flat, hit) > 0)
+        for k in range(SIDE_PASSES):  # undoing some corners may make a neighbour cross
+            if k > 0:
+                flat = self._face_candidates(out)
+                new = self._new_crossings(x, out, cols, flat)
+            hit = new.float()
+            held = held + hit.sum(1)
+            corners = hit.amax(-1).repeat_interleave(3, dim=1)  # (B, 3K)
+            stuck = stuck | (torch.zeros(B, P, device=x.device).scatter_add(1, flat, corners) > 0)
             out = torch.where((stuck & free).unsqueeze(0), x, xp)
         # still crossing after the passes: that env's cloth does not move this substep
-        flat = candidates(out)
-        left = (crossing(out, flat) & ~crossing(x, flat) & on).float().sum(1)  # (B, C)
+        flat = self._face_candidates(out)
+        left = self._new_crossings(x, out, cols, flat).float().sum(1)  # (B, C)
         frozen = (left.sum(-1, keepdim=True) > 0) & free
         out = torch.where(frozen.unsqueeze(0), x, out)
         held = held + left
         # the force of what was held back goes to the capsules crossed, per env
+        C = held.shape[-1]
         share = held / held.sum(-1, keepdim=True).clamp(min=1.0)  # (B, C)
         f = (m.mass * (out - xp)).sum(-1)  # (3, B)
         f_vec = f_vec.clone()
@@ -877,8 +993,10 @@ class ClothSolver:
         return out, f_vec, f_mag
 
     def _substep(self, x, v, gp, gv, rel, target, v_target, cols, h):
-        """One substep on structure-of-arrays tensors: particles ``(3, B, P)``,
-        gripper ``(3, B)``, grasped offsets ``rel`` ``(3, B, K)``."""
+        """Steps 1-5 of a substep on structure-of-arrays tensors: particles ``(3, B, P)``,
+        gripper ``(3, B)``, grasped offsets ``rel`` ``(3, B, K)``. Returns the new
+        positions before the keep-sides passes, the forces, and that rule's first
+        pass (``None`` without edge collision); :meth:`_run_substep` does the rest."""
         m = self.model
         prm = m.params
         B, P = m.num_envs, m.num_particles
@@ -994,13 +1112,12 @@ class ClothSolver:
             corr = nrm * pen - tangent * frac
             f_vec[:, :, ci] -= (mass * corr).sum(-1) * inv_h2
             f_mag[:, ci] += (mass * (corr * corr).sum(0).sqrt()).sum(-1) * inv_h2
-        if self.edge_collision and cols[0].shape[-1]:
+        sides = self.edge_collision and cols[0].shape[-1] > 0
+        if sides:
             xp, f_vec, f_mag = self._collide_edges(xp, cols, f_vec, f_mag, inv_h2)
         xp = self._scatter_pins(xp, patch)
-        if self.edge_collision and cols[0].shape[-1]:
-            xp, f_vec, f_mag = self._keep_sides(x, xp, cols, f_vec, f_mag, inv_h2)
-
-        # 6. velocities from positions
-        v = (xp - x) / h
-        gv = (gpp - gp) / h
-        return xp, v, gpp, gv, -f_robot, f_vec, f_mag
+        crossings = None  # the keep-sides rule's first pass; the rest runs where it found any
+        if sides:
+            flat = self._face_candidates(xp)
+            crossings = (flat, self._new_crossings(x, xp, cols, flat))
+        return xp, gpp, -f_robot, f_vec, f_mag, crossings
