@@ -37,8 +37,15 @@ def timed(obj, name: str, totals: dict) -> None:
 
 
 def bench(
-    batch: int, steps: int, warmup: int, compile: bool, garments: list[str], substeps: int
+    batch: int,
+    steps: int,
+    warmup: int,
+    compile: bool,
+    garments: list[str],
+    substeps: int | None,
+    workers: int,
 ) -> dict:
+    extra = {} if substeps is None else {"substeps": substeps}
     env = DressingEnv(
         num_envs=batch,
         garments=garments,
@@ -46,8 +53,9 @@ def bench(
         safety_limit=float("inf"),
         success_ratio=2.0,
         compile_cloth=compile,
-        substeps=substeps,
+        cloth_workers=workers,
         seed=0,
+        **extra,
     )
     start = time.perf_counter()
     env.reset()
@@ -90,8 +98,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--warmup", type=int, default=5)
     parser.add_argument("--eager", action="store_true", help="do not compile the cloth substep")
-    parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--substeps", type=int, default=20, help="cloth substeps per env step")
+    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    parser.add_argument("--substeps", type=int, default=None, help="default: the env's")
+    parser.add_argument("--workers", type=int, default=2, help="cloth threads")
     parser.add_argument(
         "--garments",
         nargs="+",
@@ -100,15 +109,18 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     print(
-        f"torch {torch.__version__}, {args.threads} thread(s), "
-        f"{'eager' if args.eager else 'compiled'} cloth, garments {args.garments}"
+        f"torch {torch.__version__}, {args.threads} torch thread(s), {args.workers} cloth "
+        f"worker(s), {'eager' if args.eager else 'compiled'} cloth, "
+        f"substeps {args.substeps or 'env default'}, garments {args.garments}"
     )
     print(
         f"{'B':>3} {'P':>4} {'env-steps/s':>12} {'ms/step':>8} {'cloth':>6} {'sensor':>7} "
         f"{'collid.':>8} {'rest':>5} {'reset s':>8}"
     )
     for b in args.batch:
-        r = bench(b, args.steps, args.warmup, not args.eager, args.garments, args.substeps)
+        r = bench(
+            b, args.steps, args.warmup, not args.eager, args.garments, args.substeps, args.workers
+        )
         p = r["parts"]
         print(
             f"{r['batch']:>3} {r['particles']:>4} {r['steps_per_s']:>12.1f}"

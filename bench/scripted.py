@@ -76,7 +76,12 @@ def main() -> None:
     parser.add_argument("--max-steps", type=int, default=60)
     parser.add_argument("--replay", type=int, default=4, help="bodies per region replayed in B")
     parser.add_argument("--compile", action="store_true")
+    parser.add_argument("--substeps", type=int, default=None, help="default: the env's")
+    parser.add_argument("--iterations", type=int, default=None, help="default: the env's")
     args = parser.parse_args()
+    extra = {
+        k: getattr(args, k) for k in ("substeps", "iterations") if getattr(args, k) is not None
+    }
     torch.set_num_threads(1)
     start = time.perf_counter()
     print(
@@ -93,6 +98,7 @@ def main() -> None:
                 bodies=bodies,
                 horizon=args.max_steps,
                 compile_cloth=args.compile,
+                **extra,
             )
             records = run_episodes(env, ScriptedController.for_env(env), len(bodies))
             ok = sum(r["ratio"] >= 0.8 for r in records)
@@ -124,6 +130,7 @@ def main() -> None:
             horizon=10**6,
             safety_limit=float("inf"),
             success_ratio=2.0,
+            **extra,
         )
         env.reset()
         arm_b, ee_b = [], []

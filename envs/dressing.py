@@ -233,6 +233,9 @@ class DressingEnv(EnvBase):
         compile_cloth: ``torch.compile`` the cloth substep (3-5x faster after a
             30-50 s compile per batch shape, cached on disk). Not ``compile``:
             TorchRL's ``EnvBase`` takes that keyword to compile the whole env.
+        cloth_workers: threads that step the cloth, each a chunk of the envs
+            (see :class:`~fcvp_rl.envs.cloth.ClothSolver`); 2 suits a 2-core
+            machine. Results do not depend on it.
         device: torch device.
 
     Examples:
@@ -274,6 +277,7 @@ class DressingEnv(EnvBase):
         substeps: int = 40,
         iterations: int = 1,
         compile_cloth: bool = False,
+        cloth_workers: int = 2,
         device: str | torch.device = "cpu",
     ) -> None:
         if num_envs < 1:
@@ -325,7 +329,12 @@ class DressingEnv(EnvBase):
             [g.mesh for g in self.garments], [g.grasp for g in self.garments], params, device=device
         )
         self.solver = ClothSolver(
-            model, dt=0.1, substeps=substeps, iterations=iterations, compile=compile_cloth
+            model,
+            dt=0.1,
+            substeps=substeps,
+            iterations=iterations,
+            compile=compile_cloth,
+            workers=cloth_workers,
         )
         dev = self.device
         triangles, tri_mask = _pad([g.mesh.triangles for g in self.garments])

@@ -224,6 +224,23 @@ def test_batch_independence():
         )
 
 
+def test_worker_threads_step_chunks_like_one_solver():
+    scene = sleeve_on_bent_arm(num_envs=5, n_around=12, n_along=10)
+    threaded = ClothSolver(scene.solver.model, workers=2)
+    assert [(lo, hi) for lo, hi, _ in threaded._parts] == [(0, 2), (2, 5)]
+    gen = torch.Generator().manual_seed(3)
+    state_1 = state_2 = scene.state
+    for _ in range(6):
+        pos, quat = random_pin_motion(state_1, gen, 0.05, 10.0)
+        state_1, f_1 = scene.solver.step(state_1, pos, quat, scene.colliders)
+        state_2, f_2 = threaded.step(state_2, pos, quat, scene.colliders)
+    assert state_2.batch_size == (5,) and f_2.batch_size == (5,)
+    torch.testing.assert_close(state_2, state_1, atol=0, rtol=0)
+    torch.testing.assert_close(f_2, f_1, atol=0, rtol=0)
+    with pytest.raises(ValueError, match="workers"):
+        ClothSolver(scene.solver.model, workers=0)
+
+
 def test_different_garments_share_a_batch():
     meshes = [tube_mesh(0.07, 0.3, 12, 8), grid_mesh(0.3, 0.3, 9, 9)]
     pins = [torch.tensor([0, 1]), torch.tensor([0, 1, 2])]

@@ -49,7 +49,7 @@ from .mesh import ClothMesh
 from .rotations import quat_to_matrix, slerp
 
 _EPS = 1e-9
-FACE_CANDIDATES = 64  # most stretched faces per env tested against the limbs' axes
+FACE_CANDIDATES = 64  # faces per env tested against the limbs' axes, the nearest to crossing
 SIDE_PASSES = 3
 
 
@@ -778,7 +778,7 @@ class ClothSolver:
             self._substep, x, v, gp, gv, rel, target, v_target, cols, h
         )
         # a face newly crossing an axis is rare: the passes that undo it run only then
-        if crossings is not None and bool(crossings[1].any()):
+        if crossings is not None and bool(crossings[-1].any()):
             xp, f_vec, f_mag = self._call(
                 self._keep_sides, x, xp, cols, f_vec, f_mag, 1.0 / (h * h), *crossings
             )
@@ -921,13 +921,15 @@ class ClothSolver:
         f_mag[:, :nc] += torch.einsum("be,bec->bc", push, onehot) * inv_h2
         return xp + dx, f_vec, f_mag
 
-    def _face_candidates(self, pos: Tensor) -> Tensor:
-        """``(B, 3K)`` corners of the ``FACE_CANDIDATES`` faces with the longest edges.
+    def _face_candidates(self, pos: Tensor, cols: tuple) -> Tensor:
+        """``(B, 3K)`` corners of the ``FACE_CANDIDATES`` faces nearest to containing a
+        point of a capsule axis.
 
-        A triangle whose corners lie outside a capsule of radius ``r`` can contain a
-        point of its axis only if an edge is at least ``sqrt(3) r`` long (one edge
-        subtends 120 degrees or more at that point), so no crossing is missed while
-        fewer faces than that are stretched that far.
+        A point of a triangle lies within 2/3 of its longest edge of its centroid,
+        so a face can cross an axis only where the centroid's distance to that
+        axis minus 2/3 of its longest edge is <= 0; faces are ranked by that slack
+        (over the active capsules), smallest first. A settled garment has about
+        10 faces per env at slack <= 0.
         """
         m = self.model
         B = m.num_envs
@@ -935,31 +937,36 @@ class ClothSolver:
         T = tri.shape[1] // 3
         v = pos.gather(2, tri.unsqueeze(0).expand(3, B, -1)).view(3, B, T, 3)
         edge = v - v.roll(1, dims=3)
-        idx = (edge * edge).sum(0).amax(-1).topk(min(FACE_CANDIDATES, T), dim=-1).indices
+        longest = (edge * edge).sum(0).amax(-1).sqrt()  # (B, T)
+        a, b = cols[0].unsqueeze(2), cols[1].unsqueeze(2)  # (3, B, 1, C)
+        ab, ac = b - a, v.mean(-1).unsqueeze(-1) - a  # axis, centroid from its start
+        t = ((ac * ab).sum(0) / ((ab * ab).sum(0) + _EPS)).clamp(0.0, 1.0)
+        off = ac - t * ab
+        slack = (off * off).sum(0).sqrt() - (2.0 / 3.0) * longest.unsqueeze(-1)  # (B, T, C)
+        slack = torch.where(cols[3].unsqueeze(1), slack, torch.full_like(slack, math.inf))
+        idx = slack.amin(-1).topk(min(FACE_CANDIDATES, T), dim=-1, largest=False).indices
         rows = torch.arange(B, device=pos.device).unsqueeze(-1)
         return tri.view(B, T, 3)[rows, idx].reshape(B, -1)
 
-    def _new_crossings(self, x: Tensor, pos: Tensor, cols: tuple, flat: Tensor) -> Tensor:
-        """``(B, K, C)`` bool: candidate face ``k`` (corners ``flat``) crosses capsule
-        ``c``'s axis at ``pos`` but did not at the substep's start ``x``."""
+    def _crossings(self, pos: Tensor, cols: tuple, flat: Tensor) -> Tensor:
+        """``(B, K, C)`` bool: candidate face ``k`` (corners ``flat``) contains a point
+        of active capsule ``c``'s axis."""
         B = self.model.num_envs
         a, b = cols[0].unsqueeze(2), cols[1].unsqueeze(2)  # (3, B, 1, C)
+        corner = pos.gather(2, flat.unsqueeze(0).expand(3, B, -1)).view(3, B, -1, 3, 1)
+        hit = segment_crosses_triangle(a, b - a, *corner.unbind(3), dim=0)
+        return hit & cols[3].unsqueeze(1)
 
-        def crossing(p):
-            corner = p.gather(2, flat.unsqueeze(0).expand(3, B, -1)).view(3, B, -1, 3, 1)
-            return segment_crosses_triangle(a, b - a, *corner.unbind(3), dim=0)
-
-        return crossing(pos) & ~crossing(x) & cols[3].unsqueeze(1)
-
-    def _keep_sides(self, x, xp, cols, f_vec, f_mag, inv_h2, flat, new):
+    def _keep_sides(self, x, xp, cols, f_vec, f_mag, inv_h2, flat, before, new):
         """Undoes this substep's motion of the triangles that a capsule axis newly passes
         through, so cloth stays on its side of a limb however far it stretches.
 
         Corners of crossing faces are undone in ``SIDE_PASSES`` passes (undoing one
         face's corners can make a neighbour cross); an env where a face still
         crosses after them keeps all its cloth where it was for this substep.
-        Faces tested: :meth:`_face_candidates`; ``flat`` and ``new`` are the first
-        pass's candidates and crossings at ``xp``.
+        The faces tested are :meth:`_face_candidates` at ``xp`` (``flat``), for
+        every pass: undoing moves a corner by one substep's motion, a few mm;
+        ``before`` and ``new`` are their crossings at ``x`` and the new ones at ``xp``.
         """
         m = self.model
         B, P = m.num_envs, m.num_particles
@@ -969,16 +976,14 @@ class ClothSolver:
         out = xp
         for k in range(SIDE_PASSES):  # undoing some corners may make a neighbour cross
             if k > 0:
-                flat = self._face_candidates(out)
-                new = self._new_crossings(x, out, cols, flat)
+                new = self._crossings(out, cols, flat) & ~before
             hit = new.float()
             held = held + hit.sum(1)
             corners = hit.amax(-1).repeat_interleave(3, dim=1)  # (B, 3K)
             stuck = stuck | (torch.zeros(B, P, device=x.device).scatter_add(1, flat, corners) > 0)
             out = torch.where((stuck & free).unsqueeze(0), x, xp)
         # still crossing after the passes: that env's cloth does not move this substep
-        flat = self._face_candidates(out)
-        left = self._new_crossings(x, out, cols, flat).float().sum(1)  # (B, C)
+        left = (self._crossings(out, cols, flat) & ~before).float().sum(1)  # (B, C)
         frozen = (left.sum(-1, keepdim=True) > 0) & free
         out = torch.where(frozen.unsqueeze(0), x, out)
         held = held + left
@@ -1118,6 +1123,7 @@ class ClothSolver:
         xp = self._scatter_pins(xp, patch)
         crossings = None  # the keep-sides rule's first pass; the rest runs where it found any
         if sides:
-            flat = self._face_candidates(xp)
-            crossings = (flat, self._new_crossings(x, xp, cols, flat))
+            flat = self._face_candidates(xp, cols)
+            before = self._crossings(x, cols, flat)
+            crossings = (flat, before, self._crossings(xp, cols, flat) & ~before)
         return xp, gpp, -f_robot, f_vec, f_mag, crossings
