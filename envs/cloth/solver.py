@@ -145,6 +145,13 @@ def _geodesic_from(mesh: ClothMesh, sources: Tensor) -> Tensor:
     return dist
 
 
+def _planar(t: Tensor) -> Tensor:
+    """A row-major copy of ``t``, size-1 dims included: ``contiguous()`` keeps a
+    transposed ``(3, 1)`` as it is, and compiled code guards on those strides too
+    (a B=1 batch recompiled the substep on its second call)."""
+    return torch.empty(t.shape, dtype=t.dtype, device=t.device).copy_(t)
+
+
 def _color_edges(pairs: Tensor) -> Tensor:
     """Greedy edge colouring: ``(E,)`` colours such that no two edges of one colour
     share a particle (at most ``2 * max_degree - 1`` colours)."""
@@ -531,6 +538,8 @@ class ClothSolver:
             wj[jac],
             scale[jac],
         )
+        # a plain dict: guarding a TensorDict's internals made each compiled call 2x dearer
+        self._params = dict(model.params.items())
         self._fracs = torch.arange(1, substeps + 1, device=dev, dtype=torch.float32) / substeps
         self.gravity = torch.tensor([0.0, 0.0, -9.81], device=dev)
         B, K = model.num_envs, model.num_pins
@@ -725,10 +734,10 @@ class ClothSolver:
         offset = state["pin_offset"]
         rels = torch.einsum("sbij,bkj->sibk", rots, offset).contiguous()  # (S, 3, B, K)
         v_target = ((target_pos - start_pos) / self.dt).T.contiguous()
-        x = state["pos"].permute(2, 0, 1).contiguous()
-        v = state["vel"].permute(2, 0, 1).contiguous()
-        gp = state["grip_pos"].T.contiguous()
-        gv = state["grip_vel"].T.contiguous()
+        x = _planar(state["pos"].permute(2, 0, 1))
+        v = _planar(state["vel"].permute(2, 0, 1))
+        gp = _planar(state["grip_pos"].T)
+        gv = _planar(state["grip_vel"].T)
         cols = (
             colliders.capsule_a.permute(2, 0, 1).contiguous(),
             colliders.capsule_b.permute(2, 0, 1).contiguous(),
@@ -878,7 +887,8 @@ class ClothSolver:
         p = xp.gather(2, i.unsqueeze(0).expand(3, B, E))
         q = xp.gather(2, j.unsqueeze(0).expand(3, B, E))
         cap_a, cap_b, cap_r, cap_on = cols[:4]
-        # the nearest capsule to the midpoint; a full segment test against all is 2x dearer
+        # the nearest capsule to the midpoint: a full segment test against all is 2x
+        # dearer; the capsule nearest the nearer end point let 3/10 bent arms through
         gap, _ = capsule_sdf(
             (0.5 * (p + q)).unsqueeze(-1),
             cap_a.unsqueeze(2),
@@ -913,12 +923,14 @@ class ClothSolver:
         dx = dx.scatter_add(2, j.unsqueeze(0).expand(3, B, E), nrm * move_j)
         # the force of each edge's push goes to its capsule
         push = m.mass.gather(1, i) * move_i + m.mass.gather(1, j) * move_j  # (B, E)
-        onehot = torch.nn.functional.one_hot(c, cap_a.shape[-1]).float()  # (B, E, C)
-        nc = onehot.shape[-1]
+        nc = cap_a.shape[-1]
+        f_cap = torch.zeros(3, B, nc, device=xp.device).scatter_add(
+            2, c.unsqueeze(0).expand(3, B, E), nrm * push
+        )
         f_vec = f_vec.clone()
-        f_vec[..., :nc] -= torch.einsum("xbe,bec->xbc", nrm * push, onehot) * inv_h2
+        f_vec[..., :nc] -= f_cap * inv_h2
         f_mag = f_mag.clone()
-        f_mag[:, :nc] += torch.einsum("be,bec->bc", push, onehot) * inv_h2
+        f_mag[:, :nc] += torch.zeros(B, nc, device=xp.device).scatter_add(1, c, push) * inv_h2
         return xp + dx, f_vec, f_mag
 
     def _face_candidates(self, pos: Tensor, cols: tuple) -> Tensor:
@@ -1003,7 +1015,7 @@ class ClothSolver:
         positions before the keep-sides passes, the forces, and that rule's first
         pass (``None`` without edge collision); :meth:`_run_substep` does the rest."""
         m = self.model
-        prm = m.params
+        prm = self._params
         B, P = m.num_envs, m.num_particles
         inv_h2 = 1.0 / (h * h)
         M = m.body_mass  # (B,)
