@@ -378,6 +378,39 @@ def test_thin_rod_tip_tents_cloth_instead_of_slipping_between_particles():
     assert force[-1] > 2.0 and force[-1] > force[-10] > force[5]
 
 
+def test_keep_sides_tests_the_face_at_a_thin_limb_among_many_longer_ones():
+    # 200 faces; the right half is stretched 3x, so more than 64 faces have longer
+    # edges than the one a 1 cm rod's axis passes through near the left edge
+    mesh = grid_mesh(0.3, 0.3, 11, 11)
+    model = ClothModel.from_meshes(mesh, torch.tensor([0]), num_envs=1)
+    solver = ClothSolver(model)
+    pos = mesh.vertices.clone()
+    pos[:, 0] = torch.where(pos[:, 0] > 0, 3 * pos[:, 0], pos[:, 0])
+    centroid = pos[mesh.triangles].mean(1)
+    pierced = int((centroid[:, :2] - torch.tensor([-0.14, 0.0])).norm(dim=-1).argmin())
+    tip = centroid[pierced]
+    rod = Colliders.build(
+        1,
+        capsules=(
+            (tip - torch.tensor([0.0, 0.0, 0.2])).view(1, 1, 3),
+            (tip + torch.tensor([0.0, 0.0, 0.2])).view(1, 1, 3),
+            torch.full((1, 1), 0.01),
+        ),
+    )
+    cols = (
+        rod.capsule_a.permute(2, 0, 1),
+        rod.capsule_b.permute(2, 0, 1),
+        rod.capsule_radius,
+        rod.capsule_active,
+    )
+    soa = pos.T.unsqueeze(1)  # (3, B=1, P)
+    flat = solver._face_candidates(soa, cols)
+    crossing = solver._crossings(soa, cols, flat)
+    assert crossing.sum() == 1
+    corners = flat.view(-1, 3)[crossing[0].any(-1)]
+    assert set(corners.flatten().tolist()) == set(mesh.triangles[pierced].tolist())
+
+
 def test_segment_capsule_distance_matches_dense_sampling():
     gen = torch.Generator().manual_seed(0)
     p, q, a, b = (torch.rand(200, 3, generator=gen) for _ in range(4))
