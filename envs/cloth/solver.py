@@ -969,16 +969,16 @@ class ClothSolver:
         hit = segment_crosses_triangle(a, b - a, *corner.unbind(3), dim=0)
         return hit & cols[3].unsqueeze(1)
 
-    def _keep_sides(self, x, xp, cols, f_vec, f_mag, inv_h2, flat, before, new):
+    def _keep_sides(self, x, xp, cols, f_vec, f_mag, inv_h2, flat, new):
         """Undoes this substep's motion of the triangles that a capsule axis newly passes
         through, so cloth stays on its side of a limb however far it stretches.
 
         Corners of crossing faces are undone in ``SIDE_PASSES`` passes (undoing one
         face's corners can make a neighbour cross); an env where a face still
         crosses after them keeps all its cloth where it was for this substep.
-        The faces tested are :meth:`_face_candidates` at ``xp`` (``flat``), for
-        every pass: undoing moves a corner by one substep's motion, a few mm;
-        ``before`` and ``new`` are their crossings at ``x`` and the new ones at ``xp``.
+        Each pass tests the :meth:`_face_candidates` of its own positions (chosen
+        once per substep instead, 3 of 10 bent arms went through a cardigan's
+        sleeve); ``flat`` and ``new`` are the first pass's, at ``xp``.
         """
         m = self.model
         B, P = m.num_envs, m.num_particles
@@ -988,14 +988,17 @@ class ClothSolver:
         out = xp
         for k in range(SIDE_PASSES):  # undoing some corners may make a neighbour cross
             if k > 0:
-                new = self._crossings(out, cols, flat) & ~before
+                flat = self._face_candidates(out, cols)
+                new = self._crossings(out, cols, flat) & ~self._crossings(x, cols, flat)
             hit = new.float()
             held = held + hit.sum(1)
             corners = hit.amax(-1).repeat_interleave(3, dim=1)  # (B, 3K)
             stuck = stuck | (torch.zeros(B, P, device=x.device).scatter_add(1, flat, corners) > 0)
             out = torch.where((stuck & free).unsqueeze(0), x, xp)
         # still crossing after the passes: that env's cloth does not move this substep
-        left = (self._crossings(out, cols, flat) & ~before).float().sum(1)  # (B, C)
+        flat = self._face_candidates(out, cols)
+        left = self._crossings(out, cols, flat) & ~self._crossings(x, cols, flat)
+        left = left.float().sum(1)  # (B, C)
         frozen = (left.sum(-1, keepdim=True) > 0) & free
         out = torch.where(frozen.unsqueeze(0), x, out)
         held = held + left
@@ -1136,6 +1139,6 @@ class ClothSolver:
         crossings = None  # the keep-sides rule's first pass; the rest runs where it found any
         if sides:
             flat = self._face_candidates(xp, cols)
-            before = self._crossings(x, cols, flat)
-            crossings = (flat, before, self._crossings(xp, cols, flat) & ~before)
+            new = self._crossings(xp, cols, flat) & ~self._crossings(x, cols, flat)
+            crossings = (flat, new)
         return xp, gpp, -f_robot, f_vec, f_mag, crossings
