@@ -225,9 +225,10 @@ class DressingEnv(EnvBase):
         gripper_margin: how far outside the body surface the gripper stops, m.
         insert_depth: how far behind the fingertip the armhole starts, m.
         settle_steps: steps the garment settles at reset.
-        substeps: cloth substeps per env step. 40: with 20 a cardigan's sleeve
-            still snags on the fingertip and the hand pokes through it in most
-            episodes (the gown is fine with 20, at twice the speed).
+        substeps: cloth substeps per env step. 40: with 20 (softer cloth per
+            substep) a cardigan's sleeve snags on the fingertip in most scripted
+            episodes, with 30 in every bent-arm one (the gown is fine with 20, at
+            twice the speed).
         iterations: cloth constraint iterations per substep (1: with tethers a
             second one barely changes the drape and costs 1.3x).
         compile_cloth: ``torch.compile`` the cloth substep (3-5x faster after a
