@@ -236,7 +236,8 @@ class DressingEnv(EnvBase):
             TorchRL's ``EnvBase`` takes that keyword to compile the whole env.
         cloth_workers: threads that step the cloth, each a chunk of the envs
             (see :class:`~fcvp_rl.envs.cloth.ClothSolver`); 2 suits a 2-core
-            machine. Results do not depend on it.
+            machine; 1 where several env processes share the cores. Results do
+            not depend on it.
         device: torch device.
 
     Examples:

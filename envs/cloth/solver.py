@@ -887,8 +887,7 @@ class ClothSolver:
         p = xp.gather(2, i.unsqueeze(0).expand(3, B, E))
         q = xp.gather(2, j.unsqueeze(0).expand(3, B, E))
         cap_a, cap_b, cap_r, cap_on = cols[:4]
-        # the nearest capsule to the midpoint: a full segment test against all is 2x
-        # dearer; the capsule nearest the nearer end point let 3/10 bent arms through
+        # the nearest capsule to the midpoint; a full segment test against all is 2x dearer
         gap, _ = capsule_sdf(
             (0.5 * (p + q)).unsqueeze(-1),
             cap_a.unsqueeze(2),
