@@ -508,6 +508,32 @@ class ClothSolver:
         self.substeps = substeps
         dev = model.device
         self._h = torch.tensor(dt / substeps, device=dev)
+        B, K = model.num_envs, model.num_pins
+        pin_flat = model.pin_index + torch.arange(B, device=dev).unsqueeze(1) * model.num_particles
+        valid = model.pin_mask.flatten()
+        self._pin_particles = pin_flat.flatten()[valid]  # flat particle index of each real pin
+        self._pin_slots = torch.nonzero(valid).flatten()  # its slot in the (B*K) pin table
+        self._pin_maskf = model.pin_mask.float()  # (B, K)
+        self._pin_shape = (B, K)
+        self._compiled = None
+        self._parts: list[tuple[int, int, ClothSolver]] = []
+        workers = min(workers, B)
+        if workers > 1:
+            bounds = [round(k * B / workers) for k in range(workers + 1)]
+            for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+                part = ClothSolver(
+                    model.chunk(lo, hi),
+                    dt,
+                    substeps,
+                    iterations,
+                    compile,
+                    kernel_threads,
+                    edge_collision,
+                )
+                self._parts.append((lo, hi, part))
+            self._pool = ThreadPoolExecutor(workers, thread_name_prefix="cloth")
+            self._warm: set[int] = set()  # collider counts every part has compiled for
+            return  # the parts hold the constraint tables and kernels
         # XPBD denominators depend only on the model and h: computed once, not per substep
         w = model.inv_mass.reshape(-1)
         wi, wj = w.index_select(0, model.con_i), w.index_select(0, model.con_j)
@@ -542,32 +568,6 @@ class ClothSolver:
         self._params = dict(model.params.items())
         self._fracs = torch.arange(1, substeps + 1, device=dev, dtype=torch.float32) / substeps
         self.gravity = torch.tensor([0.0, 0.0, -9.81], device=dev)
-        B, K = model.num_envs, model.num_pins
-        pin_flat = model.pin_index + torch.arange(B, device=dev).unsqueeze(1) * model.num_particles
-        valid = model.pin_mask.flatten()
-        self._pin_particles = pin_flat.flatten()[valid]  # flat particle index of each real pin
-        self._pin_slots = torch.nonzero(valid).flatten()  # its slot in the (B*K) pin table
-        self._pin_maskf = model.pin_mask.float()  # (B, K)
-        self._pin_shape = (B, K)
-        self._compiled = None
-        self._parts: list[tuple[int, int, ClothSolver]] = []
-        workers = min(workers, B)
-        if workers > 1:
-            bounds = [round(k * B / workers) for k in range(workers + 1)]
-            for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
-                part = ClothSolver(
-                    model.chunk(lo, hi),
-                    dt,
-                    substeps,
-                    iterations,
-                    compile,
-                    kernel_threads,
-                    edge_collision,
-                )
-                self._parts.append((lo, hi, part))
-            self._pool = ThreadPoolExecutor(workers, thread_name_prefix="cloth")
-            self._warm: set[int] = set()  # collider counts every part has compiled for
-            return
         if compile:
             # Every (B, P, colliders) shape is its own graph of one shared function; past
             # dynamo's default limit of 8 it would silently fall back to eager.
@@ -786,7 +786,7 @@ class ClothSolver:
         xp, gpp, f_robot, f_vec, f_mag, crossings = self._call(
             self._substep, x, v, gp, gv, rel, target, v_target, cols, h
         )
-        # a face newly crossing an axis is rare: the passes that undo it run only then
+        # the passes that undo crossings run only in a chunk where the first found one
         if crossings is not None and bool(crossings[-1].any()):
             xp, f_vec, f_mag = self._call(
                 self._keep_sides, x, xp, cols, f_vec, f_mag, 1.0 / (h * h), *crossings
@@ -968,6 +968,12 @@ class ClothSolver:
         hit = segment_crosses_triangle(a, b - a, *corner.unbind(3), dim=0)
         return hit & cols[3].unsqueeze(1)
 
+    def _new_crossings(self, x: Tensor, pos: Tensor, cols: tuple) -> tuple[Tensor, Tensor]:
+        """The candidate faces at ``pos`` (``(B, 3K)`` corners) and which of them cross
+        an axis there but did not at the substep's start ``x`` (``(B, K, C)`` bool)."""
+        flat = self._face_candidates(pos, cols)
+        return flat, self._crossings(pos, cols, flat) & ~self._crossings(x, cols, flat)
+
     def _keep_sides(self, x, xp, cols, f_vec, f_mag, inv_h2, flat, new):
         """Undoes this substep's motion of the triangles that a capsule axis newly passes
         through, so cloth stays on its side of a limb however far it stretches.
@@ -987,17 +993,14 @@ class ClothSolver:
         out = xp
         for k in range(SIDE_PASSES):  # undoing some corners may make a neighbour cross
             if k > 0:
-                flat = self._face_candidates(out, cols)
-                new = self._crossings(out, cols, flat) & ~self._crossings(x, cols, flat)
+                flat, new = self._new_crossings(x, out, cols)
             hit = new.float()
             held = held + hit.sum(1)
             corners = hit.amax(-1).repeat_interleave(3, dim=1)  # (B, 3K)
             stuck = stuck | (torch.zeros(B, P, device=x.device).scatter_add(1, flat, corners) > 0)
             out = torch.where((stuck & free).unsqueeze(0), x, xp)
         # still crossing after the passes: that env's cloth does not move this substep
-        flat = self._face_candidates(out, cols)
-        left = self._crossings(out, cols, flat) & ~self._crossings(x, cols, flat)
-        left = left.float().sum(1)  # (B, C)
+        left = self._new_crossings(x, out, cols)[1].float().sum(1)  # (B, C)
         frozen = (left.sum(-1, keepdim=True) > 0) & free
         out = torch.where(frozen.unsqueeze(0), x, out)
         held = held + left
@@ -1137,7 +1140,5 @@ class ClothSolver:
         xp = self._scatter_pins(xp, patch)
         crossings = None  # the keep-sides rule's first pass; the rest runs where it found any
         if sides:
-            flat = self._face_candidates(xp, cols)
-            new = self._crossings(xp, cols, flat) & ~self._crossings(x, cols, flat)
-            crossings = (flat, new)
+            crossings = self._new_crossings(x, xp, cols)
         return xp, gpp, -f_robot, f_vec, f_mag, crossings
