@@ -404,11 +404,45 @@ def test_keep_sides_tests_the_face_at_a_thin_limb_among_many_longer_ones():
         rod.capsule_active,
     )
     soa = pos.T.unsqueeze(1)  # (3, B=1, P)
-    flat = solver._face_candidates(soa, cols)
+    flat = solver._face_candidates(soa, soa, cols)
     crossing = solver._crossings(soa, cols, flat)
     assert crossing.sum() == 1
     corners = flat.view(-1, 3)[crossing[0].any(-1)]
     assert set(corners.flatten().tolist()) == set(mesh.triangles[pierced].tolist())
+
+
+def test_keep_sides_candidates_hold_every_face_crossing_at_any_mix_of_old_and_new():
+    # the undo passes test faces whose corners are partly back at the substep's start:
+    # candidates ranked once, for x and xp together, must hold every face crossing then
+    mesh = grid_mesh(0.3, 0.3, 31, 31)  # 1800 faces, 64 candidates
+    model = ClothModel.from_meshes(mesh, torch.tensor([0]), num_envs=1)
+    solver = ClothSolver(model)
+    gen = torch.Generator().manual_seed(0)
+    x = mesh.vertices.T.unsqueeze(1).clone()  # (3, 1, P)
+    xp = x + torch.tensor([0.03, 0.0, 0.0]).view(3, 1, 1)
+    xp = xp + 0.005 * torch.randn(x.shape, generator=gen)
+    rods = [((dx, dy, -0.2), (dx + 0.05, dy, 0.2)) for dx, dy in [(-0.1, 0.0), (0.05, 0.08)]]
+    rod = Colliders.build(
+        1,
+        capsules=(
+            torch.tensor([r[0] for r in rods]).view(1, 2, 3),
+            torch.tensor([r[1] for r in rods]).view(1, 2, 3),
+            torch.full((1, 2), 0.01),
+        ),
+    )
+    cols = tuple(
+        t.permute(2, 0, 1) if t.dim() == 3 else t
+        for t in (rod.capsule_a, rod.capsule_b, rod.capsule_radius, rod.capsule_active)
+    )
+    flat = solver._face_candidates(x, xp, cols)
+    every = model.faces.reshape(1, -1)
+    for _ in range(50):
+        back = torch.rand(1, x.shape[-1], generator=gen) < 0.5
+        out = torch.where(back.unsqueeze(0), x, xp)
+        crossing = solver._crossings(out, cols, every)[0].any(-1)
+        crossed = {tuple(f) for f in model.faces[0][crossing].tolist()}
+        assert crossed, "each rod passes through the sheet"
+        assert crossed <= {tuple(f) for f in flat.view(-1, 3).tolist()}
 
 
 def test_segment_capsule_distance_matches_dense_sampling():

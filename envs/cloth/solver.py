@@ -869,16 +869,19 @@ class ClothSolver:
             normal = torch.where(ci == c, n, normal)
         return t_min, normal, ci
 
-    def _collide_edges(self, xp, cols, f_vec, f_mag, inv_h2):
-        """Pushes mesh edges out of the capsule nearest their midpoints.
+    def _collide_edges(self, xp, cols, near_d, near_c, f_vec, f_mag, inv_h2):
+        """Pushes mesh edges out of the capsule nearest their nearer end point.
 
         Particle collision alone lets a capsule slip between two particles
         that both sit on its surface (a fingertip through a stretched edge).
-        This finds each edge's closest point to the axis and, where it lies
-        inside the capsule itself (not just its thickness margin: a chord between
-        two particles resting on the margin dips into it), moves the edge's free
-        end points out along the normal, split by their barycentric weights
-        (averaged over the edges that push a particle).
+        This finds each edge's closest point to the axis of the active capsule
+        nearest to its nearer end point (``near_d``, ``near_c`` ``(B, P)``, from
+        the particle pass; testing every capsule per edge cost a quarter of the
+        substep) and, where that point lies inside the capsule itself (not just
+        its thickness margin: a chord between two particles resting on the margin
+        dips into it), moves the edge's free end points out along the normal,
+        split by their barycentric weights (averaged over the edges that push a
+        particle).
         """
         m = self.model
         B, P = m.num_envs, m.num_particles
@@ -887,15 +890,9 @@ class ClothSolver:
         p = xp.gather(2, i.unsqueeze(0).expand(3, B, E))
         q = xp.gather(2, j.unsqueeze(0).expand(3, B, E))
         cap_a, cap_b, cap_r, cap_on = cols[:4]
-        # the nearest capsule to the midpoint; a full segment test against all is 2x dearer
-        gap, _ = capsule_sdf(
-            (0.5 * (p + q)).unsqueeze(-1),
-            cap_a.unsqueeze(2),
-            cap_b.unsqueeze(2),
-            cap_r.unsqueeze(1),
-            dim=0,
+        c = torch.where(
+            near_d.gather(1, i) <= near_d.gather(1, j), near_c.gather(1, i), near_c.gather(1, j)
         )
-        c = torch.where(cap_on.unsqueeze(1), gap, torch.full_like(gap, math.inf)).argmin(-1)
         pick = c.unsqueeze(0).expand(3, B, E)
         dist, nrm, s = segment_capsule_sdf(
             p,
@@ -932,31 +929,34 @@ class ClothSolver:
         f_mag[:, :nc] += torch.zeros(B, nc, device=xp.device).scatter_add(1, c, push) * inv_h2
         return xp + dx, f_vec, f_mag
 
-    def _face_candidates(self, pos: Tensor, cols: tuple) -> Tensor:
+    def _face_candidates(self, x: Tensor, xp: Tensor, cols: tuple) -> Tensor:
         """``(B, 3K)`` corners of the ``FACE_CANDIDATES`` faces nearest to containing a
-        point of a capsule axis.
+        point of a capsule axis, for any mix of corners at ``x`` and at ``xp``.
 
-        A point of a triangle lies within 2/3 of its longest edge of its centroid,
-        so a face can cross an axis only where the centroid's distance to that
-        axis minus 2/3 of its longest edge is <= 0; faces are ranked by that slack
-        (over the active capsules), smallest first. A settled garment has about
-        10 faces per env at slack <= 0.
+        The keep-sides passes move some corners back from ``xp`` to ``x``, so the
+        triangles they test lie in the hull of their six possible corners; every
+        point of that hull is within ``R`` (the farthest corner) of the six
+        corners' centroid. A face can cross an axis only where the centroid's
+        distance to that axis minus ``R`` is <= 0; faces are ranked by that slack
+        (over the active capsules), smallest first, once per substep.
         """
         m = self.model
         B = m.num_envs
         tri = m.faces.reshape(B, -1)  # (B, 3T)
         T = tri.shape[1] // 3
-        v = pos.gather(2, tri.unsqueeze(0).expand(3, B, -1)).view(3, B, T, 3)
-        edge = v - v.roll(1, dims=3)
-        longest = (edge * edge).sum(0).amax(-1).sqrt()  # (B, T)
+        index = tri.unsqueeze(0).expand(3, B, -1)
+        v = torch.cat([x.gather(2, index), xp.gather(2, index)], 0).view(2, 3, B, T, 3)
+        centre = v.mean((0, 4))  # (3, B, T)
+        off = v - centre.view(1, 3, B, T, 1)
+        reach = (off * off).sum(1).amax(dim=(0, 3)).sqrt()  # (B, T)
         a, b = cols[0].unsqueeze(2), cols[1].unsqueeze(2)  # (3, B, 1, C)
-        ab, ac = b - a, v.mean(-1).unsqueeze(-1) - a  # axis, centroid from its start
+        ab, ac = b - a, centre.unsqueeze(-1) - a  # axis, centre from its start
         t = ((ac * ab).sum(0) / ((ab * ab).sum(0) + _EPS)).clamp(0.0, 1.0)
-        off = ac - t * ab
-        slack = (off * off).sum(0).sqrt() - (2.0 / 3.0) * longest.unsqueeze(-1)  # (B, T, C)
+        d = ac - t * ab
+        slack = (d * d).sum(0).sqrt() - reach.unsqueeze(-1)  # (B, T, C)
         slack = torch.where(cols[3].unsqueeze(1), slack, torch.full_like(slack, math.inf))
         idx = slack.amin(-1).topk(min(FACE_CANDIDATES, T), dim=-1, largest=False).indices
-        rows = torch.arange(B, device=pos.device).unsqueeze(-1)
+        rows = torch.arange(B, device=x.device).unsqueeze(-1)
         return tri.view(B, T, 3)[rows, idx].reshape(B, -1)
 
     def _crossings(self, pos: Tensor, cols: tuple, flat: Tensor) -> Tensor:
@@ -968,22 +968,16 @@ class ClothSolver:
         hit = segment_crosses_triangle(a, b - a, *corner.unbind(3), dim=0)
         return hit & cols[3].unsqueeze(1)
 
-    def _new_crossings(self, x: Tensor, pos: Tensor, cols: tuple) -> tuple[Tensor, Tensor]:
-        """The candidate faces at ``pos`` (``(B, 3K)`` corners) and which of them cross
-        an axis there but did not at the substep's start ``x`` (``(B, K, C)`` bool)."""
-        flat = self._face_candidates(pos, cols)
-        return flat, self._crossings(pos, cols, flat) & ~self._crossings(x, cols, flat)
-
-    def _keep_sides(self, x, xp, cols, f_vec, f_mag, inv_h2, flat, new):
+    def _keep_sides(self, x, xp, cols, f_vec, f_mag, inv_h2, flat, before, new):
         """Undoes this substep's motion of the triangles that a capsule axis newly passes
         through, so cloth stays on its side of a limb however far it stretches.
 
         Corners of crossing faces are undone in ``SIDE_PASSES`` passes (undoing one
         face's corners can make a neighbour cross); an env where a face still
         crosses after them keeps all its cloth where it was for this substep.
-        Each pass tests the :meth:`_face_candidates` of its own positions (chosen
-        once per substep instead, 3 of 10 bent arms went through a cardigan's
-        sleeve); ``flat`` and ``new`` are the first pass's, at ``xp``.
+        Every pass tests the same :meth:`_face_candidates` (corners ``flat``), which
+        hold every face that can cross at any mix of ``x`` and ``xp``; ``before``
+        says which crossed at ``x``, ``new`` which newly cross at ``xp``.
         """
         m = self.model
         B, P = m.num_envs, m.num_particles
@@ -993,14 +987,14 @@ class ClothSolver:
         out = xp
         for k in range(SIDE_PASSES):  # undoing some corners may make a neighbour cross
             if k > 0:
-                flat, new = self._new_crossings(x, out, cols)
+                new = self._crossings(out, cols, flat) & ~before
             hit = new.float()
             held = held + hit.sum(1)
             corners = hit.amax(-1).repeat_interleave(3, dim=1)  # (B, 3K)
             stuck = stuck | (torch.zeros(B, P, device=x.device).scatter_add(1, flat, corners) > 0)
             out = torch.where((stuck & free).unsqueeze(0), x, xp)
         # still crossing after the passes: that env's cloth does not move this substep
-        left = self._new_crossings(x, out, cols)[1].float().sum(1)  # (B, C)
+        left = (self._crossings(out, cols, flat) & ~before).float().sum(1)  # (B, C)
         frozen = (left.sum(-1, keepdim=True) > 0) & free
         out = torch.where(frozen.unsqueeze(0), x, out)
         held = held + left
@@ -1101,7 +1095,11 @@ class ClothSolver:
             gpp = new_gpp
         patch = gpp.unsqueeze(-1) + rel
 
-        # 5. discrete collision and friction, collider by collider
+        # 5. discrete collision and friction, collider by collider; each particle's
+        #    nearest active capsule is kept for the edge pass
+        num_caps = cols[0].shape[-1]
+        near_d = torch.full((B, P), math.inf, device=x.device)
+        near_c = torch.zeros(B, P, dtype=torch.long, device=x.device)
         for ci in range(num_cols):
             if m.num_pins > 0:
                 # the patch first: its rotation may still press it in; push the body out
@@ -1117,6 +1115,10 @@ class ClothSolver:
                 f_mag[:, ci] += (M * push * inv_h2).norm(dim=0)
 
             dist, nrm, on = self._sdf(xp, cols, ci)
+            if ci < num_caps:
+                nearer = on.unsqueeze(-1) & (dist < near_d)
+                near_d = torch.where(nearer, dist, near_d)
+                near_c = torch.where(nearer, ci, near_c)
             pen = (thick - dist).clamp(min=0.0) * on.unsqueeze(-1).float() * free  # (B, P)
             xp = xp + nrm * pen
             disp = xp - x
@@ -1134,11 +1136,13 @@ class ClothSolver:
             corr = nrm * pen - tangent * frac
             f_vec[:, :, ci] -= (mass * corr).sum(-1) * inv_h2
             f_mag[:, ci] += (mass * (corr * corr).sum(0).sqrt()).sum(-1) * inv_h2
-        sides = self.edge_collision and cols[0].shape[-1] > 0
+        sides = self.edge_collision and num_caps > 0
         if sides:
-            xp, f_vec, f_mag = self._collide_edges(xp, cols, f_vec, f_mag, inv_h2)
+            xp, f_vec, f_mag = self._collide_edges(xp, cols, near_d, near_c, f_vec, f_mag, inv_h2)
         xp = self._scatter_pins(xp, patch)
         crossings = None  # the keep-sides rule's first pass; the rest runs where it found any
         if sides:
-            crossings = self._new_crossings(x, xp, cols)
+            flat = self._face_candidates(x, xp, cols)
+            before = self._crossings(x, cols, flat)
+            crossings = (flat, before, self._crossings(xp, cols, flat) & ~before)
         return xp, gpp, -f_robot, f_vec, f_mag, crossings
