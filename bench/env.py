@@ -6,8 +6,8 @@ the rest (actions, gripper sync, task, reward, TensorDict plumbing). Resets
 (settling) are timed separately. Random actions; episodes never end inside
 the timed window (long horizon, no safety stop).
 
-    python bench/env.py                     # B in {1, 16}, compiled cloth
-    python bench/env.py --batch 4 --eager   # quick look
+    python bench/env.py                                    # B in {1, 16}, C++ cloth substeps
+    python bench/env.py --backend torch --batch 4 --eager  # the torch solver, uncompiled
 """
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ def bench(
     garments: list[str],
     substeps: int | None,
     workers: int,
+    backend: str = "auto",
 ) -> dict:
     extra = {} if substeps is None else {"substeps": substeps}
     env = DressingEnv(
@@ -52,6 +53,7 @@ def bench(
         horizon=10**6,
         safety_limit=float("inf"),
         success_ratio=2.0,
+        cloth_backend=backend,
         compile_cloth=compile,
         cloth_workers=workers,
         seed=0,
@@ -89,6 +91,7 @@ def bench(
         "ms_per_step": 1e3 * wall / steps,
         "parts": {k: v / wall for k, v in parts.items()},
         "reset_s": reset_s,
+        "backend": env.solver.backend,
     }
 
 
@@ -97,7 +100,8 @@ def main() -> None:
     parser.add_argument("--batch", type=int, nargs="+", default=[1, 16])
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--warmup", type=int, default=5)
-    parser.add_argument("--eager", action="store_true", help="do not compile the cloth substep")
+    parser.add_argument("--backend", choices=["auto", "cpp", "torch"], default="auto")
+    parser.add_argument("--eager", action="store_true", help="torch backend: do not compile")
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     parser.add_argument("--substeps", type=int, default=None, help="default: the env's")
     parser.add_argument("--workers", type=int, default=2, help="cloth threads")
@@ -110,26 +114,38 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     print(
         f"torch {torch.__version__}, {args.threads} torch thread(s), {args.workers} cloth "
-        f"worker(s), {'eager' if args.eager else 'compiled'} cloth, "
-        f"substeps {args.substeps or 'env default'}, garments {args.garments}"
+        f"worker(s), cloth backend {args.backend} ({'eager' if args.eager else 'compiled'} if "
+        f"torch), substeps {args.substeps or 'env default'}, garments {args.garments}"
     )
     print(
         f"{'B':>3} {'P':>4} {'env-steps/s':>12} {'ms/step':>8} {'cloth':>6} {'sensor':>7} "
-        f"{'collid.':>8} {'rest':>5} {'reset s':>8}"
+        f"{'collid.':>8} {'rest':>5} {'reset s':>8} {'backend':>8}"
     )
+    results = {}
     for b in args.batch:
-        r = bench(
-            b, args.steps, args.warmup, not args.eager, args.garments, args.substeps, args.workers
+        r = results[b] = bench(
+            b,
+            args.steps,
+            args.warmup,
+            not args.eager,
+            args.garments,
+            args.substeps,
+            args.workers,
+            args.backend,
         )
         p = r["parts"]
         print(
             f"{r['batch']:>3} {r['particles']:>4} {r['steps_per_s']:>12.1f}"
             f" {r['ms_per_step']:>8.1f}"
             f" {p['cloth']:>6.0%} {p['sensor']:>7.0%} {p['colliders']:>8.0%} {p['rest']:>5.0%}"
-            f" {r['reset_s']:>8.1f}"
+            f" {r['reset_s']:>8.1f} {r['backend']:>8}"
         )
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"peak RSS {peak:.0f} MB; target: >= 150 env-steps/s at B=16")
+    target = 150.0
+    line = f"peak RSS {peak:.0f} MB; target: >= {target:.0f} env-steps/s at B=16"
+    if 16 in results:
+        line += f", measured {results[16]['steps_per_s'] / target:.2f}x the target"
+    print(line)
 
 
 if __name__ == "__main__":

@@ -75,13 +75,15 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=8)
     parser.add_argument("--max-steps", type=int, default=60)
     parser.add_argument("--replay", type=int, default=4, help="bodies per region replayed in B")
-    parser.add_argument("--compile", action="store_true")
+    parser.add_argument("--backend", choices=["auto", "cpp", "torch"], default="auto")
+    parser.add_argument("--compile", action="store_true", help="torch backend: compile")
     parser.add_argument("--substeps", type=int, default=None, help="default: the env's")
     parser.add_argument("--iterations", type=int, default=None, help="default: the env's")
     args = parser.parse_args()
     extra = {
         k: getattr(args, k) for k in ("substeps", "iterations") if getattr(args, k) is not None
     }
+    extra.update(cloth_backend=args.backend, compile_cloth=args.compile)
     torch.set_num_threads(1)
     start = time.perf_counter()
     print(
@@ -97,7 +99,6 @@ def main() -> None:
                 garments=(garment,),
                 bodies=bodies,
                 horizon=args.max_steps,
-                compile_cloth=args.compile,
                 **extra,
             )
             records = run_episodes(env, ScriptedController.for_env(env), len(bodies))

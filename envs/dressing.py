@@ -231,9 +231,15 @@ class DressingEnv(EnvBase):
             twice the speed).
         iterations: cloth constraint iterations per substep (1: with tethers a
             second one barely changes the drape and costs 1.3x).
-        compile_cloth: ``torch.compile`` the cloth substep (3-5x faster after a
-            30-50 s compile per batch shape, cached on disk). Not ``compile``:
-            TorchRL's ``EnvBase`` takes that keyword to compile the whole env.
+        cloth_backend: ``"cpp"``: the cloth substeps in C++, built in seconds on
+            first use (needs a C++ compiler; falls back to torch with a warning);
+            ``"torch"``: the torch solver (any device); ``"auto"``: ``"cpp"`` on
+            the CPU, ``"torch"`` elsewhere. The C++ substeps ran the bench's
+            16-env batch 4x faster than compiled torch, 30x faster than eager.
+        compile_cloth: ``torch.compile`` the torch backend's substep (3-5x faster
+            than eager after a 60-150 s compile per batch shape, cached on disk).
+            Not ``compile``: TorchRL's ``EnvBase`` takes that keyword to compile
+            the whole env.
         cloth_workers: threads that step the cloth, each a chunk of the envs
             (see :class:`~fcvp_rl.envs.cloth.ClothSolver`); 2 suits a 2-core
             machine; 1 where several env processes share the cores. Results do
@@ -278,6 +284,7 @@ class DressingEnv(EnvBase):
         settle_steps: int = 15,
         substeps: int = 40,
         iterations: int = 1,
+        cloth_backend: str = "auto",
         compile_cloth: bool = False,
         cloth_workers: int = 2,
         device: str | torch.device = "cpu",
@@ -294,6 +301,12 @@ class DressingEnv(EnvBase):
             raise ValueError(f"force_key must be 'arm_force' or 'ee_force', got {force_key!r}")
         if cost_type not in ("hinge", "indicator"):
             raise ValueError(f"cost_type must be 'hinge' or 'indicator', got {cost_type!r}")
+        if cloth_backend not in ("auto", "cpp", "torch"):
+            raise ValueError(
+                f"cloth_backend must be 'auto', 'cpp' or 'torch', got {cloth_backend!r}"
+            )
+        if cloth_backend == "auto":
+            cloth_backend = "cpp" if torch.device(device).type == "cpu" else "torch"
         unknown = sorted(set(garments) - set(GARMENTS))
         if not garments or unknown:
             raise ValueError(f"unknown garment(s) {unknown}; known: {sorted(GARMENTS)}")
@@ -337,6 +350,7 @@ class DressingEnv(EnvBase):
             iterations=iterations,
             compile=compile_cloth,
             workers=cloth_workers,
+            backend=cloth_backend,
         )
         dev = self.device
         triangles, tri_mask = _pad([g.mesh.triangles for g in self.garments])
@@ -727,6 +741,7 @@ class DressingEnv(EnvBase):
             "settle_steps": self.settle_steps,
             "substeps": self.solver.substeps,
             "iterations": self.solver.iterations,
+            "cloth_backend": self.solver.backend,  # equal physics, not equal rounding
             "particles": {
                 n: g.num_particles for n, g in zip(self.garment_names, self.garments, strict=True)
             },
@@ -755,7 +770,8 @@ class DressingEnv(EnvBase):
         Raises:
             ValueError: if the file is unreadable or was written by an env whose
                 settling differs (body seed, insert depth, settle steps, substeps,
-                iterations or garment meshes); the cache is left unchanged.
+                iterations, cloth backend or garment meshes); the cache is left
+                unchanged.
         """
         try:
             payload = torch.load(path, weights_only=True)

@@ -23,6 +23,7 @@ from fcvp_rl.envs.cloth import (
     tube_mesh,
 )
 from fcvp_rl.envs.cloth.scenes import (
+    bent_arm,
     draped_sheet,
     hanging_tube,
     random_pin_motion,
@@ -30,6 +31,7 @@ from fcvp_rl.envs.cloth.scenes import (
 )
 
 G = 9.81
+BACKENDS = ["torch", "cpp"]
 
 
 def min_sdf(pos: torch.Tensor, colliders: Colliders) -> float:
@@ -137,8 +139,9 @@ def settle_and_average(scene, steps: int, last: int, read):
     return state, torch.stack(readings).mean(0)
 
 
-def test_hanging_tube_pin_force_equals_weight():
-    scene = hanging_tube(params=ClothParams(damping=3.0))
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_hanging_tube_pin_force_equals_weight(backend):
+    scene = hanging_tube(params=ClothParams(damping=3.0), backend=backend)
     state, force = settle_and_average(scene, 80, 20, lambda f: f["pin_force"][0])
     weight = scene.solver.model.cloth_mass.item() * G
     assert force[2].item() == pytest.approx(-weight, rel=0.05)  # pulls the gripper down
@@ -147,8 +150,9 @@ def test_hanging_tube_pin_force_equals_weight():
     assert state["vel"].norm(dim=-1).max().item() < 0.05  # settled
 
 
-def test_draped_sheet_rests_its_weight_on_the_capsule():
-    scene = draped_sheet(params=ClothParams(damping=3.0))
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_draped_sheet_rests_its_weight_on_the_capsule(backend):
+    scene = draped_sheet(params=ClothParams(damping=3.0), backend=backend)
     state, force = settle_and_average(scene, 60, 15, lambda f: f["contact_force"][0, 0])
     weight = scene.solver.model.cloth_mass.item() * G
     # the cloth pushes the capsule down with the weight it carries (all of it: no ground)
@@ -157,12 +161,13 @@ def test_draped_sheet_rests_its_weight_on_the_capsule():
     assert min_sdf(state["pos"], scene.colliders) > 0.0
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("bend_deg", [45.0, 90.0])
 @pytest.mark.parametrize("speed", [0.02, 0.05])
-def test_sleeve_snags_on_bent_elbow_without_tunnelling(bend_deg, speed):
+def test_sleeve_snags_on_bent_elbow_without_tunnelling(bend_deg, speed, backend):
     """Pulling a sleeve straight along the forearm into a bent elbow: the body
     force keeps rising while the pull goes on, and no particle passes inside."""
-    scene = sleeve_on_bent_arm(bend_deg=bend_deg, n_around=16, n_along=14)
+    scene = sleeve_on_bent_arm(bend_deg=bend_deg, n_around=16, n_along=14, backend=backend)
     state = scene.state
     for _ in range(5):
         state, _ = scene.hold(state)
@@ -224,9 +229,10 @@ def test_batch_independence():
         )
 
 
-def test_worker_threads_step_chunks_like_one_solver():
-    scene = sleeve_on_bent_arm(num_envs=5, n_around=12, n_along=10)
-    threaded = ClothSolver(scene.solver.model, workers=2)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_worker_threads_step_chunks_like_one_solver(backend):
+    scene = sleeve_on_bent_arm(num_envs=5, n_around=12, n_along=10, backend=backend)
+    threaded = ClothSolver(scene.solver.model, workers=2, backend=backend)
     assert [(lo, hi) for lo, hi, _ in threaded._parts] == [(0, 2), (2, 5)]
     gen = torch.Generator().manual_seed(3)
     state_1 = state_2 = scene.state
@@ -334,6 +340,67 @@ def test_compiled_matches_eager():
     torch.testing.assert_close(f_c["pin_force"], f_e["pin_force"], atol=1e-3, rtol=1e-4)
 
 
+def _arm_and_box(num_envs: int) -> Colliders:
+    """The bent arm's capsules plus a tilted box under the forearm (a table)."""
+    arm, _ = bent_arm(num_envs)
+    rot = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.96, -0.28], [0.0, 0.28, 0.96]])
+    return Colliders.build(
+        num_envs,
+        capsules=(arm.capsule_a, arm.capsule_b, arm.capsule_radius),
+        boxes=(
+            torch.tensor([0.1, 0.0, -0.16]).expand(num_envs, 1, 3),
+            rot.expand(num_envs, 1, 3, 3),
+            torch.tensor([0.3, 0.3, 0.05]).expand(num_envs, 1, 3),
+        ),
+    )
+
+
+def test_cpp_backend_steps_like_torch():
+    # same states in, same states and forces out (to float rounding), step after step,
+    # with the gripper swept into limbs, cloth on a box and the keep-sides rule at work
+    scene = sleeve_on_bent_arm(num_envs=3, n_around=12, n_along=10)
+    cpp = ClothSolver(scene.solver.model, backend="cpp")
+    assert cpp.backend == "cpp" and scene.solver.backend == "torch"
+    cols = _arm_and_box(3)
+    gen = torch.Generator().manual_seed(5)
+    state = scene.state
+    for _ in range(8):
+        pos, quat = random_pin_motion(state, gen, 0.05, 10.0)
+        pos = pos - torch.tensor([0.0, 0.0, 0.03])  # down, towards the box
+        s_t, f_t = scene.solver.step(state, pos, quat, cols)
+        s_c, f_c = cpp.step(state, pos, quat, cols)
+        h = cpp.dt / cpp.substeps  # rounding can flip a contact from sticking to sliding
+        for key, atol in (
+            ("pos", 2e-4),
+            ("vel", 2e-4 / h),
+            ("grip_pos", 2e-4),
+            ("grip_vel", 2e-4 / h),
+        ):
+            torch.testing.assert_close(s_c[key], s_t[key], atol=atol, rtol=0)
+        for key in ("pin_force", "contact_force", "contact_force_mag"):
+            torch.testing.assert_close(f_c[key], f_t[key], atol=2e-2, rtol=1e-3)
+        state = s_t
+    assert f_t["contact_force_mag"][:, 3].sum() > 0.1  # the box carries cloth
+
+
+def test_cpp_backend_falls_back_to_torch_without_a_compiler(monkeypatch, tmp_path):
+    from fcvp_rl.envs.cloth import native
+
+    monkeypatch.setattr(native, "_library", None)
+    monkeypatch.setenv("CXX", str(tmp_path / "no-such-compiler"))
+    monkeypatch.setenv("FCVP_RL_CACHE", str(tmp_path))
+    scene = sleeve_on_bent_arm(num_envs=1, n_around=8, n_along=5)
+    with pytest.warns(RuntimeWarning, match="C\\+\\+ cloth substeps unavailable"):
+        solver = ClothSolver(scene.solver.model, backend="cpp")
+    assert solver.backend == "torch"
+    state, _ = solver.step(
+        scene.state, scene.state["target_pos"], scene.state["target_quat"], scene.colliders
+    )
+    assert torch.isfinite(state["pos"]).all()
+    with pytest.raises(ValueError, match="backend"):
+        ClothSolver(scene.solver.model, backend="warp")
+
+
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
 def test_cuda_matches_cpu():
     cpu = sleeve_on_bent_arm(num_envs=2, n_around=12, n_along=10)
@@ -346,7 +413,9 @@ def test_cuda_matches_cpu():
     torch.testing.assert_close(s_g["pos"].cpu(), s_c["pos"], atol=1e-3, rtol=0)
 
 
-def _poke_sheet(edge_collision: bool, steps: int = 25) -> tuple[list[int], list[float]]:
+def _poke_sheet(
+    edge_collision: bool, steps: int = 25, backend: str = "torch"
+) -> tuple[list[int], list[float]]:
     """A hanging sheet (3 cm edges) pulled onto the rounded tip of a 1.2 cm rod aimed
     between its particles: faces the rod's axis passes through, body force, per step."""
     grid = grid_mesh(0.3, 0.3, 11, 11)
@@ -354,7 +423,7 @@ def _poke_sheet(edge_collision: bool, steps: int = 25) -> tuple[list[int], list[
     mesh = ClothMesh.from_triangles(verts, grid.triangles)
     top = torch.nonzero(verts[:, 2] > 0.149).flatten()
     model = ClothModel.from_meshes(mesh, top, ClothParams(stretch_modulus=300.0), num_envs=1)
-    solver = ClothSolver(model, edge_collision=edge_collision)
+    solver = ClothSolver(model, edge_collision=edge_collision, backend=backend)
     a, b = torch.tensor([[[0.062, 0.015, 0.015]]]), torch.tensor([[[0.6, 0.015, 0.015]]])
     rod = Colliders.build(1, capsules=(a, b, torch.full((1, 1), 0.012)))
     state, crossed, force = solver.init_state(), [], []
@@ -368,12 +437,13 @@ def _poke_sheet(edge_collision: bool, steps: int = 25) -> tuple[list[int], list[
     return crossed, force
 
 
-def test_thin_rod_tip_tents_cloth_instead_of_slipping_between_particles():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_thin_rod_tip_tents_cloth_instead_of_slipping_between_particles(backend):
     # particle collision alone: the rod slides between particles, touching none
-    crossed, force = _poke_sheet(edge_collision=False)
+    crossed, force = _poke_sheet(edge_collision=False, backend=backend)
     assert crossed[-1] > 0 and max(force) < 0.05
     # edges and faces collide too: the sheet tents over the tip and the load keeps rising
-    crossed, force = _poke_sheet(edge_collision=True)
+    crossed, force = _poke_sheet(edge_collision=True, backend=backend)
     assert max(crossed) == 0
     assert force[-1] > 2.0 and force[-1] > force[-10] > force[5]
 

@@ -46,6 +46,7 @@ from .colliders import (
     segment_crosses_triangle,
 )
 from .mesh import ClothMesh
+from .native import NativeSubsteps
 from .rotations import quat_to_matrix, slerp
 
 _EPS = 1e-9
@@ -453,6 +454,10 @@ class ClothSolver:
             its side of each capsule's axis (see :meth:`_keep_sides`): without it a
             capsule thinner than the mesh spacing slips between particles. About
             2.5x the cost of a substep without it.
+        backend: ``"torch"`` (any device; ``compile`` applies) or ``"cpp"``: the same
+            substeps in C++ (:mod:`~fcvp_rl.envs.cloth.native`, CPU only, built in
+            seconds on first use and cached), which tests exactly the faces that
+            may cross an axis instead of ``FACE_CANDIDATES`` per env.
         workers: step the batch as this many chunks of envs, each in its own
             thread (at most one chunk per env). Compiled CPU kernels release the
             GIL, so on 2 cores 2 workers ran a 16-env batch 1.5-1.8x faster; each
@@ -494,7 +499,12 @@ class ClothSolver:
         kernel_threads: int | None = 1,
         edge_collision: bool = True,
         workers: int = 1,
+        backend: str = "torch",
     ) -> None:
+        if backend not in ("torch", "cpp"):
+            raise ValueError(f"backend must be 'torch' or 'cpp', got {backend!r}")
+        if backend == "cpp" and model.device.type != "cpu":
+            raise ValueError(f"the cpp backend runs on the CPU, the model is on {model.device}")
         if iterations < 1:
             raise ValueError(f"need iterations >= 1, got {iterations}")
         if workers < 1:
@@ -516,6 +526,7 @@ class ClothSolver:
         self._pin_maskf = model.pin_mask.float()  # (B, K)
         self._pin_shape = (B, K)
         self._compiled = None
+        self._native: NativeSubsteps | None = None
         self._parts: list[tuple[int, int, ClothSolver]] = []
         workers = min(workers, B)
         if workers > 1:
@@ -529,6 +540,7 @@ class ClothSolver:
                     compile,
                     kernel_threads,
                     edge_collision,
+                    backend=backend,
                 )
                 self._parts.append((lo, hi, part))
             self._pool = ThreadPoolExecutor(workers, thread_name_prefix="cloth")
@@ -568,7 +580,9 @@ class ClothSolver:
         self._params = dict(model.params.items())
         self._fracs = torch.arange(1, substeps + 1, device=dev, dtype=torch.float32) / substeps
         self.gravity = torch.tensor([0.0, 0.0, -9.81], device=dev)
-        if compile:
+        if backend == "cpp":
+            self._native = self._native_tables()
+        elif compile:
             # Every (B, P, colliders) shape is its own graph of one shared function; past
             # dynamo's default limit of 8 it would silently fall back to eager.
             limit = torch._dynamo.config.recompile_limit
@@ -580,6 +594,75 @@ class ClothSolver:
                 fn: torch.compile(fn, dynamic=False, options=options)
                 for fn in (self._substep, self._keep_sides)
             }
+
+    @property
+    def backend(self) -> str:
+        """``"cpp"`` where the C++ substeps run, else ``"torch"`` (also after a failed
+        C++ build)."""
+        solvers = [part for _, _, part in self._parts] or [self]
+        return "cpp" if all(sol._native is not None for sol in solvers) else "torch"
+
+    def _native_tables(self) -> NativeSubsteps | None:
+        """The model's tables for the C++ substeps; ``None`` (and a warning) where the
+        C++ code cannot be built, so the torch path runs instead."""
+        m = self.model
+        prm = self._params
+        cs = self._colors
+        color_start = torch.tensor([0] + [len(c[0]) for c in cs]).cumsum(0)
+        gs = [torch.cat([c[k] for c in cs]) if cs else torch.zeros(0) for k in range(6)]
+        ci, cj, rest, unilateral, wi, wj, scale = self._jac
+        tables = {
+            "mass": m.mass,
+            "free": m.free.float(),
+            "pin_index": m.pin_index,
+            "pin_mask": m.pin_mask,
+            "body_mass": m.body_mass,
+            "patch_mass": m.patch_mass,
+            "damping": prm["damping"],
+            "mu_s": prm["friction_static"],
+            "mu_k": prm["friction_dynamic"],
+            "thickness": prm["thickness"],
+            "grip_compliance": prm["grip_compliance"],
+            "grip_damping": prm["grip_damping"],
+            "max_speed": prm["max_speed"],
+            "color_start": color_start,
+            "gs_i": gs[0].long(),
+            "gs_j": gs[1].long(),
+            "gs_rest": gs[2].float(),
+            "gs_wi": gs[3].float(),
+            "gs_wj": gs[4].float(),
+            "gs_full": gs[5].float(),
+            "jac_i": ci,
+            "jac_j": cj,
+            "jac_rest": rest,
+            "jac_wi": wi,
+            "jac_wj": wj,
+            "jac_scale": scale,
+            "jac_unilateral": unilateral,
+            "edges": m.edges,
+            "faces": m.faces,
+        }
+        tables = {k: v.float() if v.is_floating_point() else v for k, v in tables.items()}
+        sizes = {
+            "B": m.num_envs,
+            "P": m.num_particles,
+            "K": m.num_pins,
+            "E": m.edges.shape[1],
+            "T": m.faces.shape[1],
+            "num_colors": len(cs),
+            "num_jacobi": len(ci),
+            "iterations": self.iterations,
+            "edge_collision": int(self.edge_collision),
+        }
+        try:
+            return NativeSubsteps(tables, sizes)
+        except (RuntimeError, OSError) as err:
+            warnings.warn(
+                f"C++ cloth substeps unavailable ({err}); running torch",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            return None
 
     # ------------------------------------------------------------------ state
 
@@ -705,6 +788,7 @@ class ClothSolver:
             )
         if not self._parts:
             return self._advance(state, target_pos, target_quat, colliders)
+        native = all(part._native is not None for _, _, part in self._parts)
 
         def run(part: tuple[int, int, ClothSolver]) -> tuple[TensorDict, TensorDict]:
             lo, hi, solver = part
@@ -712,7 +796,7 @@ class ClothSolver:
                 state[lo:hi], target_pos[lo:hi], target_quat[lo:hi], colliders.chunk(lo, hi)
             )
 
-        if colliders.num_colliders in self._warm:
+        if native or colliders.num_colliders in self._warm:
             outs = list(self._pool.map(run, self._parts))
         else:  # compiling is not thread-safe: the first step of a collider count is serial
             outs = [run(part) for part in self._parts]
@@ -724,6 +808,8 @@ class ClothSolver:
         self, state: TensorDict, target_pos: Tensor, target_quat: Tensor, colliders: Colliders
     ) -> tuple[TensorDict, TensorDict]:
         """:meth:`step` on checked inputs, one thread."""
+        if self._native is not None:
+            return self._advance_native(state, target_pos, target_quat, colliders)
         m = self.model
         B = m.num_envs
         # Inside the substeps everything is structure-of-arrays, (3, B, ...).
@@ -779,6 +865,70 @@ class ClothSolver:
             },
             batch_size=[B],
             device=m.device,
+        )
+        return new_state, forces
+
+    def _advance_native(
+        self, state: TensorDict, target_pos: Tensor, target_quat: Tensor, colliders: Colliders
+    ) -> tuple[TensorDict, TensorDict]:
+        """:meth:`_advance` in C++: the same targets and offsets, laid out ``(..., 3)``."""
+        m = self.model
+        B, S, C = m.num_envs, self.substeps, colliders.num_colliders
+        start_pos = state["target_pos"]
+        targets = start_pos + self._fracs.view(S, 1, 1) * (target_pos - start_pos)  # (S, B, 3)
+        rots = quat_to_matrix(slerp(state["target_quat"], target_quat, self._fracs))
+        offset = state["pin_offset"]
+        f32 = torch.float32
+
+        def own(t: Tensor, dtype=f32) -> Tensor:  # a private contiguous copy
+            return t.detach().to(dtype).contiguous().clone()
+
+        arrays = {
+            "x": own(state["pos"]),
+            "v": own(state["vel"]),
+            "gp": own(state["grip_pos"]),
+            "gv": own(state["grip_vel"]),
+            "rels": own(torch.einsum("sbij,bkj->sbki", rots, offset)),  # (S, B, K, 3)
+            "targets": own(targets),
+            "v_target": own((target_pos - start_pos) / self.dt),
+            "cap_a": own(colliders.capsule_a),
+            "cap_b": own(colliders.capsule_b),
+            "cap_r": own(colliders.capsule_radius),
+            "cap_on": own(colliders.capsule_active, torch.uint8),
+            "box_c": own(colliders.box_center),
+            "box_rot": own(colliders.box_rot),
+            "box_half": own(colliders.box_half),
+            "box_on": own(colliders.box_active, torch.uint8),
+            "f_pin": torch.zeros(B, 3),
+            "f_vec": torch.zeros(B, C, 3),
+            "f_mag": torch.zeros(B, C),
+        }
+        sizes = {
+            "S": S,
+            "Nc": colliders.num_capsules,
+            "Nb": colliders.num_boxes,
+            "h": float(self._h),
+        }
+        self._native.advance(sizes, arrays)
+        new_state = TensorDict(
+            {
+                "pos": arrays["x"],
+                "vel": arrays["v"],
+                "grip_pos": arrays["gp"],
+                "grip_vel": arrays["gv"],
+                "pin_offset": offset,
+                "target_pos": target_pos,
+                "target_quat": target_quat,
+            },
+            batch_size=[B],
+        )
+        forces = TensorDict(
+            {
+                "pin_force": arrays["f_pin"] / S,
+                "contact_force": arrays["f_vec"] / S,
+                "contact_force_mag": arrays["f_mag"] / S,
+            },
+            batch_size=[B],
         )
         return new_state, forces
 
