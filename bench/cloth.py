@@ -6,8 +6,8 @@ gripper motion, so collisions, friction and the swept grasp are all exercised.
 
 Usage::
 
-    python bench/cloth.py                      # speed table (eager and compiled)
-    python bench/cloth.py --batch 16 --particles 600 --modes compiled
+    python bench/cloth.py                      # speed table (eager, compiled, C++)
+    python bench/cloth.py --batch 16 --particles 600 --modes cpp
     python bench/cloth.py --stability 10000    # 10k random episodes, failure count
 
 Targets (2 CPU cores): >= 300 aggregate env-steps/s at B=16, P~600 and >= 100
@@ -44,9 +44,13 @@ def make_scene(batch, particles, mode, substeps, iterations, device, kernel_thre
         substeps=substeps,
         iterations=iterations,
     )
-    if mode == "compiled":
+    if mode != "eager":  # torch.compile'd torch, or the C++ substeps
         scene.solver = ClothSolver(
-            scene.solver.model, substeps=substeps, iterations=iterations, compile=True
+            scene.solver.model,
+            substeps=substeps,
+            iterations=iterations,
+            compile=mode == "compiled",
+            backend="cpp" if mode == "cpp" else "torch",
         )
     return scene
 
@@ -92,7 +96,7 @@ def speed(args, device) -> None:
                 med = statistics.median(times)
                 print(
                     f"{batch:>4} {scene.mesh.num_particles:>5} {mode:>9} {batch / med:>12.1f} "
-                    f"{1 / med:>8.1f} {warm if mode == 'compiled' else 0:>9.1f} "
+                    f"{1 / med:>8.1f} {warm if mode != 'eager' else 0:>9.1f} "
                     f"{peak_memory_mb(device):>8.0f}",
                     flush=True,
                 )
@@ -147,7 +151,10 @@ def main() -> None:
         "--particles", type=int, nargs="+", default=[400, 600, 1000], choices=sorted(SIZES)
     )
     parser.add_argument(
-        "--modes", nargs="+", default=["eager", "compiled"], choices=["eager", "compiled"]
+        "--modes",
+        nargs="+",
+        default=["eager", "compiled", "cpp"],
+        choices=["eager", "compiled", "cpp"],
     )
     parser.add_argument("--substeps", type=int, default=20)
     parser.add_argument("--iterations", type=int, default=1)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
@@ -94,6 +95,14 @@ class _Step(ctypes.Structure):
     ]
 
 
+def _cpu_flags() -> str:
+    try:
+        info = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return platform.processor()
+    return next((line for line in info.splitlines() if line.startswith("flags")), "")
+
+
 def cache_dir() -> Path:
     return Path(os.environ.get("FCVP_RL_CACHE", Path.home() / ".cache" / "fcvp_rl"))
 
@@ -113,7 +122,9 @@ def library() -> ctypes.CDLL:
         if compiler is None:
             raise RuntimeError("no C++ compiler found (set CXX or install g++)")
         source = SOURCE.read_bytes()
-        key = hashlib.sha256(source + " ".join([compiler, *FLAGS]).encode()).hexdigest()[:16]
+        # -march=native code runs only on CPUs like this one: key it by their features too
+        key = " ".join([compiler, *FLAGS, platform.machine(), _cpu_flags()])
+        key = hashlib.sha256(source + key.encode()).hexdigest()[:16]
         target = cache_dir() / f"substeps-{key}.so"
         if not target.exists():
             target.parent.mkdir(parents=True, exist_ok=True)
