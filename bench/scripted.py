@@ -3,9 +3,10 @@ force gap between sim A and sim B on the same trajectories.
 
 Part 1 runs one episode per (region, body, garment) in sim A and prints, per
 region and garment, how many bodies reach ``dressed_ratio >= 0.8``, the mean
-final ratio and peak force, and in how many episodes the arm ends poking
-through the cloth (``arm_through_cloth > 0``). Part 2 replays the sim-A actions open-loop in
-sim B (same bodies, same garment) and prints both sims' force readings.
+final ratio and peak force, in how many episodes the arm ends poking through the
+cloth (``arm_through_cloth > 0``) and how many end at the safety stop. Part 2
+replays the sim-A actions open-loop in sim B (same bodies, same garment) and
+prints both sims' force readings.
 
     python bench/scripted.py                           # 10 bodies per region
     python bench/scripted.py --bodies 45 --batch 16    # every body
@@ -49,6 +50,7 @@ def run_episodes(env: DressingEnv, controller, count: int) -> list[dict]:
                 rec["ee"].append(float(nxt["ee_force"][i].norm()))
                 rec["ratio"] = float(nxt["dressed_ratio"][i])
                 rec["pierced"] = float(nxt["arm_through_cloth"][i]) > 0
+                rec["stopped"] = float(nxt["force"][i]) > env.safety_limit
         finished = nxt["done"].squeeze(-1)
         if not finished.any():
             td = nxt
@@ -88,7 +90,7 @@ def main() -> None:
     start = time.perf_counter()
     print(
         f"{'region':>10} {'garment':>11} {'>=0.8':>7} {'ratio':>6} {'peak arm N':>10}"
-        f" {'peak ee N':>9} {'steps':>6} {'pierced':>8}"
+        f" {'peak ee N':>9} {'steps':>6} {'pierced':>8} {'stopped':>8}"
     )
     replays = []
     for garment in args.garments:
@@ -108,9 +110,11 @@ def main() -> None:
             ee = sum(max(r["ee"]) for r in records) / len(records)
             length = sum(len(r["arm"]) for r in records) / len(records)
             pierced = sum(r["pierced"] for r in records)
+            stopped = sum(r["stopped"] for r in records)
             print(
                 f"{REGIONS[region]:>10} {garment:>11} {ok:>3}/{len(records):<3} {ratio:>6.2f}"
-                f" {arm:>10.2f} {ee:>9.2f} {length:>6.1f} {pierced:>4}/{len(records):<3}",
+                f" {arm:>10.2f} {ee:>9.2f} {length:>6.1f} {pierced:>4}/{len(records):<3}"
+                f" {stopped:>4}/{len(records):<3}",
                 flush=True,
             )
             replays += [(garment, r) for r in records if r["body"][1] < args.replay]
