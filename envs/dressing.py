@@ -234,8 +234,8 @@ class DressingEnv(EnvBase):
         cloth_backend: ``"cpp"``: the cloth substeps in C++, built in seconds on
             first use (needs a C++ compiler; falls back to torch with a warning);
             ``"torch"``: the torch solver (any device); ``"auto"``: ``"cpp"`` on
-            the CPU, ``"torch"`` elsewhere. The C++ substeps ran the bench's
-            16-env batch 4x faster than compiled torch, 30x faster than eager.
+            the CPU, ``"torch"`` elsewhere. The C++ substeps ran ``bench/env.py``'s
+            16-env batch 3.2x faster than compiled torch.
         compile_cloth: ``torch.compile`` the torch backend's substep (3-5x faster
             than eager after a 60-150 s compile per batch shape, cached on disk).
             Not ``compile``: TorchRL's ``EnvBase`` takes that keyword to compile

@@ -1,4 +1,5 @@
-"""Batched XPBD cloth in torch: meshes, colliders, the solver and its forces.
+"""Batched XPBD cloth: meshes, colliders, the solver and its forces, in torch (any
+device) and, for the CPU, the same substeps in C++ (:mod:`.native`).
 
 Free of dressing-specific code: garments, bodies and scenes build on it in
 :mod:`fcvp_rl.envs`.

@@ -140,7 +140,7 @@ def library() -> ctypes.CDLL:
                 os.replace(built, target)  # atomic: a parallel build never sees half a file
         lib = ctypes.CDLL(str(target))
         lib.fcvp_cloth_advance.argtypes = [ctypes.POINTER(_Model), ctypes.POINTER(_Step)]
-        lib.fcvp_cloth_advance.restype = ctypes.c_int
+        lib.fcvp_cloth_advance.restype = None
         _library = lib
         return lib
 

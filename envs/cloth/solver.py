@@ -22,6 +22,9 @@ constraint iteration each ("small steps", Macklin et al. 2019). Per substep:
 
 Forces come from the corrections the solver applied, ``f = m dx / h^2``,
 averaged over the substeps of the step.
+
+The torch code below is the reference; ``backend="cpp"`` runs the same substeps
+from ``csrc/substeps.cpp`` (see :mod:`.native`), and the tests compare the two.
 """
 
 from __future__ import annotations

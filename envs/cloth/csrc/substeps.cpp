@@ -210,7 +210,7 @@ struct Step {
   float* f_mag;  // (B, Nc + Nb)
 };
 
-int fcvp_cloth_advance(const Model* m, Step* st) {
+void fcvp_cloth_advance(const Model* m, Step* st) {
   const int64_t B = m->B, P = m->P, K = m->K, E = m->E, T = m->T;
   const int64_t Nc = st->Nc, Nb = st->Nb, C = Nc + Nb;
   const float h = st->h, inv_h2 = 1.0f / (h * h);
@@ -579,7 +579,6 @@ int fcvp_cloth_advance(const Model* m, Step* st) {
       add(st->f_pin + b * 3, -1.0f * f_robot[b]);
     }
   }
-  return 0;
 }
 
 }  // extern "C"
