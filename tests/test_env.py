@@ -263,3 +263,16 @@ def test_a_bad_settle_cache_is_a_clear_error_and_loses_nothing(tmp_path):
     with pytest.raises(ValueError, match="settle_steps"):
         other.load_settled(good)
     assert other._settled == {}
+
+
+def test_cloth_backends_build_the_same_env_and_keep_their_caches_apart(tmp_path):
+    kw = {"num_envs": 1, "garments": ("gown",), "bodies": [(1, 0)], "seed": 0, **FAST}
+    fast, reference = DressingEnv(**kw), DressingEnv(**kw, cloth_backend="torch")
+    assert (fast.solver.backend, reference.solver.backend) == ("cpp", "torch")
+    check_env_specs(reference)
+    fast.settle_all()
+    fast.save_settled(tmp_path / "settled.pt")
+    with pytest.raises(ValueError, match="cloth_backend"):  # equal physics, other rounding
+        reference.load_settled(tmp_path / "settled.pt")
+    with pytest.raises(ValueError, match="cloth_backend"):
+        DressingEnv(**kw, cloth_backend="fast")
