@@ -791,7 +791,6 @@ class ClothSolver:
             )
         if not self._parts:
             return self._advance(state, target_pos, target_quat, colliders)
-        native = all(part._native is not None for _, _, part in self._parts)
 
         def run(part: tuple[int, int, ClothSolver]) -> tuple[TensorDict, TensorDict]:
             lo, hi, solver = part
@@ -799,9 +798,9 @@ class ClothSolver:
                 state[lo:hi], target_pos[lo:hi], target_quat[lo:hi], colliders.chunk(lo, hi)
             )
 
-        if native or colliders.num_colliders in self._warm:
+        if self.backend == "cpp" or colliders.num_colliders in self._warm:
             outs = list(self._pool.map(run, self._parts))
-        else:  # compiling is not thread-safe: the first step of a collider count is serial
+        else:  # compiling is not thread-safe: on torch, a new collider count steps serially
             outs = [run(part) for part in self._parts]
             self._warm.add(colliders.num_colliders)
         states, forces = zip(*outs, strict=True)
@@ -924,6 +923,7 @@ class ClothSolver:
                 "target_quat": target_quat,
             },
             batch_size=[B],
+            device=m.device,
         )
         forces = TensorDict(
             {
@@ -932,6 +932,7 @@ class ClothSolver:
                 "contact_force_mag": arrays["f_mag"] / S,
             },
             batch_size=[B],
+            device=m.device,
         )
         return new_state, forces
 
