@@ -74,6 +74,7 @@ class _Step(ctypes.Structure):
         ("Nc", ctypes.c_int64),
         ("Nb", ctypes.c_int64),
         ("h", ctypes.c_float),
+        ("gravity", _f),
         ("x", _f),
         ("v", _f),
         ("gp", _f),

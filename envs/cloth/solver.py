@@ -886,6 +886,7 @@ class ClothSolver:
             return t.detach().to(dtype).contiguous().clone()
 
         arrays = {
+            "gravity": own(self.gravity),
             "x": own(state["pos"]),
             "v": own(state["vel"]),
             "gp": own(state["grip_pos"]),

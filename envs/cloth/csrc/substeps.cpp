@@ -196,6 +196,7 @@ struct Model {
 struct Step {
   int64_t S, Nc, Nb;
   float h;
+  const float* gravity;  // (3,)
   float *x, *v;    // (B, P, 3)
   float *gp, *gv;  // (B, 3)
   const float* rels;     // (S, B, K, 3) grasped offsets, world frame
@@ -214,7 +215,7 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
   const int64_t B = m->B, P = m->P, K = m->K, E = m->E, T = m->T;
   const int64_t Nc = st->Nc, Nb = st->Nb, C = Nc + Nb;
   const float h = st->h, inv_h2 = 1.0f / (h * h);
-  const V3 g{0.0f, 0.0f, -9.81f};
+  const V3 g = load(st->gravity);
   std::vector<float> xp(B * P * 3), dx(B * P * 3), near_d(B * P), count(B * P);
   std::vector<int64_t> near_c(B * P);
   std::vector<V3> patch(K), patch_old(K);
