@@ -1,6 +1,6 @@
 """The dressing simulation, installed as ``fcvp_rl.envs``.
 
-The batched torch XPBD cloth solver (:mod:`fcvp_rl.envs.cloth`), procedural
+The batched XPBD cloth solver (:mod:`fcvp_rl.envs.cloth`; torch, C++ on the CPU), procedural
 bodies (:mod:`~fcvp_rl.envs.bodies`) and garments (:mod:`~fcvp_rl.envs.garments`),
 the point cloud sensor (:mod:`~fcvp_rl.envs.pointcloud`), the task
 (:mod:`~fcvp_rl.envs.task`), the batched TorchRL env

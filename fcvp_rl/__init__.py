@@ -2,7 +2,7 @@
 
 A point-cloud SAC policy trained in one simulator, a force dynamics model learned
 in a second one, and a random-shooting action filter that keeps the predicted
-force under a threshold, on a batched torch cloth solver inside SAPIEN scenes.
+force under a threshold, on a batched XPBD cloth solver inside SAPIEN scenes.
 
 Subpackages: :mod:`fcvp_rl.envs` (the dressing simulation), :mod:`fcvp_rl.algos`
 (learning algorithms), :mod:`fcvp_rl.baselines` (the compared methods). The
