@@ -631,10 +631,10 @@ class ClothSolver:
             "color_start": color_start,
             "gs_i": gs[0].long(),
             "gs_j": gs[1].long(),
-            "gs_rest": gs[2].float(),
-            "gs_wi": gs[3].float(),
-            "gs_wj": gs[4].float(),
-            "gs_full": gs[5].float(),
+            "gs_rest": gs[2],
+            "gs_wi": gs[3],
+            "gs_wj": gs[4],
+            "gs_full": gs[5],
             "jac_i": ci,
             "jac_j": cj,
             "jac_rest": rest,
@@ -846,27 +846,45 @@ class ClothSolver:
             f_pin = f_pin + fp
             f_vec = f_vec + fv
             f_mag = f_mag + fm
+        return self._results(
+            state,
+            target_pos,
+            target_quat,
+            (x.permute(1, 2, 0), v.permute(1, 2, 0), gp.T, gv.T),
+            (f_pin.T, f_vec.permute(1, 2, 0), f_mag),
+        )
+
+    def _results(
+        self,
+        state: TensorDict,
+        target_pos: Tensor,
+        target_quat: Tensor,
+        motion: tuple[Tensor, Tensor, Tensor, Tensor],
+        force_sums: tuple[Tensor, Tensor, Tensor],
+    ) -> tuple[TensorDict, TensorDict]:
+        """The new state (``motion``: positions, velocities, gripper position and
+        velocity, laid out ``(..., 3)``) and the step's mean forces (``force_sums``
+        over the substeps: pin, contact vector, contact magnitude)."""
+        B, S, dev = self.model.num_envs, self.substeps, self.model.device
+        pos, vel, grip_pos, grip_vel = (t.contiguous() for t in motion)
         new_state = TensorDict(
             {
-                "pos": x.permute(1, 2, 0).contiguous(),
-                "vel": v.permute(1, 2, 0).contiguous(),
-                "grip_pos": gp.T.contiguous(),
-                "grip_vel": gv.T.contiguous(),
-                "pin_offset": offset,
+                "pos": pos,
+                "vel": vel,
+                "grip_pos": grip_pos,
+                "grip_vel": grip_vel,
+                "pin_offset": state["pin_offset"],
                 "target_pos": target_pos,
                 "target_quat": target_quat,
             },
             batch_size=[B],
-            device=m.device,
+            device=dev,
         )
+        f_pin, f_vec, f_mag = (f / S for f in force_sums)
         forces = TensorDict(
-            {
-                "pin_force": f_pin.T / S,
-                "contact_force": f_vec.permute(1, 2, 0) / S,
-                "contact_force_mag": f_mag / S,
-            },
+            {"pin_force": f_pin, "contact_force": f_vec, "contact_force_mag": f_mag},
             batch_size=[B],
-            device=m.device,
+            device=dev,
         )
         return new_state, forces
 
@@ -913,29 +931,13 @@ class ClothSolver:
             "h": float(self._h),
         }
         self._native.advance(sizes, arrays)
-        new_state = TensorDict(
-            {
-                "pos": arrays["x"],
-                "vel": arrays["v"],
-                "grip_pos": arrays["gp"],
-                "grip_vel": arrays["gv"],
-                "pin_offset": offset,
-                "target_pos": target_pos,
-                "target_quat": target_quat,
-            },
-            batch_size=[B],
-            device=m.device,
+        return self._results(
+            state,
+            target_pos,
+            target_quat,
+            tuple(arrays[k] for k in ("x", "v", "gp", "gv")),
+            tuple(arrays[k] for k in ("f_pin", "f_vec", "f_mag")),
         )
-        forces = TensorDict(
-            {
-                "pin_force": arrays["f_pin"] / S,
-                "contact_force": arrays["f_vec"] / S,
-                "contact_force_mag": arrays["f_mag"] / S,
-            },
-            batch_size=[B],
-            device=m.device,
-        )
-        return new_state, forces
 
     def _run_substep(self, x, v, gp, gv, rel, target, v_target, cols, h):
         xp, gpp, f_robot, f_vec, f_mag, crossings = self._call(
