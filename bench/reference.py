@@ -23,40 +23,25 @@ import argparse
 
 import torch
 
-from fcvp_rl.envs.cloth import ClothParams, capsule_sdf
-from fcvp_rl.envs.cloth.scenes import draped_sheet, hanging_tube, sleeve_on_bent_arm
+from fcvp_rl.envs.cloth import ClothParams
+from fcvp_rl.envs.cloth.scenes import (
+    draped_sheet,
+    hanging_tube,
+    min_capsule_distance,
+    sleeve_on_bent_arm,
+)
 
 G = 9.81
 
 
-def held(scene, steps: int, last: int, read) -> tuple:
-    """Holds the gripper ``steps`` steps; the final state and the mean of ``read(forces)``
-    over the ``last`` steps."""
-    state, readings = scene.state, []
-    for step in range(steps):
-        state, forces = scene.hold(state)
-        if step >= steps - last:
-            readings.append(read(forces))
-    return state, torch.stack(readings).mean(0)
-
-
 def depth_inside(pos: torch.Tensor, colliders) -> float:
     """How far the deepest particle is inside any capsule, m (0 if none is)."""
-    dist = min(
-        capsule_sdf(
-            pos,
-            colliders.capsule_a[:, c, None],
-            colliders.capsule_b[:, c, None],
-            colliders.capsule_radius[:, c, None],
-        )[0].min()
-        for c in range(colliders.num_capsules)
-    )
-    return max(0.0, -float(dist))
+    return max(0.0, -min_capsule_distance(pos, colliders))
 
 
 def tube_rows(backend: str, iterations: int) -> list[str]:
     scene = hanging_tube(params=ClothParams(damping=3.0), backend=backend, iterations=iterations)
-    state, force = held(scene, 80, 20, lambda f: f["pin_force"][0])
+    state, force = scene.hold_for(80, 20, lambda f: f["pin_force"][0])
     weight = scene.solver.model.cloth_mass.item() * G
     edges = scene.mesh.edges
     rest = (scene.mesh.vertices[edges[:, 0]] - scene.mesh.vertices[edges[:, 1]]).norm(dim=-1)
@@ -74,7 +59,7 @@ def tube_rows(backend: str, iterations: int) -> list[str]:
 
 def sheet_row(backend: str) -> str:
     scene = draped_sheet(params=ClothParams(damping=3.0), backend=backend)
-    state, force = held(scene, 60, 15, lambda f: f["contact_force"][0, 0])
+    state, force = scene.hold_for(60, 15, lambda f: f["contact_force"][0, 0])
     weight = scene.solver.model.cloth_mass.item() * G
     return (
         f"sheet draped on a capsule: vertical contact force {-force[2] / weight:.3f} x weight, "

@@ -26,27 +26,13 @@ from fcvp_rl.envs.cloth.scenes import (
     bent_arm,
     draped_sheet,
     hanging_tube,
+    min_capsule_distance,
     random_pin_motion,
     sleeve_on_bent_arm,
 )
 
 G = 9.81
 BACKENDS = ["torch", "cpp"]
-
-
-def min_sdf(pos: torch.Tensor, colliders: Colliders) -> float:
-    """Smallest signed distance of any particle to any capsule."""
-    return min(
-        capsule_sdf(
-            pos,
-            colliders.capsule_a[:, c, None],
-            colliders.capsule_b[:, c, None],
-            colliders.capsule_radius[:, c, None],
-        )[0]
-        .min()
-        .item()
-        for c in range(colliders.num_capsules)
-    )
 
 
 # ---------------------------------------------------------------- meshes
@@ -127,22 +113,10 @@ def test_time_of_impact_matches_geometry():
 # ---------------------------------------------------------------- forces
 
 
-def settle_and_average(scene, steps: int, last: int, read):
-    """Holds the gripper for ``steps`` steps; returns the final state and the mean of
-    ``read(forces)`` over the ``last`` steps."""
-    state = scene.state
-    readings = []
-    for step in range(steps):
-        state, forces = scene.hold(state)
-        if step >= steps - last:
-            readings.append(read(forces))
-    return state, torch.stack(readings).mean(0)
-
-
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_hanging_tube_pin_force_equals_weight(backend):
     scene = hanging_tube(params=ClothParams(damping=3.0), backend=backend)
-    state, force = settle_and_average(scene, 80, 20, lambda f: f["pin_force"][0])
+    state, force = scene.hold_for(80, 20, lambda f: f["pin_force"][0])
     weight = scene.solver.model.cloth_mass.item() * G
     assert force[2].item() == pytest.approx(-weight, rel=0.05)  # pulls the gripper down
     assert force.norm().item() == pytest.approx(weight, rel=0.05)
@@ -153,12 +127,12 @@ def test_hanging_tube_pin_force_equals_weight(backend):
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_draped_sheet_rests_its_weight_on_the_capsule(backend):
     scene = draped_sheet(params=ClothParams(damping=3.0), backend=backend)
-    state, force = settle_and_average(scene, 60, 15, lambda f: f["contact_force"][0, 0])
+    state, force = scene.hold_for(60, 15, lambda f: f["contact_force"][0, 0])
     weight = scene.solver.model.cloth_mass.item() * G
     # the cloth pushes the capsule down with the weight it carries (all of it: no ground)
     assert -force[2].item() == pytest.approx(weight, rel=0.10)
     assert state["pos"][0, :, 2].min().item() < -0.05  # it really drapes over the sides
-    assert min_sdf(state["pos"], scene.colliders) > 0.0
+    assert min_capsule_distance(state["pos"], scene.colliders) > 0.0
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -177,12 +151,12 @@ def test_sleeve_snags_on_bent_elbow_without_tunnelling(bend_deg, speed, backend)
         target = state["target_pos"] + torch.tensor([speed, 0.0, 0.0])
         state, forces = scene.solver.step(state, target, state["target_quat"], scene.colliders)
         body_force.append(forces["contact_force_mag"].sum().item())
-        assert min_sdf(state["pos"], scene.colliders) > -thickness
+        assert min_capsule_distance(state["pos"], scene.colliders) > -thickness
     windows = torch.tensor(body_force[10:]).view(4, 5).mean(-1)
     assert torch.all(windows[1:] > windows[:-1] + 1.0), body_force  # keeps rising
     assert body_force[-1] > 30.0
     # the gripper stays outside the arm, held back by the snag
-    gripper_gap = min_sdf(state["grip_pos"].view(1, 1, 3), scene.colliders)
+    gripper_gap = min_capsule_distance(state["grip_pos"].view(1, 1, 3), scene.colliders)
     assert gripper_gap > -thickness
     assert (state["target_pos"] - state["grip_pos"]).norm().item() > 0.1
 

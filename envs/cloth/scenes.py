@@ -14,7 +14,7 @@ import torch
 from tensordict import TensorDict
 from torch import Tensor
 
-from .colliders import Colliders
+from .colliders import Colliders, capsule_sdf
 from .mesh import ClothMesh, grid_mesh, tube_mesh
 from .rotations import axis_angle_to_quat, quat_mul
 from .solver import ClothModel, ClothParams, ClothSolver
@@ -41,6 +41,31 @@ class Scene:
     def hold(self, state: TensorDict) -> tuple[TensorDict, TensorDict]:
         """One step with the gripper held at its last commanded pose."""
         return self.solver.step(state, state["target_pos"], state["target_quat"], self.colliders)
+
+    def hold_for(self, steps: int, last: int, read) -> tuple[TensorDict, Tensor]:
+        """Holds the gripper ``steps`` steps from :attr:`state`; returns the final state
+        and the mean of ``read(forces)`` over the ``last`` steps."""
+        state, readings = self.state, []
+        for step in range(steps):
+            state, forces = self.hold(state)
+            if step >= steps - last:
+                readings.append(read(forces))
+        return state, torch.stack(readings).mean(0)
+
+
+def min_capsule_distance(pos: Tensor, colliders: Colliders) -> float:
+    """Smallest signed distance of any point ``(B, N, 3)`` to any capsule (< 0 inside)."""
+    return min(
+        capsule_sdf(
+            pos,
+            colliders.capsule_a[:, c, None],
+            colliders.capsule_b[:, c, None],
+            colliders.capsule_radius[:, c, None],
+        )[0]
+        .min()
+        .item()
+        for c in range(colliders.num_capsules)
+    )
 
 
 def _rotate_mesh(mesh: ClothMesh, rot: Tensor, shift: Tensor) -> ClothMesh:
