@@ -898,28 +898,30 @@ class ClothSolver:
         targets = start_pos + self._fracs.view(S, 1, 1) * (target_pos - start_pos)  # (S, B, 3)
         rots = quat_to_matrix(slerp(state["target_quat"], target_quat, self._fracs))
         offset = state["pin_offset"]
-        f32 = torch.float32
 
-        def own(t: Tensor, dtype=f32) -> Tensor:  # a private contiguous copy
-            return t.detach().to(dtype).contiguous().clone()
+        def read(t: Tensor, dtype: torch.dtype = torch.float32) -> Tensor:  # C-ready input
+            return t.detach().to(dtype).contiguous()
+
+        def own(t: Tensor) -> Tensor:  # a private copy, which the C++ updates in place
+            return read(t).clone()
 
         arrays = {
-            "gravity": own(self.gravity),
+            "gravity": read(self.gravity),
             "x": own(state["pos"]),
             "v": own(state["vel"]),
             "gp": own(state["grip_pos"]),
             "gv": own(state["grip_vel"]),
-            "rels": own(torch.einsum("sbij,bkj->sbki", rots, offset)),  # (S, B, K, 3)
-            "targets": own(targets),
-            "v_target": own((target_pos - start_pos) / self.dt),
-            "cap_a": own(colliders.capsule_a),
-            "cap_b": own(colliders.capsule_b),
-            "cap_r": own(colliders.capsule_radius),
-            "cap_on": own(colliders.capsule_active, torch.uint8),
-            "box_c": own(colliders.box_center),
-            "box_rot": own(colliders.box_rot),
-            "box_half": own(colliders.box_half),
-            "box_on": own(colliders.box_active, torch.uint8),
+            "rels": read(torch.einsum("sbij,bkj->sbki", rots, offset)),  # (S, B, K, 3)
+            "targets": read(targets),
+            "v_target": read((target_pos - start_pos) / self.dt),
+            "cap_a": read(colliders.capsule_a),
+            "cap_b": read(colliders.capsule_b),
+            "cap_r": read(colliders.capsule_radius),
+            "cap_on": read(colliders.capsule_active, torch.uint8),
+            "box_c": read(colliders.box_center),
+            "box_rot": read(colliders.box_rot),
+            "box_half": read(colliders.box_half),
+            "box_on": read(colliders.box_active, torch.uint8),
             "f_pin": torch.zeros(B, 3),
             "f_vec": torch.zeros(B, C, 3),
             "f_mag": torch.zeros(B, C),
