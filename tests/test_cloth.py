@@ -6,6 +6,7 @@ import math
 
 import pytest
 import torch
+from tensordict import TensorDict
 
 from fcvp_rl.envs.cloth import (
     ClothMesh,
@@ -237,6 +238,71 @@ def test_different_garments_share_a_batch():
     # padding particles never move
     torch.testing.assert_close(state["pos"][1, 81:], model.rest_positions[1, 81:])
     assert (forces["pin_force"][:, 2] < 0).all()
+
+
+def _mixed_batch() -> tuple[list[ClothMesh], list[torch.Tensor], list[ClothParams]]:
+    """A sleeve around the bent arm's forearm, a sheet over it and a tethered, finer
+    sleeve: different particle, pin and constraint counts, one with tethers."""
+    sleeve = tube_mesh(0.075, 0.3, 12, 10)
+    sleeve = ClothMesh.from_triangles(
+        sleeve.vertices - torch.tensor([0.08, 0, 0]), sleeve.triangles
+    )
+    sheet = grid_mesh(0.3, 0.3, 9, 9)
+    sheet = ClothMesh.from_triangles(sheet.vertices + torch.tensor([0.1, 0, 0.06]), sheet.triangles)
+    fine = tube_mesh(0.07, 0.25, 14, 9)
+    fine = ClothMesh.from_triangles(fine.vertices - torch.tensor([0.05, 0, 0]), fine.triangles)
+    meshes = [sleeve, sheet, fine]
+    pins = [torch.tensor([108, 109, 119]), torch.tensor([0, 1]), torch.tensor([112, 113, 114, 125])]
+    params = [
+        ClothParams(),
+        ClothParams(density=0.3, stiffness_scale=0.5),
+        ClothParams(tether_slack=0.05),
+    ]
+    return meshes, pins, params
+
+
+def _assert_same_model(a: ClothModel, b: ClothModel) -> None:
+    for name, value in vars(a).items():
+        other = getattr(b, name)
+        if isinstance(value, torch.Tensor | TensorDict):
+            torch.testing.assert_close(other, value, atol=0, rtol=0, msg=name)
+        else:
+            assert other == value, name
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_stacked_single_env_models_step_like_one_built_batch(backend):
+    meshes, pins, params = _mixed_batch()
+    built = ClothModel.from_meshes(meshes, pins, params, num_particles=130, num_pins=5)
+    envs = zip(meshes, pins, params, strict=True)
+    singles = [ClothModel.from_meshes(*env, num_envs=1) for env in envs]
+    stacked = ClothModel.stack(singles, num_particles=130, num_pins=5)
+    _assert_same_model(stacked, built)
+    assert (stacked.num_particles, stacked.num_pins) == (130, 5)
+    solvers = [ClothSolver(m, backend=backend) for m in (built, stacked)]
+    cols, _ = bent_arm(3)
+    gen = torch.Generator().manual_seed(7)
+    states = [s.init_state() for s in solvers]
+    for _ in range(4):
+        pos, quat = random_pin_motion(states[0], gen, 0.05, 10.0)
+        out = [s.step(state, pos, quat, cols) for s, state in zip(solvers, states, strict=True)]
+        torch.testing.assert_close(out[1], out[0], atol=0, rtol=0)
+        states = [o[0] for o in out]
+
+
+def test_stack_inverts_chunk_and_checks_padding():
+    meshes, pins, params = _mixed_batch()
+    model = ClothModel.from_meshes(meshes, pins, params)
+    _assert_same_model(ClothModel.stack([model.chunk(0, 1), model.chunk(1, 3)]), model)
+    _assert_same_model(ClothModel.stack([model.chunk(0, 2), model.chunk(2, 3)]), model)
+    with pytest.raises(ValueError, match="num_particles"):
+        ClothModel.stack([model], num_particles=model.num_particles - 1)
+    with pytest.raises(ValueError, match="num_pins"):
+        ClothModel.stack([model], num_pins=3)
+    with pytest.raises(ValueError, match="num_particles"):
+        ClothModel.from_meshes(meshes, pins, params, num_particles=100)
+    with pytest.raises(ValueError, match="at least one"):
+        ClothModel.stack([])
 
 
 def test_nan_input_raises_naming_env_and_keeps_state():

@@ -170,12 +170,22 @@ def _color_edges(pairs: Tensor) -> Tensor:
     return torch.tensor(colors, dtype=torch.long)
 
 
+def _padded(largest: int, size: int | None, name: str) -> int:
+    """``size`` (``largest`` where ``None``), checked to hold ``largest``."""
+    if size is None:
+        return largest
+    if size < largest:
+        raise ValueError(f"{name}={size} is smaller than the largest, {largest}")
+    return size
+
+
 @dataclass
 class ClothModel:
     """Static, batched description of ``B`` garments: topology, masses, parameters.
 
     Envs may hold different meshes; particle and pin counts are padded to the
-    largest. Build it with :meth:`from_meshes`.
+    largest (or to given sizes). Build it with :meth:`from_meshes`, or join models
+    with :meth:`stack`.
     """
 
     num_envs: int
@@ -220,6 +230,8 @@ class ClothModel:
         relaxation: float = 1.5,
         gauss_seidel: bool = True,
         device: torch.device | str = "cpu",
+        num_particles: int | None = None,
+        num_pins: int | None = None,
     ) -> ClothModel:
         """Builds the batched model.
 
@@ -239,6 +251,12 @@ class ClothModel:
                 cardigan's sleeve around itself. Colouring made it 4-5x stiffer
                 per substep.
             device: torch device for every tensor.
+            num_particles: pad particles to this ``P`` (default: the largest mesh's).
+            num_pins: pad the grasped patches to this ``K`` (default: the largest).
+
+        Raises:
+            ValueError: on inconsistent env counts, bad pin indices, or a padding
+                smaller than the largest mesh or patch.
 
         Examples:
             >>> from fcvp_rl.envs.cloth import tube_mesh
@@ -266,8 +284,8 @@ class ClothModel:
         pin_list = pin_list or [pin_indices] * num
         param_list = param_list or [params] * num
 
-        P = max(m.num_particles for m in mesh_list)
-        K = max(len(p) for p in pin_list)
+        P = _padded(max(m.num_particles for m in mesh_list), num_particles, "num_particles")
+        K = _padded(max(len(p) for p in pin_list), num_pins, "num_pins")
         rest = torch.zeros(num, P, 3)
         mass = torch.zeros(num, P)
         inv_mass = torch.zeros(num, P)
@@ -387,8 +405,98 @@ class ClothModel:
         )
         return model.to(device)
 
+    @classmethod
+    def stack(
+        cls,
+        models: Sequence[ClothModel],
+        num_particles: int | None = None,
+        num_pins: int | None = None,
+    ) -> ClothModel:
+        """One batched model of ``models``' envs, in order: the inverse of :meth:`chunk`.
+
+        No table is recomputed: the flat constraint indices are re-indexed and the
+        per-env arrays padded, so stacking cached single-env models is cheap. Gauss-Seidel
+        colours of different envs merge (envs share no particles) and the relaxation
+        factors are per env, so every env steps as it did in its own model.
+
+        Args:
+            models: models of any batch size, on one device.
+            num_particles: pad particles to this ``P`` (default: the largest model's).
+            num_pins: pad the grasped patches to this ``K`` (default: the largest).
+
+        Raises:
+            ValueError: for no models, models on different devices, or a padding
+                smaller than a model's.
+
+        Examples:
+            >>> from fcvp_rl.envs.cloth import grid_mesh, tube_mesh
+            >>> tube = ClothModel.from_meshes(tube_mesh(0.06, 0.3, 12, 10), torch.arange(3),
+            ...                               num_envs=1)
+            >>> sheet = ClothModel.from_meshes(grid_mesh(0.3, 0.3, 9, 9), torch.arange(2),
+            ...                                num_envs=2)
+            >>> model = ClothModel.stack([tube, sheet], num_particles=128)
+            >>> model.num_envs, model.num_particles, model.num_pins
+            (3, 128, 3)
+        """
+        models = list(models)
+        if not models:
+            raise ValueError("need at least one model to stack")
+        if len({m.device for m in models}) > 1:
+            raise ValueError(f"models are on different devices: {[m.device for m in models]}")
+        P = _padded(max(m.num_particles for m in models), num_particles, "num_particles")
+        K = _padded(max(m.num_pins for m in models), num_pins, "num_pins")
+        E = max(m.edges.shape[1] for m in models)
+        T = max(m.faces.shape[1] for m in models)
+
+        def pad(t: Tensor, size: int) -> Tensor:  # zeros (padding) up to `size` along dim 1
+            shape = (t.shape[0], size - t.shape[1], *t.shape[2:])
+            return torch.cat([t, t.new_zeros(shape)], 1)
+
+        def flat(index: Tensor, m: ClothModel, first_env: int) -> Tensor:
+            return (index // m.num_particles + first_env) * P + index % m.num_particles
+
+        starts = [0]  # first env of each model
+        for m in models[:-1]:
+            starts.append(starts[-1] + m.num_envs)
+        per_env = {
+            "rest_positions": P,
+            "mass": P,
+            "inv_mass": P,
+            "free": P,
+            "edges": E,
+            "faces": T,
+            "pin_index": K,
+            "pin_mask": K,
+        }
+        return cls(
+            num_envs=sum(m.num_envs for m in models),
+            num_particles=P,
+            num_pins=K,
+            con_i=torch.cat([flat(m.con_i, m, b) for m, b in zip(models, starts, strict=True)]),
+            con_j=torch.cat([flat(m.con_j, m, b) for m, b in zip(models, starts, strict=True)]),
+            **{
+                name: torch.cat([getattr(m, name) for m in models])
+                for name in (
+                    "con_rest",
+                    "con_compliance",
+                    "con_relax",
+                    "con_unilateral",
+                    "con_color",
+                    "body_mass",
+                    "patch_mass",
+                )
+            },
+            **{
+                name: torch.cat([pad(getattr(m, name), size) for m in models])
+                for name, size in per_env.items()
+            },
+            params=torch.cat([m.params for m in models]),
+            params_list=[p for m in models for p in m.params_list],
+        )
+
     def chunk(self, start: int, stop: int) -> ClothModel:
-        """The model of envs ``start:stop`` alone (same padding ``P``, ``K``)."""
+        """The model of envs ``start:stop`` alone (same padding ``P``, ``K``); :meth:`stack`
+        joins chunks back."""
         if not 0 <= start < stop <= self.num_envs:
             raise ValueError(f"need 0 <= start < stop <= {self.num_envs}, got {start}, {stop}")
         P = self.num_particles
