@@ -8,12 +8,19 @@ the timed window (long horizon, no safety stop).
 
     python bench/env.py                                    # B in {1, 16}, C++ cloth substeps
     python bench/env.py --backend torch --batch 4 --eager  # the torch solver, uncompiled
+    python bench/env.py --batch 16 --against 384d838       # and a previous commit, same run
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import re
 import resource
+import shutil
+import subprocess
+import sys
+import tempfile
 import time
 from collections import defaultdict
 
@@ -51,8 +58,7 @@ def bench(
         num_envs=batch,
         garments=garments,
         horizon=10**6,
-        safety_limit=float("inf"),
-        success_ratio=2.0,
+        safety_limit=1e9,
         cloth_backend=backend,
         compile_cloth=compile,
         cloth_workers=workers,
@@ -73,7 +79,7 @@ def bench(
     totals: dict[str, float] = defaultdict(float)
     timed(env.solver, "step", totals)
     timed(env.sensor, "garment_cloud", totals)
-    timed(env, "_read_colliders", totals)
+    timed(env.world, "colliders", totals)
     start = time.perf_counter()
     for _ in range(steps):
         env.step(act())
@@ -81,7 +87,7 @@ def bench(
     parts = {
         "cloth": totals["step"],
         "sensor": totals["garment_cloud"],
-        "colliders": totals["_read_colliders"],
+        "colliders": totals["colliders"],
     }
     parts["rest"] = wall - sum(parts.values())
     return {
@@ -95,6 +101,35 @@ def bench(
     }
 
 
+def run_at_commit(ref: str, argv: list[str]) -> str:
+    """Runs this benchmark as it was at git ``ref``, on that commit's package, and
+    returns its output. The commit's folders are laid out as the installed package
+    (``fcvp_rl/`` with ``envs/``, ``algos/``, ... inside), first on ``PYTHONPATH``."""
+    root = subprocess.run(
+        ["git", "rev-parse", "--show-toplevel"], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = os.path.join(tmp, "tree")
+        archive = subprocess.run(
+            ["git", "-C", root, "archive", ref], capture_output=True, check=True
+        )
+        os.makedirs(tree)
+        subprocess.run(["tar", "-x", "-C", tree], input=archive.stdout, check=True)
+        pkg = os.path.join(tmp, "pkg", "fcvp_rl")
+        shutil.copytree(os.path.join(tree, "fcvp_rl"), pkg)
+        for sub in ("envs", "algos", "baselines", "configs"):
+            if os.path.isdir(os.path.join(tree, sub)):
+                shutil.copytree(os.path.join(tree, sub), os.path.join(pkg, sub))
+        env = {**os.environ, "PYTHONPATH": os.path.join(tmp, "pkg")}
+        script = os.path.join(tree, "bench", "env.py")
+        done = subprocess.run(
+            [sys.executable, script, *argv], capture_output=True, text=True, env=env, cwd=tmp
+        )
+        if done.returncode:
+            raise RuntimeError(f"bench/env.py at {ref} failed:\n{done.stderr[-2000:]}")
+        return done.stdout
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, nargs="+", default=[1, 16])
@@ -105,6 +140,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     parser.add_argument("--substeps", type=int, default=None, help="default: the env's")
     parser.add_argument("--workers", type=int, default=2, help="cloth threads")
+    parser.add_argument("--against", metavar="REF", help="also run a git commit's bench")
     parser.add_argument(
         "--garments",
         nargs="+",
@@ -146,6 +182,21 @@ def main() -> None:
     if 16 in results:
         line += f", measured {results[16]['steps_per_s'] / target:.2f}x the target"
     print(line)
+    if args.against:
+        argv = ["--batch", *map(str, args.batch), "--steps", str(args.steps)]
+        argv += ["--warmup", str(args.warmup), "--backend", args.backend]
+        argv += ["--threads", str(args.threads), "--workers", str(args.workers)]
+        argv += ["--garments", *args.garments] + (["--eager"] if args.eager else [])
+        if args.substeps is not None:
+            argv += ["--substeps", str(args.substeps)]
+        theirs = run_at_commit(args.against, argv)
+        print(f"\n--- {args.against}, same arguments ---\n{theirs.rstrip()}")
+        for b, r in results.items():
+            row = re.search(rf"^\s*{b}\s+\d+\s+([\d.]+)", theirs, re.MULTILINE)
+            if row:
+                old = float(row.group(1))
+                print(f"B={b}: {r['steps_per_s']:.1f} env-steps/s here, {old:.1f} at "
+                      f"{args.against}: {r['steps_per_s'] / old:.2f}x")  # fmt: skip
 
 
 if __name__ == "__main__":

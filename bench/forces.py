@@ -59,7 +59,8 @@ def main() -> None:
         td["action"] = 2 * torch.rand(args.batch, 6, generator=gen) - 1
         return td
 
-    print(f"{args.physics}, {args.batch} envs x {args.steps} steps, tau = {env.tau} N")
+    tau = env.task_config.tau
+    print(f"{args.physics}, {args.batch} envs x {args.steps} steps, tau = {tau} N")
     print(f"{'policy':>9} {'force':>11} {'median':>7} {'p90':>7} {'p99':>7} {'peak':>7}")
     for name, policy in (("scripted", ScriptedController.for_env(env)), ("random", uniform)):
         for key, values in collect(env, policy, args.steps).items():

@@ -33,7 +33,7 @@ def run_episodes(env: DressingEnv, controller, count: int) -> list[dict]:
     B = env.num_envs
 
     def fresh(i: int) -> dict:
-        return {"body": env.body_ids[i], "actions": [], "arm": [], "ee": []}
+        return {"episode": env.episodes[i], "actions": [], "arm": [], "ee": []}
 
     td = env.reset()
     current = [fresh(i) for i in range(B)]
@@ -50,7 +50,7 @@ def run_episodes(env: DressingEnv, controller, count: int) -> list[dict]:
                 rec["ee"].append(float(nxt["ee_force"][i].norm()))
                 rec["ratio"] = float(nxt["dressed_ratio"][i])
                 rec["pierced"] = float(nxt["arm_through_cloth"][i]) > 0
-                rec["stopped"] = float(nxt["force"][i]) > env.safety_limit
+                rec["stopped"] = bool(nxt["safety_stop"][i])
         finished = nxt["done"].squeeze(-1)
         if not finished.any():
             td = nxt
@@ -95,12 +95,12 @@ def main() -> None:
     replays = []
     for garment in args.garments:
         for region in args.regions:
-            bodies = [(region, i) for i in range(args.bodies)]
+            bodies = [(region, i, garment) for i in range(args.bodies)]
             env = DressingEnv(
                 num_envs=min(args.batch, len(bodies)),
-                garments=(garment,),
-                bodies=bodies,
+                episodes=bodies,
                 horizon=args.max_steps,
+                end_on_success=True,
                 **extra,
             )
             records = run_episodes(env, ScriptedController.for_env(env), len(bodies))
@@ -117,7 +117,7 @@ def main() -> None:
                 f" {stopped:>4}/{len(records):<3}",
                 flush=True,
             )
-            replays += [(garment, r) for r in records if r["body"][1] < args.replay]
+            replays += [r for r in records if r["episode"].body < args.replay]
     if not replays:
         print(f"total {time.perf_counter() - start:.0f} s")
         return
@@ -126,15 +126,13 @@ def main() -> None:
     )
     gaps = {"arm": [], "ee": []}
     means = {"a_arm": 0.0, "b_arm": 0.0, "a_ee": 0.0, "b_ee": 0.0}
-    for garment, rec in replays:
+    for rec in replays:
         env = DressingEnv(
             num_envs=1,
             physics="sim_b",
-            garments=(garment,),
-            bodies=[rec["body"]],
+            episodes=[rec["episode"]],
             horizon=10**6,
-            safety_limit=float("inf"),
-            success_ratio=2.0,
+            safety_limit=1e9,
             **extra,
         )
         env.reset()

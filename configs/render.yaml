@@ -8,7 +8,7 @@ env:                     # source=env
   region: 1              # arm-pose region 0..3 (forward, bent, abducted, lowered)
   body: 0                # body shape 0..44
   policy: scripted       # scripted (privileged controller) or random
-  steps: 40              # at most; the episode may end sooner (success, safety stop)
+  steps: 40              # at most; only the safety stop ends the episode sooner
   seed: 0
   options: {}            # more DressingEnv keywords, e.g. +env.options.substeps=10
 scene:                   # source=sleeve

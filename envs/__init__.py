@@ -11,7 +11,16 @@ the point cloud sensor (:mod:`~fcvp_rl.envs.pointcloud`), the task
 
 import gymnasium
 
-from .dressing import DressingEnv, PhysicsConfig, load_env_config
+from .config import (
+    ClothConfig,
+    Episode,
+    PhysicsConfig,
+    ScenarioConfig,
+    SensorConfig,
+    TaskConfig,
+    load_env_config,
+)
+from .dressing import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, DressingEnv
 from .gym_env import GYM_ID, DressingGymEnv
 from .registry import list_envs, make_env, make_env_from_config, register_env
 from .scripted import ScriptedController
@@ -22,7 +31,15 @@ if GYM_ID not in gymnasium.registry:
     gymnasium.register(id=GYM_ID, entry_point="fcvp_rl.envs.gym_env:DressingGymEnv")
 
 __all__ = [
+    "METRIC_KEYS",
+    "POLICY_KEYS",
+    "PRIVILEGED_KEYS",
+    "ClothConfig",
     "DressingEnv",
+    "Episode",
+    "ScenarioConfig",
+    "SensorConfig",
+    "TaskConfig",
     "DressingGymEnv",
     "PhysicsConfig",
     "ScriptedController",

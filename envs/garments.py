@@ -25,11 +25,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import torch
 from torch import Tensor
 
 from .cloth import ClothMesh, ClothParams
+
+if TYPE_CHECKING:
+    from .bodies import Body
 
 __all__ = [
     "GARMENTS",
@@ -37,6 +41,7 @@ __all__ = [
     "GarmentSpec",
     "armhole_frame",
     "elastic_family",
+    "garment_placement",
     "make_garment",
 ]
 
@@ -462,3 +467,44 @@ def armhole_frame(pos: Tensor, armhole: Tensor) -> tuple[Tensor, Tensor, Tensor]
     normal = area / area.norm(dim=-1, keepdim=True).clamp(min=1e-12)
     radius = rel.norm(dim=-1).mean(-1)
     return centre, normal, radius
+
+
+def _frame_quat(rot: torch.Tensor) -> torch.Tensor:
+    """wxyz quaternion of a rotation matrix ``(3, 3)`` (Shepperd's method, via scipy-free math)."""
+    m = rot.double()
+    tr = m.trace()
+    if tr > 0:
+        s = math.sqrt(float(tr) + 1.0) * 2
+        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
+    else:
+        i = int(torch.argmax(torch.diagonal(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = math.sqrt(float(1.0 + m[i, i] - m[j, j] - m[k, k])) * 2
+        q = [0.0] * 4
+        q[0] = (m[k, j] - m[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (m[j, i] + m[i, j]) / s
+        q[1 + k] = (m[k, i] + m[i, k]) / s
+    q = torch.tensor([float(x) for x in q])
+    return (q / q.norm()).float()
+
+
+def garment_placement(body: Body, insert_depth: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Rotation ``(3, 3)`` and translation ``(3,)`` from the garment frame to the world.
+
+    The armhole ring (the garment frame's x = 0 plane) sits ``insert_depth``
+    behind the fingertip around the fingers, its normal (garment +x, into the
+    sleeve) along the hand toward the fingertip, and the grasped shoulder seam
+    (garment +z) as far up as the arm allows.
+    """
+    x = body.fingertip - body.wrist
+    x = x / x.norm()
+    up = torch.tensor([0.0, 0.0, 1.0])
+    z = up - (up @ x) * x
+    if z.norm() < 0.2:  # hand pointing almost straight up or down: seam toward the body's back
+        back = torch.tensor([0.0, -1.0, 0.0])
+        z = back - (back @ x) * x
+    z = z / z.norm()
+    y = torch.linalg.cross(z, x)
+    rot = torch.stack([x, y, z], dim=1)
+    return rot, body.fingertip - insert_depth * x

@@ -9,7 +9,7 @@ inside the opening.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 from torch import Tensor
@@ -26,37 +26,84 @@ def polyline_lengths(polyline: Tensor) -> tuple[Tensor, Tensor]:
     return seg, cum
 
 
-def dressed_distance(
-    polyline: Tensor,
-    centre: Tensor,
-    normal: Tensor,
-    radius: Tensor,
-    reach: float = 1.1,
-) -> Tensor:
+def armhole(ring: Tensor, weight: Tensor, sign: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    """Centre ``(B, 3)``, unit normal into the sleeve ``(B, 3)`` and mean radius ``(B,)``.
+
+    Args:
+        ring: ``(B, R, 3)`` armhole ring vertices in order (padding repeats the last).
+        weight: ``(B, R)`` float, 1 for real vertices, 0 for padding.
+        sign: ``(B,)`` +-1 that turns the ring's vector area into the sleeve direction.
+    """
+    w = weight.unsqueeze(-1)
+    centre = (ring * w).sum(1) / w.sum(1)
+    rel = ring - centre.unsqueeze(1)
+    area = torch.linalg.cross(rel, rel.roll(-1, dims=1)).sum(1)  # vector area of the polygon
+    normal = sign.unsqueeze(-1) * area / area.norm(dim=-1, keepdim=True).clamp(min=_EPS)
+    radius = (rel.norm(dim=-1) * weight).sum(1) / weight.sum(1)
+    return centre, normal, radius
+
+
+def winding_number(points: Tensor, ring: Tensor, centre: Tensor, normal: Tensor) -> Tensor:
+    """How often the ring winds around each point, seen along ``normal``.
+
+    The ring is projected onto its plane (through ``centre``, normal ``normal``) and the
+    signed angles its edges subtend at each projected point are summed: about +-1 inside
+    the opening however the ring is stretched or creased, 0 outside. A padded ring
+    (last vertex repeated) adds zero-length edges, which subtend nothing.
+
+    Args:
+        points: ``(B, S, 3)``.
+        ring: ``(B, R, 3)`` ring vertices in order.
+        centre: ``(B, 3)``.
+        normal: ``(B, 3)`` unit.
+
+    Returns:
+        ``(B, S)`` winding numbers.
+    """
+    helper = torch.where(
+        normal[:, :1].abs() < 0.9,
+        torch.tensor([1.0, 0.0, 0.0], device=normal.device).expand_as(normal),
+        torch.tensor([0.0, 1.0, 0.0], device=normal.device).expand_as(normal),
+    )
+    u = torch.linalg.cross(normal, helper)
+    u = u / u.norm(dim=-1, keepdim=True).clamp(min=_EPS)
+    v = torch.linalg.cross(normal, u)
+    basis = torch.stack([u, v], -1)  # (B, 3, 2)
+    p2 = (points - centre.unsqueeze(1)) @ basis  # (B, S, 2)
+    r2 = (ring - centre.unsqueeze(1)) @ basis  # (B, R, 2)
+    a = r2.unsqueeze(1) - p2.unsqueeze(2)  # (B, S, R, 2)
+    b = a.roll(-1, dims=2)
+    cross = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    dot = (a * b).sum(-1)
+    return torch.atan2(cross, dot).sum(-1) / (2 * torch.pi)
+
+
+def dressed_distance(polyline: Tensor, ring: Tensor, centre: Tensor, normal: Tensor) -> Tensor:
     """Arm length inside the sleeve, measured along the polyline from its first vertex.
 
     The dressed point is where the polyline passes from the sleeve side of the
-    armhole plane (``normal . (p - centre) > 0``) to the other side within
-    ``reach * radius`` of the centre (the crossing nearest the centre, should a
-    bent arm cross the plane twice). An arm whose every
-    vertex is on the sleeve side with the opening at its last vertex (pulled to
-    the shoulder) is fully dressed; one that never enters the opening has 0.
+    armhole plane (``normal . (p - centre) > 0``) to the other side through the
+    opening: the ring itself must wind around the crossing point
+    (:func:`winding_number`), so a ring stretched or pulled out of round by a snag
+    still counts and a crossing beside the garment does not. Should a bent arm cross
+    the plane through the opening twice, the crossing nearest the centre counts. An
+    arm whose every vertex is on the sleeve side with its last vertex (the shoulder)
+    inside the opening is fully dressed; one that never enters the opening has 0.
 
     Args:
         polyline: ``(B, V, 3)`` arm vertices, fingertip first, shoulder last.
+        ring: ``(B, R, 3)`` armhole ring vertices in order (padding repeats the last).
         centre: ``(B, 3)`` armhole centre.
         normal: ``(B, 3)`` unit armhole normal, pointing into the sleeve.
-        radius: ``(B,)`` armhole radius.
-        reach: how far from the centre, in radii, a crossing still counts as
-            inside the opening (the ring deforms into an ellipse under load).
 
     Returns:
         ``(B,)`` dressed distance, metres.
 
     Examples:
         >>> arm = torch.tensor([[[0.0, 0, 0], [0.2, 0, 0], [0.5, 0, 0]]])
-        >>> ring = torch.tensor([[0.3, 0, 0]]), torch.tensor([[-1.0, 0, 0]]), torch.tensor([0.1])
-        >>> dressed_distance(arm, *ring)
+        >>> t = torch.linspace(0, 2 * torch.pi, 13)[:-1]
+        >>> ring = torch.stack([0.3 + 0 * t, 0.1 * t.cos(), 0.1 * t.sin()], -1)[None]
+        >>> dressed_distance(arm, ring, torch.tensor([[0.3, 0, 0]]), torch.tensor([[-1.0, 0, 0]]))
         tensor([0.3000])
     """
     side = ((polyline - centre.unsqueeze(1)) * normal.unsqueeze(1)).sum(-1)  # (B, V)
@@ -64,14 +111,14 @@ def dressed_distance(
     seg, cum = polyline_lengths(polyline)
     t = (s0 / (s0 - s1).clamp(min=_EPS)).clamp(0, 1)
     hit = polyline[:, :-1] + t.unsqueeze(-1) * (polyline[:, 1:] - polyline[:, :-1])
-    inside = (hit - centre.unsqueeze(1)).norm(dim=-1) <= reach * radius.unsqueeze(1)
-    crossing = (s0 > 0) & (s1 <= 0) & inside
+    inside = winding_number(torch.cat([hit, polyline[:, -1:]], 1), ring, centre, normal)
+    inside = inside.abs() > 0.5
+    crossing = (s0 > 0) & (s1 <= 0) & inside[:, :-1]
     along = cum[:, :-1] + t * seg
-    # a bent arm can cross the plane twice; the arm passes through the opening nearest its centre
     off = torch.where(crossing, (hit - centre.unsqueeze(1)).norm(dim=-1), torch.inf)
     nearest = off.argmin(-1, keepdim=True)
     dressed = torch.where(crossing, along, torch.zeros_like(along)).gather(1, nearest).squeeze(1)
-    at_end = (side > 0).all(-1) & ((polyline[:, -1] - centre).norm(dim=-1) <= reach * radius)
+    at_end = (side > 0).all(-1) & inside[:, -1]
     return torch.where(at_end, cum[:, -1], dressed)
 
 
@@ -111,6 +158,8 @@ class RewardConfig:
     Args:
         upper_arm_weight: weight of progress along the upper arm, relative to
             the forearm (the harder, more valuable part).
+        entry_gap_cap: the pre-entry term is minus the fingertip-to-armhole distance,
+            capped at this many metres, so the worst step of an episode is bounded.
         proximity_distance: gripper-to-body distance below which proximity
             is penalised, m.
         proximity_weight: penalty at contact, per step (linear in the
@@ -121,6 +170,7 @@ class RewardConfig:
     """
 
     upper_arm_weight: float = 2.0
+    entry_gap_cap: float = 0.3
     proximity_distance: float = 0.04
     proximity_weight: float = 0.1
     force_threshold: float | None = None
@@ -139,7 +189,7 @@ def dressing_reward(
     """Per-step reward ``(B,)``.
 
     Before the fingertip enters the armhole it is minus the fingertip-to-armhole
-    distance; then the dressed distance along the hand and forearm; past the
+    distance (capped); then the dressed distance along the hand and forearm; past the
     elbow the forearm length plus ``upper_arm_weight`` times the distance up
     the upper arm. Minus penalties for gripper-body proximity and for force
     above a threshold.
@@ -155,12 +205,139 @@ def dressing_reward(
     """
     upper = (dressed - forearm_length).clamp(min=0)
     progress = torch.minimum(dressed, forearm_length) + config.upper_arm_weight * upper
-    task = torch.where(entered, progress, -fingertip_gap)
+    task = torch.where(entered, progress, -fingertip_gap.clamp(max=config.entry_gap_cap))
     intrusion = (1 - gripper_gap / config.proximity_distance).clamp(0, 1)
     if config.force_threshold is None:
         raise ValueError("RewardConfig.force_threshold is None: resolve it to the env's tau first")
     over = (force - config.force_threshold).clamp(min=0)
     return task - config.proximity_weight * intrusion - config.force_weight * over
+
+
+class DressingTask:
+    """The dressing task: episode rules, metrics, the force constraint and the reward.
+
+    ManiSkill's split: :meth:`evaluate` turns what the simulation measured into the
+    metrics (dressed ratio, success, forces, cost, the safety stop),
+    :meth:`compute_dense_reward` turns them into the reward, and :meth:`dones`
+    applies the episode rule. It keeps the per-env episode statistics (steps taken,
+    best dressed ratio) that the metrics need.
+
+    **Episode rule.** Every episode runs ``horizon`` steps (``truncated``), as the
+    paper's trials do; ``success`` is a metric, set from the first step at which
+    ``dressed_ratio >= success_ratio`` and kept (``max_dressed_ratio`` holds the best
+    ratio, ``dressed_ratio`` the current one). Only the hard safety stop,
+    ``force > safety_limit``, terminates early (``terminated``), or success with
+    ``end_on_success``. A step that is both a success and a safety stop reports both
+    ``success`` and ``safety_stop`` true and is ``terminated``: the stop wins, as on a
+    real robot, and the evaluation counts the episode as stopped with its ratio at the
+    stop.
+
+    **Why there is no incentive to stall.** The dense reward is a level, paid every
+    step of a fixed horizon: its value grows with the dressed distance (upper arm
+    weighted double), so a policy that dresses further sooner collects more on every
+    remaining step, and nothing ends the episode at success (with success terminal and
+    no bonus, stopping just short of the success ratio paid more). The safety stop does
+    end it: the stop step pays minus the worst reward the remaining steps could have
+    paid (the capped pre-entry gap, full proximity and the force penalty up to the
+    limit), so a stop is never a cheaper way out of negative rewards.
+
+    Args:
+        config: the task's :class:`~fcvp_rl.envs.config.TaskConfig`.
+        num_envs: batch size ``B``.
+        device: where the statistics live.
+    """
+
+    def __init__(self, config, num_envs: int, device: torch.device | str = "cpu") -> None:
+        self.config = config
+        reward = config.reward
+        if reward.force_threshold is None:
+            reward = replace(reward, force_threshold=config.tau)
+        self.reward_config = reward
+        self.steps = torch.zeros(num_envs, dtype=torch.long, device=device)
+        self.max_ratio = torch.zeros(num_envs, device=device)
+
+    @property
+    def worst_step(self) -> float:
+        """The lowest reward one step can pay before the safety stop."""
+        r = self.reward_config
+        over = max(self.config.safety_limit - r.force_threshold, 0.0)
+        return -(r.entry_gap_cap + r.proximity_weight + r.force_weight * over)
+
+    def reset(self, envs: Tensor) -> None:
+        """Starts new episodes in the envs of the index tensor ``envs``."""
+        self.steps[envs] = 0
+        self.max_ratio[envs] = 0.0
+
+    def evaluate(
+        self,
+        dressed: Tensor,
+        arm_length: Tensor,
+        ee_force: Tensor,
+        arm_force: Tensor,
+        advance: bool,
+    ) -> dict[str, Tensor]:
+        """The metrics of the current state, ``(B, 1)`` each.
+
+        Args:
+            dressed: ``(B,)`` dressed distance, m.
+            arm_length: ``(B,)`` fingertip-to-shoulder polyline length, m.
+            ee_force: ``(B, 3)`` the tared wrist force, N.
+            arm_force: ``(B,)`` the summed contact force on the body, N.
+            advance: count this as a step of the episode (``False`` at reset).
+
+        Returns:
+            ``dressed_ratio``, ``max_dressed_ratio``, ``success``, ``safety_stop``,
+            ``arm_force``, ``force``, ``force_violation`` and ``cost``.
+        """
+        cfg = self.config
+        if advance:
+            self.steps += 1
+        ratio = (dressed / arm_length).clamp(0, 1)
+        self.max_ratio = torch.maximum(self.max_ratio, ratio)
+        arm_force = arm_force.unsqueeze(-1)
+        force = arm_force if cfg.force_key == "arm_force" else ee_force.norm(dim=-1, keepdim=True)
+        violation = (force - cfg.tau).clamp(min=0)
+        cost = violation if cfg.cost_type == "hinge" else (force > cfg.tau).float()
+        return {
+            "dressed_ratio": ratio.unsqueeze(-1),
+            "max_dressed_ratio": self.max_ratio.unsqueeze(-1).clone(),
+            "success": (self.max_ratio >= cfg.success_ratio).unsqueeze(-1),
+            "safety_stop": force > cfg.safety_limit,
+            "arm_force": arm_force,
+            "force": force,
+            "force_violation": violation,
+            "cost": cost,
+        }
+
+    def compute_dense_reward(
+        self,
+        metrics: dict[str, Tensor],
+        dressed: Tensor,
+        fingertip_gap: Tensor,
+        forearm_length: Tensor,
+        gripper_gap: Tensor,
+    ) -> Tensor:
+        """Reward ``(B, 1)`` of a step (see :func:`dressing_reward` and the class notes)."""
+        reward = dressing_reward(
+            dressed,
+            dressed > 0,
+            fingertip_gap,
+            forearm_length,
+            gripper_gap,
+            metrics["force"].squeeze(-1),
+            self.reward_config,
+        )
+        remaining = (self.config.horizon - self.steps).clamp(min=0).float()
+        stop = metrics["safety_stop"].squeeze(-1)
+        return torch.where(stop, reward + remaining * self.worst_step, reward).unsqueeze(-1)
+
+    def dones(self, metrics: dict[str, Tensor]) -> dict[str, Tensor]:
+        """``terminated``, ``truncated`` and ``done``, ``(B, 1)`` bool."""
+        terminated = metrics["safety_stop"]
+        if self.config.end_on_success:
+            terminated = terminated | metrics["success"]
+        truncated = (self.steps >= self.config.horizon).unsqueeze(-1) & ~terminated
+        return {"terminated": terminated, "truncated": truncated, "done": terminated | truncated}
 
 
 def polyline_face_crossings(

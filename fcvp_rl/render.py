@@ -140,20 +140,19 @@ def simulate_env(cfg: DictConfig) -> Recording:
     env = DressingEnv(
         num_envs=1,
         physics=ec.physics,
-        garments=(ec.garment,),
-        bodies=[(int(ec.region), int(ec.body))],
+        episodes=[(int(ec.region), int(ec.body), ec.garment)],
         seed=int(ec.seed),
         compile_cloth=cfg.solver.compile,
         **options,
     )
     controller = ScriptedController.for_env(env)
     gen = torch.Generator().manual_seed(int(ec.seed))
-    garment = env.garments[0]
+    garment = env.slots.garments[ec.garment]
     rec = Recording(
         garment.mesh.triangles,
         env.solver.dt,
         forces={"arm_force_N": [], "ee_force_N": []},
-        lines={"tau": env.tau, "safety stop": env.safety_limit},
+        lines={"tau": env.task_config.tau, "safety stop": env.task_config.safety_limit},
         extra={"dressed_ratio": []},
         title=f"{ec.garment} on body ({ec.region}, {ec.body}), {ec.physics}, {ec.policy}",
     )
@@ -166,7 +165,7 @@ def simulate_env(cfg: DictConfig) -> Recording:
             td["action"] = 2 * torch.rand(1, 6, generator=gen) - 1
         td = env.step(td)
         nxt = td["next"]
-        cols = env._read_colliders()
+        cols = env.world.colliders()
         mask = nxt["point_mask"][0]
         rec.frames.append(
             {

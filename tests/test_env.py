@@ -57,7 +57,7 @@ def test_partial_reset_only_touches_the_masked_envs(env4):
     after = env4.garment_state
     for i in (1, 2):
         assert torch.equal(after["pos"][i], before["pos"][i])
-    assert int(env4._steps[1]) == 1 and int(env4._steps[0]) == 0
+    assert int(env4.task.steps[1]) == 1 and int(env4.task.steps[0]) == 0
     assert td["next", "reward"].shape == (4, 1)
 
 
@@ -72,7 +72,7 @@ def test_rollout_with_partial_resets_runs_past_episode_ends():
 def _episode(seed: int, steps: int = 4):
     env = DressingEnv(num_envs=2, garments=("gown", "cardigan_2"), seed=seed, **FAST)
     torch.manual_seed(123)
-    return env.rollout(steps), env.body_ids
+    return env.rollout(steps), list(env.episodes)
 
 
 def test_same_seed_same_episode():
@@ -103,7 +103,7 @@ def test_bad_actions_raise_clear_errors_and_out_of_range_is_clipped(env4):
 
 def _min_clearance(env: DressingEnv) -> torch.Tensor:
     """Smallest signed distance of any real particle to the body, per env."""
-    cols = env._read_colliders()
+    cols = env.world.colliders()
     pos = env.garment_state["pos"]
     best = torch.full((env.num_envs,), float("inf"))
     for c in range(cols.num_capsules):
@@ -113,7 +113,7 @@ def _min_clearance(env: DressingEnv) -> torch.Tensor:
             cols.capsule_b[:, c : c + 1],
             cols.capsule_radius[:, c : c + 1],
         )
-        d = torch.where(env._particle_mask, d, torch.inf)
+        d = torch.where(env.slots.tables["particle_mask"], d, torch.inf)
         best = torch.minimum(best, d.amin(-1))
     return best
 
@@ -127,7 +127,7 @@ def test_settled_garment_is_outside_the_body(region):
     assert (_min_clearance(env) > 0).all()
     # at rest, the gripper and the arm together carry the garment's weight; the tare
     # is the gripper's share (less where the sleeve lies on a bent forearm), pointing down
-    state, cols = env._state, env._read_colliders()
+    state, cols = env._state, env.world.colliders()
     pin, body = torch.zeros(2, 3), torch.zeros(2, 3)
     for _ in range(5):
         state, forces = env.solver.step(state, state["target_pos"], state["target_quat"], cols)
@@ -138,33 +138,42 @@ def test_settled_garment_is_outside_the_body(region):
     assert (env._tare[:, 2] < -0.1 * weight).all()
 
 
-def test_scripted_controller_dresses_the_arm():
-    env = DressingEnv(num_envs=2, garments=("gown", "cardigan_1"), bodies=[(0, 0), (0, 1)])
+SCRIPTED = [(r, 0, "gown") for r in range(4)] + [(0, 1, "cardigan_1"), (2, 1, "cardigan_1")]
+
+
+def test_scripted_controller_dresses_the_arm_in_every_region():
+    # the gown on all four arm poses, a cardigan on two: success within 35 steps, and
+    # the sleeve really goes onto the arm, through no face and with no safety stop
+    env = DressingEnv(num_envs=len(SCRIPTED), episodes=SCRIPTED, horizon=40)
     td = env.rollout(35, ScriptedController.for_env(env), break_when_any_done=False)
-    ratio = td["next", "dressed_ratio"].squeeze(-1)
     success = td["next", "success"].squeeze(-1)
-    assert success.any(1).all(), ratio[:, ::5]
-    assert (ratio.amax(1) >= env.success_ratio).all()
-    # both sleeves really go onto the arm: at success the arm is inside, through no face
-    for i in range(2):
+    assert success.any(1).all(), td["next", "dressed_ratio"][:, ::5, 0]
+    assert not td["next", "done"].any()  # fixed horizon: success does not end an episode
+    for i in range(len(SCRIPTED)):
         first = int(success[i].float().argmax())
         assert td["next", "arm_through_cloth"][i, : first + 1].max().item() == 0
+        assert not td["next", "safety_stop"][i, : first + 1].any()
+    # success is kept once reached; the max ratio never falls
+    assert (success.float().diff(dim=1) >= 0).all()
+    assert (td["next", "max_dressed_ratio"].diff(dim=1) >= 0).all()
 
 
 def test_sim_a_and_sim_b_read_different_forces_on_the_same_trajectory():
-    kw = {"num_envs": 1, "garments": ("cardigan_1",), "bodies": [(0, 0)], "seed": 0}
+    # one sim-A scripted action sequence, replayed open-loop in sim B, no reset between
+    kw = {"num_envs": 1, "episodes": [(0, 0, "cardigan_1")], "seed": 0, "horizon": 40}
     env_a = DressingEnv(physics="sim_a", **kw)
     td_a = env_a.rollout(30, ScriptedController.for_env(env_a), break_when_any_done=False)
     env_b = DressingEnv(physics="sim_b", **kw)
     env_b.reset()
-    forces_b = []
-    for action in td_a["action"].unbind(1):
-        out = env_b.step(TensorDict({"action": action}, batch_size=[1]))["next"]
-        env_b_td = out
-        forces_b.append(env_b_td["ee_force"].norm(dim=-1))
-    ee_a = td_a["next", "ee_force"].norm(dim=-1).mean()
-    ee_b = torch.stack(forces_b).mean()
-    assert abs(ee_b - ee_a) > 0.2 * ee_a, (ee_a, ee_b)
+    steps = [env_b.step(TensorDict({"action": a}, batch_size=[1]))["next"].clone()
+             for a in td_a["action"].unbind(1)]  # fmt: skip
+    td_b = torch.stack(steps, 1)
+    assert not td_a["next", "done"].any() and not td_b["done"].any()
+    # measured: arm_force 0.60 N in A, 1.94 N in B (3.3x); |ee_force| 0.30 N, 1.13 N (3.8x)
+    for key in ("arm_force", "ee_force"):
+        mean_a = td_a["next", key].norm(dim=-1).mean()
+        mean_b = td_b[key].norm(dim=-1).mean()
+        assert mean_b > 2.5 * mean_a, (key, mean_a, mean_b)
 
 
 def test_registry_and_gymnasium_id():
@@ -186,13 +195,14 @@ def test_registry_and_gymnasium_id():
 def test_packaged_env_configs_build(name):
     env = make_env_from_config(load_env_config(name), num_envs=1, **FAST)
     assert env.physics.name == name
-    assert env.garment_names == ["gown"]  # slot 0 of the configured garment list
+    env.reset()
+    assert env.episodes[0].garment in load_env_config(name)["garments"]
     with pytest.raises(ValueError, match="unknown physics key"):
         make_env_from_config({"id": "Dressing-v0", "physics": {"stifness_scale": 2.0}})
 
 
 def test_a_repeated_reset_reuses_the_settled_garment():
-    env = DressingEnv(num_envs=1, garments=("gown",), bodies=[(2, 5)], **FAST)
+    env = DressingEnv(num_envs=1, garments=("gown",), episodes=[(2, 5, "gown")], **FAST)
     first = env.reset()
     calls = []
     step = env.solver.step
@@ -205,7 +215,7 @@ def test_a_repeated_reset_reuses_the_settled_garment():
 
 
 def test_shapes_added_to_a_sapien_scene_collide_with_the_cloth():
-    env = DressingEnv(num_envs=2, garments=("gown",), bodies=[(0, 0)], **FAST)
+    env = DressingEnv(num_envs=2, episodes=[(0, 0, "gown")], **FAST)
     env.reset()
     pos = env.garment_state["pos"][0]
     low = pos[pos[:, 2].argmin()]
@@ -217,7 +227,7 @@ def test_shapes_added_to_a_sapien_scene_collide_with_the_cloth():
     env.refresh_colliders()
     for _ in range(4):
         out = env.step(TensorDict({"action": torch.zeros(2, 6)}, batch_size=[2]))["next"]
-    cols = env._read_colliders()
+    cols = env.world.colliders()
     assert cols.num_boxes == 1 and cols.box_active.tolist() == [[True], [False]]
     inside, _ = box_sdf(
         env.garment_state["pos"][0], cols.box_center[0, 0], cols.box_rot[0, 0], cols.box_half[0, 0]
@@ -228,7 +238,7 @@ def test_shapes_added_to_a_sapien_scene_collide_with_the_cloth():
 
 
 def test_settle_all_and_a_saved_cache_make_resets_free(tmp_path):
-    kw = {"num_envs": 2, "garments": ("gown",), "bodies": [(0, 0), (0, 1), (3, 2)], **FAST}
+    kw = {"num_envs": 2, "episodes": [(0, 0, "gown"), (0, 1, "gown"), (3, 2, "gown")], **FAST}
     env = DressingEnv(**kw)
     assert env.settle_all() == 3
     assert env.settle_all() == 0  # all cached
@@ -243,14 +253,15 @@ def test_settle_all_and_a_saved_cache_make_resets_free(tmp_path):
     for _ in range(3):
         fresh.reset()
     assert calls == []
-    assert fresh._settled.keys() == env._settled.keys()
-    for key, (state, tare, _) in env._settled.items():
-        assert torch.equal(fresh._settled[key][0]["pos"], state["pos"])
-        assert torch.equal(fresh._settled[key][1], tare)
+    assert fresh.cache.keys() == env.cache.keys()
+    for key in env.cache:
+        state, tare, _ = env.cache[key]
+        assert torch.equal(fresh.cache[key][0]["pos"], state["pos"])
+        assert torch.equal(fresh.cache[key][1], tare)
 
 
 def test_a_bad_settle_cache_is_a_clear_error_and_loses_nothing(tmp_path):
-    kw = {"num_envs": 1, "garments": ("gown",), "bodies": [(0, 0)], **FAST}
+    kw = {"num_envs": 1, "episodes": [(0, 0, "gown")], **FAST}
     env = DressingEnv(**kw)
     env.settle_all()
     good = tmp_path / "settled.pt"
@@ -262,11 +273,11 @@ def test_a_bad_settle_cache_is_a_clear_error_and_loses_nothing(tmp_path):
         other.load_settled(broken)
     with pytest.raises(ValueError, match="settle_steps"):
         other.load_settled(good)
-    assert other._settled == {}
+    assert len(other.cache) == 0
 
 
 def test_cloth_backends_build_the_same_env_and_keep_their_caches_apart(tmp_path):
-    kw = {"num_envs": 1, "garments": ("gown",), "bodies": [(1, 0)], "seed": 0, **FAST}
+    kw = {"num_envs": 1, "episodes": [(1, 0, "gown")], "seed": 0, **FAST}
     fast, reference = DressingEnv(**kw), DressingEnv(**kw, cloth_backend="torch")
     assert (fast.solver.backend, reference.solver.backend) == ("cpp", "torch")
     check_env_specs(reference)
