@@ -20,8 +20,9 @@ from .config import (
     TaskConfig,
     load_env_config,
 )
-from .dressing import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, DressingEnv
+from .dressing import DressingEnv
 from .gym_env import GYM_ID, DressingGymEnv
+from .keys import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS
 from .registry import list_envs, make_env, make_env_from_config, register_env
 from .scripted import ScriptedController
 

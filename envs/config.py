@@ -13,6 +13,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
+import torch
 from omegaconf import OmegaConf
 
 from .bodies import BODIES_PER_REGION, REGIONS
@@ -156,6 +157,29 @@ class ScenarioConfig:
             raise ValueError("episodes must list at least one episode (or be None)")
         if self.settle_steps < 0:
             raise ValueError(f"settle_steps must be >= 0, got {self.settle_steps}")
+
+    def sample(self, generator: torch.Generator) -> Episode:
+        """A uniformly sampled episode: region, body, garment and elastic scale."""
+
+        def pick(options):
+            return options[int(torch.randint(len(options), (1,), generator=generator))]
+
+        return Episode(
+            pick(self.regions), pick(self.body_indices), pick(self.garments),
+            pick(self.elastic_scales),
+        )  # fmt: skip
+
+    def all_episodes(self) -> list[Episode]:
+        """The schedule, or every region x body x garment x elastic scale, without repeats."""
+        if self.episodes is not None:
+            return list(dict.fromkeys(self.episodes))
+        return [
+            Episode(r, b, g, e)
+            for r in self.regions
+            for b in self.body_indices
+            for g in self.garments
+            for e in self.elastic_scales
+        ]
 
     @property
     def garment_names(self) -> tuple[str, ...]:

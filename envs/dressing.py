@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict
 from pathlib import Path
 
 import torch
@@ -25,85 +24,51 @@ from .config import (
     split_options,
 )
 from .garments import _frame_quat, garment_placement
+from .keys import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, observation_spec
 from .pointcloud import PointCloudSensor, assemble_cloud, sample_capsule_surface
-from .scene_batch import SceneBatch
-from .settled import SettledCache, settle, solver_version
+from .scene_batch import HAND, SceneBatch
+from .settled import SettledCache, fingerprint, settle
 from .slots import GarmentSlots
-from .task import (
-    DressingTask,
-    armhole,
-    capsule_distance,
-    dressed_distance,
-    polyline_face_crossings,
-    polyline_lengths,
-    push_out_of_capsules,
-)
+from .task import DressingTask, arm_through_cloth, capsule_distance, push_out_of_capsules
 
-ARM_CAPSULES = (2, 3, 4)  # Body capsules upper arm, forearm, hand: the arm cloud's
-TIP_CLEARANCE = 0.01  # m beyond the hand's radius behind the fingertip: arm_through_cloth
 DT = 0.1  # s per env step
-
-POLICY_KEYS = (
-    "pointcloud", "point_class", "point_mask", "ee_force", "force_history",
-    "gripper_pos", "gripper_quat",
-)  # fmt: skip
-PRIVILEGED_KEYS = (
-    "arm_polyline", "armhole_center", "armhole_normal", "region", "body", "garment",
-    "elastic_scale",
-)  # fmt: skip
-METRIC_KEYS = (
-    "dressed_ratio", "max_dressed_ratio", "success", "safety_stop", "arm_force", "force",
-    "force_violation", "cost", "arm_through_cloth",
-)  # fmt: skip
 
 
 class DressingEnv(EnvBase):
     """Robot-assisted dressing of one arm, batched over ``num_envs`` SAPIEN scenes.
 
     **Task Description.** A robot gripper holds a garment (a hospital gown or a
-    cardigan) by the shoulder seam of its armhole; the person's arm, a kinematic body
-    of capsules in a SAPIEN scene, is held still in a pose. The robot must pull the
-    sleeve from the fingertip up to the shoulder by moving its gripper: each action is
-    a 6D delta, translation (``max_translation`` metres per unit) and axis-angle
-    rotation (``max_rotation_deg`` per unit), in the world frame, at 10 steps per
-    second. The cloth is the batched XPBD solver of :mod:`fcvp_rl.envs.cloth`
-    colliding with every collision shape of the scene (read from SAPIEN each step, so
-    added shapes collide too); the gripper entity is excluded. The gripper's
-    commanded position stops ``gripper_margin`` outside the body. The task (reward,
-    success, the safety stop, the episode rule) is :class:`~fcvp_rl.envs.task.DressingTask`.
+    cardigan) by the shoulder seam of its armhole; the person's arm, kinematic capsules
+    in a SAPIEN scene, is held still in a pose. The robot pulls the sleeve from the
+    fingertip to the shoulder: each action is a 6D world-frame delta, translation
+    (``max_translation`` m per unit) and axis-angle rotation (``max_rotation_deg`` per
+    unit), at 10 steps/s; the commanded position stops ``gripper_margin`` outside the
+    body. The cloth (:mod:`fcvp_rl.envs.cloth`) collides with every collision shape of
+    the scene but the gripper, read from SAPIEN each step. Reward, success, the safety
+    stop and the episode rule are :class:`~fcvp_rl.envs.task.DressingTask`'s.
 
-    **Randomizations.** Per slot and per reset, from the slot's own seeded generator:
-    the body (uniformly over ``regions`` x ``body_indices``: 4 arm-pose regions x 45
-    procedural shapes), the garment (over ``garments``; any slot can hold any garment)
-    and its elastic scale (over ``elastic_scales``); or the next :class:`Episode` of
-    the ``episodes`` schedule, walked in order slot by slot. Sensor noise (if the
-    camera has any). The garment is placed with its armhole around the fingers and
-    settles under gravity, held by the gripper, for ``settle_steps`` steps; settled
-    states are cached per (episode, physics) (:class:`~fcvp_rl.envs.settled.SettledCache`),
-    so a repeated reset costs no simulation.
+    **Randomizations.** Per slot and reset, from the slot's seeded generator: the body
+    (``regions`` x ``body_indices``: 4 arm poses x 45 shapes), the garment (any slot
+    holds any of ``garments``) and its elastic scale; or the next :class:`Episode` of
+    the ``episodes`` schedule, slot by slot. The garment is placed with its armhole
+    around the fingers and settles, held, for ``settle_steps``; settled states are
+    cached per (episode, physics), so a repeated reset costs no simulation.
 
-    **Success Conditions.** ``success`` once ``dressed_ratio >= success_ratio`` (the
-    armhole has passed the elbow and most of the upper arm) has been reached; a
-    metric: the episode runs to ``horizon`` (``truncated``). Only the hard safety stop,
-    ``force > safety_limit`` (15 N, as in the paper's human study), terminates early
-    (or success, with ``end_on_success=True``).
+    **Success Conditions.** ``success`` once ``dressed_ratio >= success_ratio`` has
+    been reached (the armhole past the elbow, up most of the upper arm); a metric,
+    the episode runs to ``horizon``. Only the safety stop, ``force > safety_limit``
+    (15 N, as in the paper's study), terminates early (or success, ``end_on_success``).
 
-    **Forces.** ``ee_force``: the force the garment exerts on the gripper, as a wrist
-    sensor reads it, tared at reset (the settled garment's weight is subtracted).
-    ``arm_force``: the sum of contact force magnitudes (normal and friction) on all
-    body colliders. ``force`` is the constrained quantity: ``arm_force`` or
-    ``|ee_force|`` (``force_key``). ``cost``: ``max(0, force - tau)`` (``"hinge"``) or
-    ``1[force > tau]`` (``"indicator"``); ``force_violation`` is always the hinge.
-    ``force_history``: the past ``history`` ``ee_force`` readings, newest last, zeros
-    before an episode's first step.
+    **Forces.** ``ee_force``: what the garment exerts on the gripper (a wrist sensor),
+    tared at reset; ``force_history`` its last ``history`` readings, newest last, zeros
+    before the first step. ``arm_force``: the summed contact force magnitudes on the
+    body. ``force`` (constrained): ``arm_force`` or ``|ee_force|`` (``force_key``);
+    ``cost``: ``max(0, force - tau)`` or ``1[force > tau]`` (``cost_type``).
 
-    **Keys** come in three groups (:attr:`policy_keys`, :attr:`privileged_keys`,
-    :attr:`metric_keys`): what a real robot senses, simulator ground truth for
-    scripted teachers and asymmetric critics, and the quantities rewards, costs and
-    evaluation use. :meth:`policy_view` hides all but the first.
-
-    **Actions.** ``(6,)`` in ``[-1, 1]``. Out-of-range actions are clipped to the box;
-    NaN/inf or a wrong shape raises ``ValueError`` before anything moves.
+    **Keys** form three groups, :attr:`policy_keys` (what a real robot senses),
+    :attr:`privileged_keys` (ground truth) and :attr:`metric_keys`
+    (:mod:`fcvp_rl.envs.keys`); :meth:`policy_view` hides all but the first.
+    Actions outside ``[-1, 1]`` are clipped; NaN/inf or a wrong shape raises.
 
     Args:
         num_envs: batch size ``B``.
@@ -174,13 +139,15 @@ class DressingEnv(EnvBase):
             device=dev,
         )
         self.num_points = self.sensor_config.num_points
-        self.cache = SettledCache(self._fingerprint())
+        self.cache = SettledCache(
+            fingerprint(self.scenario, self.cloth_config, self.solver.backend, DT, self.slots)
+        )
         B, A, N = num_envs, self.sensor_config.arm_points, self.sensor_config.history
         self._state = self.solver.init_state()
         self._tare = torch.zeros(B, 3, device=dev)
         self._arm_cloud = torch.zeros(B, A, 3, device=dev)
         self._polyline = torch.zeros(B, 4, 3, device=dev)
-        self._tip_clearance = torch.zeros(B, device=dev)
+        self._hand_radius = torch.zeros(B, device=dev)
         self._history = torch.zeros(B, N, 3, device=dev)
         self._make_specs()
         self._set_seed(seed)
@@ -204,34 +171,10 @@ class DressingEnv(EnvBase):
     # ------------------------------------------------------------------ specs and views
 
     def _make_specs(self) -> None:
-        B, Np, N, dev = self.num_envs, self.num_points, self.sensor_config.history, self.device
-
-        def vec(*shape, dtype=torch.float32):
-            return Unbounded(shape=(B, *shape), dtype=dtype, device=dev)
-
-        unit = Bounded(0, 1, shape=(B, 1), dtype=torch.float32, device=dev)
-        shapes = {
-            "pointcloud": vec(Np, 3),
-            "point_class": Bounded(0, 1, shape=(B, Np, 3), dtype=torch.float32, device=dev),
-            "point_mask": vec(Np, dtype=torch.bool),
-            "ee_force": vec(3),
-            "force_history": vec(N, 3),
-            "gripper_pos": vec(3),
-            "gripper_quat": vec(4),
-            "arm_polyline": vec(4, 3),
-            "armhole_center": vec(3),
-            "armhole_normal": vec(3),
-            "region": vec(1, dtype=torch.long),
-            "body": vec(1, dtype=torch.long),
-            "garment": vec(1, dtype=torch.long),
-            "elastic_scale": vec(1),
-            "dressed_ratio": unit,
-            "max_dressed_ratio": unit.clone(),
-            "success": vec(1, dtype=torch.bool),
-            "safety_stop": vec(1, dtype=torch.bool),
-        }
-        shapes.update({k: vec(1) for k in METRIC_KEYS if k not in shapes})
-        self.observation_spec = Composite(shapes, shape=(B,), device=dev)
+        B, dev = self.num_envs, self.device
+        self.observation_spec = observation_spec(
+            B, self.num_points, self.sensor_config.history, dev
+        )
         self.action_spec = Bounded(-1, 1, shape=(B, 6), dtype=torch.float32, device=dev)
         self.reward_spec = Unbounded(shape=(B, 1), dtype=torch.float32, device=dev)
         flag = Categorical(2, shape=(B, 1), dtype=torch.bool, device=dev)
@@ -266,17 +209,11 @@ class DressingEnv(EnvBase):
         self._schedule = 0
 
     def _next_episode(self, i: int) -> Episode:
-        s = self.scenario
-        if s.episodes is not None:
-            episode = s.episodes[self._schedule % len(s.episodes)]
-            self._schedule += 1
-            return episode
-
-        def pick(options):
-            return options[int(torch.randint(len(options), (1,), generator=self._rngs[i]))]
-
-        region, body = pick(s.regions), pick(s.body_indices)
-        return Episode(region, body, pick(s.garments), pick(s.elastic_scales))
+        schedule = self.scenario.episodes
+        if schedule is None:
+            return self.scenario.sample(self._rngs[i])
+        self._schedule += 1
+        return schedule[(self._schedule - 1) % len(schedule)]
 
     # ------------------------------------------------------------------ settling and reset
 
@@ -319,20 +256,14 @@ class DressingEnv(EnvBase):
             self._state[i], self._tare[i], contact[i] = self.cache[self._cache_key(i)]
             body = self.world.bodies[i]
             self._polyline[i] = body.arm_polyline.to(self.device)
-            self._tip_clearance[i] = float(body.capsule_radius[ARM_CAPSULES[-1]]) + TIP_CLEARANCE
+            self._hand_radius[i] = float(body.capsule_radius[HAND])
         idx = torch.tensor(envs, device=self.device)
         self.task.reset(idx)
         self._history[idx] = 0.0
-        arm = [self.world.bodies[i] for i in envs]
-        caps = list(ARM_CAPSULES)
-        self._arm_cloud[idx] = sample_capsule_surface(
-            torch.stack([b.capsule_a[caps] for b in arm]).to(self.device),
-            torch.stack([b.capsule_b[caps] for b in arm]).to(self.device),
-            torch.stack([b.capsule_radius[caps] for b in arm]).to(self.device),
-            torch.ones(len(envs), len(caps), dtype=torch.bool, device=self.device),
-            self.sensor_config.arm_points,
-            generator=self._noise_rng,
-        )
+        a, b, r = self.world.arm_capsules(envs)
+        on = torch.ones(r.shape, dtype=torch.bool, device=self.device)
+        n = self.sensor_config.arm_points
+        self._arm_cloud[idx] = sample_capsule_surface(a, b, r, on, n, generator=self._noise_rng)
         self.world.move_grippers(self._state["grip_pos"], self._state["target_quat"])
         out = self._observe(self.world.colliders(), self._tare, contact, advance=False)
         del out["reward"]
@@ -372,27 +303,16 @@ class DressingEnv(EnvBase):
         if advance:
             self._history = torch.cat([self._history[:, 1:], ee_force.unsqueeze(1)], 1)
         ring = pos.gather(1, slot["ring"].unsqueeze(-1).expand(-1, -1, 3))
-        centre, normal, _ = armhole(ring, slot["ring_weight"], slot["ring_sign"])
         poly = self._polyline
-        dressed = dressed_distance(poly, ring, centre, normal)
-        _, cum = polyline_lengths(poly)
-        metrics = self.task.evaluate(dressed, cum[:, -1], ee_force, contact, advance)
+        metrics, geometry = self.task.evaluate(
+            poly, ring, slot["ring_weight"], slot["ring_sign"], ee_force, contact, advance
+        )
         capsules = _capsule_tuple(cols)
-        reward = self.task.compute_dense_reward(
-            metrics,
-            dressed,
-            (poly[:, 0] - centre).norm(dim=-1),
-            cum[:, 2],  # fingertip -> wrist -> elbow
-            capsule_distance(state["grip_pos"], *capsules),
+        gap = capsule_distance(state["grip_pos"], *capsules)
+        reward = self.task.compute_dense_reward(metrics, geometry, gap)
+        pierced = arm_through_cloth(
+            poly, self._hand_radius, pos, slot["triangles"], slot["tri_mask"]
         )
-        # from behind the fingertip's rounded end: cloth capping the fingertip (pushed
-        # along, as it should be) is not cloth the hand has poked through
-        tip = poly[:, 1] - poly[:, 0]
-        inner = poly.clone()
-        inner[:, 0] = poly[:, 0] + self._tip_clearance.unsqueeze(-1) * tip / tip.norm(
-            dim=-1, keepdim=True
-        )
-        pierced = polyline_face_crossings(inner, pos, slot["triangles"], slot["tri_mask"])
         # the sensor sees real particles only: padding takes the env's first particle
         seen = torch.where(slot["particle_mask"].unsqueeze(-1), pos, pos[:, :1])
         garment = self.sensor.garment_cloud(
@@ -414,8 +334,8 @@ class DressingEnv(EnvBase):
                 "gripper_pos": state["grip_pos"].clone(),
                 "gripper_quat": state["target_quat"].clone(),
                 "arm_polyline": poly.clone(),
-                "armhole_center": centre,
-                "armhole_normal": normal,
+                "armhole_center": geometry["armhole_center"],
+                "armhole_normal": geometry["armhole_normal"],
                 "region": ids[:, :1],
                 "body": ids[:, 1:],
                 "garment": slot["garment"].unsqueeze(-1),
@@ -423,7 +343,7 @@ class DressingEnv(EnvBase):
                     [[e.elastic_scale] for e in episodes], device=self.device
                 ),
                 **metrics,
-                "arm_through_cloth": pierced.float().unsqueeze(-1),
+                "arm_through_cloth": pierced,
                 "reward": reward,
                 **self.task.dones(metrics),
             },
@@ -449,15 +369,7 @@ class DressingEnv(EnvBase):
         Returns:
             The number of states settled (0 when all were cached already).
         """
-        s = self.scenario
-        todo = s.episodes or [
-            Episode(r, b, g, e)
-            for r in s.regions
-            for b in s.body_indices
-            for g in s.garments
-            for e in s.elastic_scales
-        ]
-        todo = list(dict.fromkeys(e for e in todo if (e, self.physics) not in self.cache))
+        todo = [e for e in self.scenario.all_episodes() if (e, self.physics) not in self.cache]
         before, mix, state = list(self.episodes), self.slots.mix, self._state.clone()
         B = self.num_envs
         for start in tqdm(range(0, len(todo), B), desc="settle", leave=False):
@@ -471,20 +383,6 @@ class DressingEnv(EnvBase):
             self._state = state
         return len(todo)
 
-    def _fingerprint(self) -> dict:
-        """Everything besides the cache key that a settled state depends on."""
-        return {
-            "body_seed": self.scenario.body_seed,
-            "insert_depth": self.scenario.insert_depth,
-            "settle_steps": self.scenario.settle_steps,
-            "substeps": self.cloth_config.substeps,
-            "iterations": self.cloth_config.iterations,
-            "cloth_backend": self.solver.backend,  # equal physics, not equal rounding
-            "dt": DT,
-            "solver_version": solver_version(),
-            "garments": {n: asdict(g.spec) for n, g in self.slots.garments.items()},
-        }
-
     def save_settled(self, path: str | Path) -> int:
         """Writes the settled-state cache to ``path`` atomically; returns its size."""
         return self.cache.save(path)
@@ -493,10 +391,8 @@ class DressingEnv(EnvBase):
         """Adds the settled states saved by :meth:`save_settled` to the cache.
 
         Raises:
-            ValueError: if the file is unreadable or was written by an env whose
-                settling differs (body seed, insert depth, settle steps, substeps,
-                iterations, cloth backend, dt, the solver's source or a garment's spec);
-                the cache is left unchanged.
+            ValueError: if the file is unreadable or its settings differ (see
+                :class:`~fcvp_rl.envs.settled.SettledCache`); the cache is left unchanged.
         """
         return self.cache.load(path, self.device)
 
@@ -505,9 +401,4 @@ def _capsule_tuple(cols) -> tuple[torch.Tensor, ...]:
     return cols.capsule_a, cols.capsule_b, cols.capsule_radius, cols.capsule_active
 
 
-__all__ = [
-    "METRIC_KEYS",
-    "POLICY_KEYS",
-    "PRIVILEGED_KEYS",
-    "DressingEnv",
-]
+__all__ = ["DressingEnv"]

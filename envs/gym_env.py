@@ -9,7 +9,8 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from .dressing import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, DressingEnv
+from .dressing import DressingEnv
+from .keys import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS
 
 GYM_ID = "fcvp_rl/Dressing-v0"
 

@@ -10,6 +10,8 @@ from .cloth import Colliders
 
 GRIPPER = "gripper"  # entity name; excluded from the cloth's colliders
 BODY = "body"  # entity-name prefix of the person's capsules: arm_force sums these
+ARM_CAPSULES = (2, 3, 4)  # Body capsules upper arm, forearm, hand: the arm cloud's
+HAND = 4
 
 
 class SceneBatch:
@@ -65,6 +67,16 @@ class SceneBatch:
                 device=self.device,
             )
         return self._reader.read()
+
+    def arm_capsules(self, envs: list[int]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """End points ``(n, 3, 3)`` x 2 and radii ``(n, 3)`` of the arm capsules of ``envs``
+        (upper arm, forearm, hand): what the arm cloud is sampled on."""
+        caps = list(ARM_CAPSULES)
+        arm = [self.bodies[i] for i in envs]
+        return tuple(
+            torch.stack([getattr(b, k)[caps] for b in arm]).to(self.device)
+            for k in ("capsule_a", "capsule_b", "capsule_radius")
+        )
 
     def move_grippers(self, pos: torch.Tensor, quat: torch.Tensor) -> None:
         """Poses the gripper entities: ``pos`` ``(B, 3)``, ``quat`` ``(B, 4)`` wxyz."""

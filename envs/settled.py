@@ -12,7 +12,7 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
-from .config import Episode, PhysicsConfig
+from .config import ClothConfig, Episode, PhysicsConfig, ScenarioConfig
 
 
 def solver_version() -> str:
@@ -25,6 +25,31 @@ def solver_version() -> str:
         digest.update(path.name.encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
+
+
+def fingerprint(
+    scenario: ScenarioConfig, cloth: ClothConfig, backend: str, dt: float, slots
+) -> dict:
+    """Everything besides the cache key (episode, physics) that a settled state depends on.
+
+    Args:
+        scenario: body seed, insert depth and settle steps.
+        cloth: substeps and iterations.
+        backend: the cloth backend that runs (equal physics, not equal rounding).
+        dt: seconds per step.
+        slots: the env's :class:`~fcvp_rl.envs.slots.GarmentSlots` (every garment's spec).
+    """
+    return {
+        "body_seed": scenario.body_seed,
+        "insert_depth": scenario.insert_depth,
+        "settle_steps": scenario.settle_steps,
+        "substeps": cloth.substeps,
+        "iterations": cloth.iterations,
+        "cloth_backend": backend,
+        "dt": dt,
+        "solver_version": solver_version(),
+        "garments": {n: asdict(g.spec) for n, g in slots.garments.items()},
+    }
 
 
 def settle(solver, state: TensorDict, colliders, body_slots: torch.Tensor, steps: int):

@@ -270,35 +270,43 @@ class DressingTask:
 
     def evaluate(
         self,
-        dressed: Tensor,
-        arm_length: Tensor,
+        polyline: Tensor,
+        ring: Tensor,
+        ring_weight: Tensor,
+        ring_sign: Tensor,
         ee_force: Tensor,
         arm_force: Tensor,
         advance: bool,
-    ) -> dict[str, Tensor]:
-        """The metrics of the current state, ``(B, 1)`` each.
+    ) -> tuple[dict[str, Tensor], dict[str, Tensor]]:
+        """The metrics of the current state and the geometry the reward needs.
 
         Args:
-            dressed: ``(B,)`` dressed distance, m.
-            arm_length: ``(B,)`` fingertip-to-shoulder polyline length, m.
+            polyline: ``(B, 4, 3)`` the arm, fingertip to shoulder.
+            ring: ``(B, R, 3)`` the armhole ring's particles (padding repeats the last).
+            ring_weight: ``(B, R)`` float, 1 for real ring vertices.
+            ring_sign: ``(B,)`` turns the ring's vector area into the sleeve direction.
             ee_force: ``(B, 3)`` the tared wrist force, N.
             arm_force: ``(B,)`` the summed contact force on the body, N.
             advance: count this as a step of the episode (``False`` at reset).
 
         Returns:
-            ``dressed_ratio``, ``max_dressed_ratio``, ``success``, ``safety_stop``,
-            ``arm_force``, ``force``, ``force_violation`` and ``cost``.
+            Metrics ``(B, 1)`` each: ``dressed_ratio``, ``max_dressed_ratio``,
+            ``success``, ``safety_stop``, ``arm_force``, ``force``, ``force_violation``,
+            ``cost``; and the geometry: ``armhole_center``, ``armhole_normal``
+            ``(B, 3)``, ``dressed``, ``fingertip_gap``, ``forearm_length`` ``(B,)``.
         """
         cfg = self.config
         if advance:
             self.steps += 1
-        ratio = (dressed / arm_length).clamp(0, 1)
+        centre, normal, _ = armhole(ring, ring_weight, ring_sign)
+        dressed = dressed_distance(polyline, ring, centre, normal)
+        _, cum = polyline_lengths(polyline)
+        ratio = (dressed / cum[:, -1]).clamp(0, 1)
         self.max_ratio = torch.maximum(self.max_ratio, ratio)
         arm_force = arm_force.unsqueeze(-1)
         force = arm_force if cfg.force_key == "arm_force" else ee_force.norm(dim=-1, keepdim=True)
         violation = (force - cfg.tau).clamp(min=0)
-        cost = violation if cfg.cost_type == "hinge" else (force > cfg.tau).float()
-        return {
+        metrics = {
             "dressed_ratio": ratio.unsqueeze(-1),
             "max_dressed_ratio": self.max_ratio.unsqueeze(-1).clone(),
             "success": (self.max_ratio >= cfg.success_ratio).unsqueeze(-1),
@@ -306,23 +314,32 @@ class DressingTask:
             "arm_force": arm_force,
             "force": force,
             "force_violation": violation,
-            "cost": cost,
+            "cost": violation if cfg.cost_type == "hinge" else (force > cfg.tau).float(),
         }
+        geometry = {
+            "armhole_center": centre,
+            "armhole_normal": normal,
+            "dressed": dressed,
+            "fingertip_gap": (polyline[:, 0] - centre).norm(dim=-1),
+            "forearm_length": cum[:, 2],  # fingertip -> wrist -> elbow
+        }
+        return metrics, geometry
 
     def compute_dense_reward(
-        self,
-        metrics: dict[str, Tensor],
-        dressed: Tensor,
-        fingertip_gap: Tensor,
-        forearm_length: Tensor,
-        gripper_gap: Tensor,
+        self, metrics: dict[str, Tensor], geometry: dict[str, Tensor], gripper_gap: Tensor
     ) -> Tensor:
-        """Reward ``(B, 1)`` of a step (see :func:`dressing_reward` and the class notes)."""
+        """Reward ``(B, 1)`` of a step (see :func:`dressing_reward` and the class notes).
+
+        Args:
+            metrics: from :meth:`evaluate`.
+            geometry: from :meth:`evaluate`.
+            gripper_gap: ``(B,)`` gripper to body surface distance, m.
+        """
         reward = dressing_reward(
-            dressed,
-            dressed > 0,
-            fingertip_gap,
-            forearm_length,
+            geometry["dressed"],
+            geometry["dressed"] > 0,
+            geometry["fingertip_gap"],
+            geometry["forearm_length"],
             gripper_gap,
             metrics["force"].squeeze(-1),
             self.reward_config,
@@ -338,6 +355,31 @@ class DressingTask:
             terminated = terminated | metrics["success"]
         truncated = (self.steps >= self.config.horizon).unsqueeze(-1) & ~terminated
         return {"terminated": terminated, "truncated": truncated, "done": terminated | truncated}
+
+
+TIP_CLEARANCE = 0.01  # m beyond the hand's radius behind the fingertip
+
+
+def arm_through_cloth(
+    polyline: Tensor, hand_radius: Tensor, pos: Tensor, triangles: Tensor, tri_mask: Tensor
+) -> Tensor:
+    """How many cloth faces the arm passes through, ``(B, 1)`` float: 0 while the arm is
+    inside the sleeve as it should be (particle collision can let a limb poke through).
+
+    Counted from ``TIP_CLEARANCE`` behind the fingertip's rounded end: cloth capping
+    the fingertip (pushed along, as it should be) is not cloth the hand poked through.
+
+    Args:
+        polyline: ``(B, V, 3)`` arm vertices, fingertip first.
+        hand_radius: ``(B,)`` radius of the hand capsule, m.
+        pos: ``(B, P, 3)`` cloth particles.
+        triangles: ``(B, T, 3)`` long; tri_mask: ``(B, T)`` bool, real triangles.
+    """
+    tip = polyline[:, 1] - polyline[:, 0]
+    inner = polyline.clone()
+    back = (hand_radius + TIP_CLEARANCE).unsqueeze(-1) * tip / tip.norm(dim=-1, keepdim=True)
+    inner[:, 0] = polyline[:, 0] + back
+    return polyline_face_crossings(inner, pos, triangles, tri_mask).float().unsqueeze(-1)
 
 
 def polyline_face_crossings(

@@ -99,11 +99,23 @@ def test_reward_rises_with_progress_and_weights_the_upper_arm():
     assert far.item() == pytest.approx(-cfg.entry_gap_cap)  # the pre-entry term is capped
 
 
-def _evaluate(task, ratio, force, advance=True):
-    n = len(ratio)
-    return task.evaluate(
-        torch.tensor(ratio), torch.ones(n), torch.zeros(n, 3), torch.tensor(force), advance
+STRAIGHT = torch.tensor([[0.0, 0, 0], [0.25, 0, 0], [0.5, 0, 0], [1.0, 0, 0]])  # 1 m long
+
+
+def _evaluate(task, ratios, forces, advance=True):
+    """Metrics of a straight 1 m arm with its armhole at ``ratios`` along it."""
+    rings = torch.cat([ring([r, 0.0, 0.0], [-1.0, 0, 0])[0] for r in ratios])
+    n = len(ratios)
+    metrics, _ = task.evaluate(
+        STRAIGHT.expand(n, 4, 3),
+        rings,
+        torch.ones(rings.shape[:2]),
+        torch.ones(n),  # the ring winds around its normal, into the sleeve
+        torch.zeros(n, 3),
+        torch.tensor(forces),
+        advance,
     )
+    return metrics
 
 
 def test_episodes_run_to_the_horizon_and_success_is_a_kept_metric():
@@ -132,8 +144,9 @@ def test_the_safety_stop_terminates_and_is_never_cheaper_than_going_on():
     dones = task.dones(m)
     assert dones["terminated"].squeeze(-1).tolist() == [True, False]
     assert m["success"].all() and m["safety_stop"].squeeze(-1).tolist() == [True, False]
-    gap, forearm, grip = torch.full((2,), 5.0), torch.full((2,), 0.45), torch.zeros(2)
-    reward = task.compute_dense_reward(m, torch.zeros(2), gap, forearm, grip).squeeze(-1)
+    geometry = {"dressed": torch.zeros(2), "fingertip_gap": torch.full((2,), 5.0),
+                "forearm_length": torch.full((2,), 0.45)}  # fmt: skip
+    reward = task.compute_dense_reward(m, geometry, torch.zeros(2)).squeeze(-1)
     # env 1 goes on at the worst a step can pay; env 0's stop pays at least the 9 steps left
     assert reward[1].item() >= task.worst_step
     assert reward[0].item() <= reward[1].item() + 9 * task.worst_step
