@@ -23,6 +23,7 @@ from fcvp_rl.envs.cloth import (
     segment_crosses_triangle,
     tube_mesh,
 )
+from fcvp_rl.envs.cloth.backend import StepConfig
 from fcvp_rl.envs.cloth.scenes import (
     bent_arm,
     draped_sheet,
@@ -31,6 +32,7 @@ from fcvp_rl.envs.cloth.scenes import (
     random_pin_motion,
     sleeve_on_bent_arm,
 )
+from fcvp_rl.envs.cloth.substeps import TorchBackend
 
 G = 9.81
 BACKENDS = ["torch", "cpp"]
@@ -208,7 +210,7 @@ def test_batch_independence():
 def test_worker_threads_step_chunks_like_one_solver(backend):
     scene = sleeve_on_bent_arm(num_envs=5, n_around=12, n_along=10, backend=backend)
     threaded = ClothSolver(scene.solver.model, workers=2, backend=backend)
-    assert [(lo, hi) for lo, hi, _ in threaded._parts] == [(0, 2), (2, 5)]
+    assert [(lo, hi) for lo, hi, _ in threaded._impl.parts] == [(0, 2), (2, 5)]
     gen = torch.Generator().manual_seed(3)
     state_1 = state_2 = scene.state
     for _ in range(6):
@@ -493,7 +495,7 @@ def test_keep_sides_tests_the_face_at_a_thin_limb_among_many_longer_ones():
     # edges than the one a 1 cm rod's axis passes through near the left edge
     mesh = grid_mesh(0.3, 0.3, 11, 11)
     model = ClothModel.from_meshes(mesh, torch.tensor([0]), num_envs=1)
-    solver = ClothSolver(model)
+    solver = TorchBackend(model, StepConfig())
     pos = mesh.vertices.clone()
     pos[:, 0] = torch.where(pos[:, 0] > 0, 3 * pos[:, 0], pos[:, 0])
     centroid = pos[mesh.triangles].mean(1)
@@ -526,7 +528,7 @@ def test_keep_sides_candidates_hold_every_face_crossing_at_any_mix_of_old_and_ne
     # candidates ranked once, for x and xp together, must hold every face crossing then
     mesh = grid_mesh(0.3, 0.3, 31, 31)  # 1800 faces, 64 candidates
     model = ClothModel.from_meshes(mesh, torch.tensor([0]), num_envs=1)
-    solver = ClothSolver(model)
+    solver = TorchBackend(model, StepConfig())
     gen = torch.Generator().manual_seed(0)
     x = mesh.vertices.T.unsqueeze(1).clone()  # (3, 1, P)
     xp = x + torch.tensor([0.03, 0.0, 0.0]).view(3, 1, 1)

@@ -15,8 +15,9 @@ from .colliders import (
     segment_crosses_triangle,
 )
 from .mesh import ClothMesh, grid_mesh, tube_mesh
+from .model import ClothModel, ClothParams
 from .rotations import axis_angle_to_quat, quat_mul, quat_to_matrix, slerp
-from .solver import ClothModel, ClothParams, ClothSolver
+from .solver import ClothSolver
 
 __all__ = [
     "ClothMesh",

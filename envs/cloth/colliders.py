@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-_EPS = 1e-9
+from .constants import AXIS_EPS, EPS, PARALLEL_EPS
 
 
 @dataclass
@@ -206,15 +206,15 @@ def capsule_sdf(
     """
     ab = b - a
     ap = x - a
-    t = (_dot(ap, ab, dim) / (_dot(ab, ab, dim) + _EPS)).clamp(0.0, 1.0)
+    t = (_dot(ap, ab, dim) / (_dot(ab, ab, dim) + EPS)).clamp(0.0, 1.0)
     diff = ap - t.unsqueeze(dim) * ab
     norm = _dot(diff, diff, dim).sqrt()
     # On the axis itself any perpendicular direction is an exit; pick a fixed one.
     ab_full = ab.expand_as(diff)
     fallback = torch.linalg.cross(ab_full, torch.ones_like(diff), dim=dim)
-    fallback = fallback / (_dot(fallback, fallback, dim).sqrt().unsqueeze(dim) + _EPS)
-    safe = (norm > 1e-7).unsqueeze(dim)
-    normal = torch.where(safe, diff / (norm.unsqueeze(dim) + _EPS), fallback)
+    fallback = fallback / (_dot(fallback, fallback, dim).sqrt().unsqueeze(dim) + EPS)
+    safe = (norm > AXIS_EPS).unsqueeze(dim)
+    normal = torch.where(safe, diff / (norm.unsqueeze(dim) + EPS), fallback)
     return norm - radius, normal
 
 
@@ -249,12 +249,12 @@ def segment_capsule_sdf(
     d1, d2, r = q - p, b - a, p - a
     aa, ee, bb = _dot(d1, d1, dim), _dot(d2, d2, dim), _dot(d1, d2, dim)
     cc, ff = _dot(d1, r, dim), _dot(d2, r, dim)
-    s = ((bb * ff - cc * ee) / (aa * ee - bb * bb).clamp(min=1e-12)).clamp(0.0, 1.0)
-    t = ((bb * s + ff) / ee.clamp(min=1e-12)).clamp(0.0, 1.0)
-    s = ((bb * t - cc) / aa.clamp(min=1e-12)).clamp(0.0, 1.0)
+    s = ((bb * ff - cc * ee) / (aa * ee - bb * bb).clamp(min=PARALLEL_EPS)).clamp(0.0, 1.0)
+    t = ((bb * s + ff) / ee.clamp(min=PARALLEL_EPS)).clamp(0.0, 1.0)
+    s = ((bb * t - cc) / aa.clamp(min=PARALLEL_EPS)).clamp(0.0, 1.0)
     diff = r + s.unsqueeze(dim) * d1 - t.unsqueeze(dim) * d2
     dist = _dot(diff, diff, dim).sqrt()
-    return dist - radius, diff / dist.clamp(min=1e-9).unsqueeze(dim), s
+    return dist - radius, diff / dist.clamp(min=EPS).unsqueeze(dim), s
 
 
 def segment_crosses_triangle(
@@ -280,7 +280,7 @@ def segment_crosses_triangle(
     shape = torch.broadcast_shapes(move.shape, e2.shape)
     h = torch.linalg.cross(move.expand(shape), e2.expand(shape), dim=dim)
     a = _dot(e1, h, dim)
-    ok = a.abs() > 1e-12
+    ok = a.abs() > PARALLEL_EPS
     inv = 1.0 / torch.where(ok, a, torch.ones_like(a))
     s = start - v0
     u = inv * _dot(s, h, dim)
@@ -317,8 +317,8 @@ def box_sdf(
     normal = 0.0
     for j in range(3):
         # inside: push out through the face nearest the surface; outside: the gradient
-        face = ((excess[j] >= deepest) & ~is_out).to(x.dtype) * torch.sign(q[j] + _EPS)
-        grad = torch.where(is_out, torch.sign(q[j]) * outside[j] / (out_dist + _EPS), face)
+        face = ((excess[j] >= deepest) & ~is_out).to(x.dtype) * torch.sign(q[j] + EPS)
+        grad = torch.where(is_out, torch.sign(q[j]) * outside[j] / (out_dist + EPS), face)
         normal = normal + grad.unsqueeze(dim) * axes[j]
     return out_dist + in_dist, normal
 
@@ -326,8 +326,8 @@ def box_sdf(
 def _first_root(a2: Tensor, b1: Tensor, c0: Tensor) -> Tensor:
     """Smaller root of ``a2 t^2 + 2 b1 t + c0 = 0``; ``inf`` where there is none."""
     disc = b1 * b1 - a2 * c0
-    root = (-b1 - disc.clamp(min=0.0).sqrt()) / a2.clamp(min=_EPS)
-    return torch.where((disc >= 0) & (a2 > _EPS), root, torch.full_like(root, math.inf))
+    root = (-b1 - disc.clamp(min=0.0).sqrt()) / a2.clamp(min=EPS)
+    return torch.where((disc >= 0) & (a2 > EPS), root, torch.full_like(root, math.inf))
 
 
 def capsule_time_of_impact(
@@ -347,7 +347,7 @@ def capsule_time_of_impact(
     """
     axis = b - a
     length = _dot(axis, axis, dim).sqrt()
-    u = axis / (length.unsqueeze(dim) + _EPS)
+    u = axis / (length.unsqueeze(dim) + EPS)
     rel = start - a
     r2 = radius * radius
     # the cylinder's side, where the axial coordinate lies within the segment
@@ -385,7 +385,7 @@ def box_time_of_impact(
     for j, u in enumerate(_box_axes(rot, dim)):
         p = _dot(u, rel, dim)
         d = _dot(u, move, dim)
-        inv = 1.0 / torch.where(d.abs() < _EPS, torch.full_like(d, _EPS), d)
+        inv = 1.0 / torch.where(d.abs() < EPS, torch.full_like(d, EPS), d)
         h = half.select(dim, j)
         t1, t2 = (-h - p) * inv, (h - p) * inv
         lo, hi = torch.minimum(t1, t2), torch.maximum(t1, t2)

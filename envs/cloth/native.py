@@ -3,8 +3,8 @@ system's C++ compiler and called through ctypes, which releases the GIL.
 
 The build takes a few seconds and is cached per source and compiler flags under
 ``$FCVP_RL_CACHE`` (default ``~/.cache/fcvp_rl``); nothing is compiled per batch shape.
-The physics is the torch path's (:class:`~fcvp_rl.envs.cloth.ClothSolver`); the
-tests step both on the same states and compare.
+The physics is the torch backend's (:mod:`.substeps`); the tests step both on the
+same states and compare.
 """
 
 from __future__ import annotations
@@ -20,7 +20,13 @@ import threading
 from pathlib import Path
 
 import torch
+from tensordict import TensorDict
 from torch import Tensor
+
+from .backend import GRAVITY, Backend, StepConfig, step_results
+from .colliders import Colliders
+from .model import ClothModel
+from .rotations import quat_to_matrix, slerp
 
 SOURCE = Path(__file__).with_name("csrc") / "substeps.cpp"
 FLAGS = ["-O3", "-march=native", "-std=c++17", "-shared", "-fPIC"]
@@ -150,29 +156,146 @@ def _ptr(t: Tensor, kind):
     return ctypes.cast(t.data_ptr(), kind)
 
 
-class NativeSubsteps:
-    """A chunk's model tables laid out for the C++ substeps.
+class NativeBackend(Backend):
+    """The substeps in C++ on the CPU: the model's tables laid out once for
+    ``csrc/substeps.cpp``, each step one call for every substep.
 
     Args:
-        tables: name -> tensor, the :class:`_Model` arrays (kept alive here).
-        sizes: name -> int, the :class:`_Model` sizes.
+        model: the envs it steps, on the CPU.
+        config: how a step is divided.
+
+    Raises:
+        ValueError: for a model on another device.
+        RuntimeError, OSError: where the C++ code cannot be built (see :func:`library`).
+
+    Examples:
+        >>> from fcvp_rl.envs.cloth import ClothModel, tube_mesh
+        >>> model = ClothModel.from_meshes(tube_mesh(0.06, 0.3, 12, 10), torch.arange(3),
+        ...                                num_envs=2)
+        >>> NativeBackend(model, StepConfig()).name
+        'cpp'
     """
 
-    def __init__(self, tables: dict[str, Tensor], sizes: dict[str, int]) -> None:
+    name = "cpp"
+
+    def __init__(self, model: ClothModel, config: StepConfig) -> None:
+        if model.device.type != "cpu":
+            raise ValueError(f"the cpp backend runs on the CPU, the model is on {model.device}")
+        super().__init__(model, config)
         self._lib = library()
-        self._tables = {}
-        for name, t in tables.items():
+        self._h = config.h(model.device)
+        self._fracs = config.fracs(model.device)
+        self._gravity = torch.tensor(GRAVITY)
+        prm = model.params
+        tables = model.constraint_tables(self._h)
+        cs = tables.colors
+        color_start = torch.tensor([0] + [len(c[0]) for c in cs]).cumsum(0)
+        gs = [torch.cat([c[k] for c in cs]) if cs else torch.zeros(0) for k in range(6)]
+        ci, cj, rest, unilateral, wi, wj, scale = tables.jacobi
+        arrays = {
+            "mass": model.mass,
+            "free": model.free.float(),
+            "pin_index": model.pin_index,
+            "pin_mask": model.pin_mask,
+            "body_mass": model.body_mass,
+            "patch_mass": model.patch_mass,
+            "damping": prm["damping"],
+            "mu_s": prm["friction_static"],
+            "mu_k": prm["friction_dynamic"],
+            "thickness": prm["thickness"],
+            "grip_compliance": prm["grip_compliance"],
+            "grip_damping": prm["grip_damping"],
+            "max_speed": prm["max_speed"],
+            "color_start": color_start,
+            "gs_i": gs[0].long(),
+            "gs_j": gs[1].long(),
+            "gs_rest": gs[2],
+            "gs_wi": gs[3],
+            "gs_wj": gs[4],
+            "gs_full": gs[5],
+            "jac_i": ci,
+            "jac_j": cj,
+            "jac_rest": rest,
+            "jac_wi": wi,
+            "jac_wj": wj,
+            "jac_scale": scale,
+            "jac_unilateral": unilateral,
+            "edges": model.edges,
+            "faces": model.faces,
+        }
+        self._tables = {}  # kept alive here: the struct points into them
+        for name, t in arrays.items():
             dtype = {torch.bool: torch.uint8}.get(t.dtype, t.dtype)
+            dtype = torch.float32 if t.is_floating_point() else dtype
             self._tables[name] = t.detach().to("cpu", dtype).contiguous()
+        sizes = {
+            "B": model.num_envs,
+            "P": model.num_particles,
+            "K": model.num_pins,
+            "E": model.edges.shape[1],
+            "T": model.faces.shape[1],
+            "num_colors": len(cs),
+            "num_jacobi": len(ci),
+            "iterations": config.iterations,
+            "edge_collision": int(config.edge_collision),
+        }
         kinds = dict(_Model._fields_)
-        self._model = _Model(
-            **sizes,
-            **{name: _ptr(t, kinds[name]) for name, t in self._tables.items()},
+        self._struct = _Model(
+            **sizes, **{name: _ptr(t, kinds[name]) for name, t in self._tables.items()}
         )
 
-    def advance(self, sizes: dict[str, int | float], arrays: dict[str, Tensor]) -> None:
-        """Runs ``S`` substeps; ``x``, ``v``, ``gp``, ``gv`` and the force sums in
-        ``arrays`` (contiguous CPU tensors) are updated in place."""
+    def advance(
+        self, state: TensorDict, target_pos: Tensor, target_quat: Tensor, colliders: Colliders
+    ) -> tuple[TensorDict, TensorDict]:
+        """The torch backend's step in C++: the same targets and offsets, laid out
+        ``(..., 3)``."""
+        B, S, C = self.model.num_envs, self.config.substeps, colliders.num_colliders
+        start_pos = state["target_pos"]
+        targets = start_pos + self._fracs.view(S, 1, 1) * (target_pos - start_pos)  # (S, B, 3)
+        rots = quat_to_matrix(slerp(state["target_quat"], target_quat, self._fracs))
+        offset = state["pin_offset"]
+
+        def read(t: Tensor, dtype: torch.dtype = torch.float32) -> Tensor:  # C-ready input
+            return t.detach().to(dtype).contiguous()
+
+        def own(t: Tensor) -> Tensor:  # a private copy, which the C++ updates in place
+            return read(t).clone()
+
+        arrays = {
+            "gravity": self._gravity,
+            "x": own(state["pos"]),
+            "v": own(state["vel"]),
+            "gp": own(state["grip_pos"]),
+            "gv": own(state["grip_vel"]),
+            "rels": read(torch.einsum("sbij,bkj->sbki", rots, offset)),  # (S, B, K, 3)
+            "targets": read(targets),
+            "v_target": read((target_pos - start_pos) / self.config.dt),
+            "cap_a": read(colliders.capsule_a),
+            "cap_b": read(colliders.capsule_b),
+            "cap_r": read(colliders.capsule_radius),
+            "cap_on": read(colliders.capsule_active, torch.uint8),
+            "box_c": read(colliders.box_center),
+            "box_rot": read(colliders.box_rot),
+            "box_half": read(colliders.box_half),
+            "box_on": read(colliders.box_active, torch.uint8),
+            "f_pin": torch.zeros(B, 3),
+            "f_vec": torch.zeros(B, C, 3),
+            "f_mag": torch.zeros(B, C),
+        }
         kinds = dict(_Step._fields_)
-        step = _Step(**sizes, **{name: _ptr(t, kinds[name]) for name, t in arrays.items()})
-        self._lib.fcvp_cloth_advance(ctypes.byref(self._model), ctypes.byref(step))
+        step = _Step(
+            S=S,
+            Nc=colliders.num_capsules,
+            Nb=colliders.num_boxes,
+            h=float(self._h),
+            **{name: _ptr(t, kinds[name]) for name, t in arrays.items()},
+        )
+        self._lib.fcvp_cloth_advance(ctypes.byref(self._struct), ctypes.byref(step))
+        return step_results(
+            state,
+            target_pos,
+            target_quat,
+            tuple(arrays[k] for k in ("x", "v", "gp", "gv")),
+            tuple(arrays[k] for k in ("f_pin", "f_vec", "f_mag")),
+            S,
+        )

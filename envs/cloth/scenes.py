@@ -16,8 +16,9 @@ from torch import Tensor
 
 from .colliders import Colliders, capsule_sdf
 from .mesh import ClothMesh, grid_mesh, tube_mesh
+from .model import ClothModel, ClothParams
 from .rotations import axis_angle_to_quat, quat_mul
-from .solver import ClothModel, ClothParams, ClothSolver
+from .solver import ClothSolver
 
 
 @dataclass
