@@ -12,6 +12,7 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
+from .cloth.backend import GRAVITY
 from .config import ClothConfig, Episode, PhysicsConfig, ScenarioConfig
 
 
@@ -71,7 +72,7 @@ def settle(solver, state: TensorDict, colliders, body_slots: torch.Tensor, steps
         The settled state (at rest), the tare ``(B, 3)`` and the contact ``(B,)``.
     """
     if steps == 0:  # no settled reading to take: the wrist holds the whole garment's weight
-        weight = solver.model.cloth_mass * solver.gravity.norm()
+        weight = solver.model.cloth_mass * -GRAVITY[2]
         pin = torch.zeros_like(state["grip_pos"])
         pin[:, 2] = -weight
         return state, pin, torch.zeros_like(weight)
