@@ -1,6 +1,7 @@
 # Sim B: the stand-in for the real world, where the force model learns and methods are tested.
 # `physics` multiplies or replaces the garment's own parameters (envs/garments.py);
-# everything else is a DressingEnv keyword (see its docstring).
+# everything else is a DressingEnv option: a field of ScenarioConfig, TaskConfig,
+# SensorConfig or ClothConfig (envs/config.py), by name.
 id: Dressing-v0
 physics:
   name: sim_b
@@ -14,7 +15,8 @@ physics:
 num_envs: 1
 garments: [gown, cardigan_1, cardigan_2, cardigan_3, cardigan_4]
 regions: [0, 1, 2, 3]
-horizon: 150
+horizon: 150            # every episode runs this long; only the safety stop ends one sooner
 force_key: arm_force
-tau: 1.0                 # N; see DressingEnv's docstring for where it comes from
-safety_limit: 15.0
+tau: 1.0                 # N; provisional, to be calibrated on measured sim-B forces (bench/forces.py)
+safety_limit: 15.0       # N, the hard safety stop (the paper's human study stopped at 15 N)
+history: 5               # force_history: the last N ee_force readings
