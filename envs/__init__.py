@@ -2,9 +2,11 @@
 
 The batched XPBD cloth solver (:mod:`fcvp_rl.envs.cloth`; torch, C++ on the CPU), procedural
 bodies (:mod:`~fcvp_rl.envs.bodies`) and garments (:mod:`~fcvp_rl.envs.garments`),
-the point cloud sensor (:mod:`~fcvp_rl.envs.pointcloud`), the task
-(:mod:`~fcvp_rl.envs.task`), the batched TorchRL env
-(:class:`~fcvp_rl.envs.dressing.DressingEnv`), the env registry
+the point cloud sensor (:mod:`~fcvp_rl.envs.pointcloud`), the task: rules, metrics and
+reward (:mod:`~fcvp_rl.envs.task`), the key groups (:mod:`~fcvp_rl.envs.keys`), the
+option dataclasses (:mod:`~fcvp_rl.envs.config`), the batched TorchRL env
+(:class:`~fcvp_rl.envs.dressing.DressingEnv`, built from :mod:`~fcvp_rl.envs.slots`,
+:mod:`~fcvp_rl.envs.scene_batch` and :mod:`~fcvp_rl.envs.settled`), the env registry
 (:func:`make_env`, :func:`register_env`), the gymnasium id
 ``fcvp_rl/Dressing-v0`` and a scripted privileged controller. See DESIGN.md, section 5.
 """

@@ -1,10 +1,11 @@
-"""Task quantities of dressing, batched over envs: dressed distance, reward, proximity.
+"""The dressing task, batched over envs: :class:`DressingTask` (episode rule, metrics,
+cost, reward) and the geometry it rests on (dressed distance, proximity, piercing).
 
 The arm is a polyline fingertip -> wrist -> elbow -> shoulder. The armhole is a
-ring of cloth with a centre, a unit normal pointing into the sleeve (toward the
-part of the arm already dressed) and a radius. The arm is dressed from the
-fingertip up to where the polyline leaves the sleeve side of the armhole plane
-inside the opening.
+ring of cloth particles with a centre and a unit normal pointing into the sleeve
+(toward the part of the arm already dressed). The arm is dressed from the fingertip
+up to where the polyline leaves the sleeve side of the armhole plane through the
+opening: inside the ring itself, however the ring is stretched.
 """
 
 from __future__ import annotations
@@ -373,7 +374,8 @@ def arm_through_cloth(
         polyline: ``(B, V, 3)`` arm vertices, fingertip first.
         hand_radius: ``(B,)`` radius of the hand capsule, m.
         pos: ``(B, P, 3)`` cloth particles.
-        triangles: ``(B, T, 3)`` long; tri_mask: ``(B, T)`` bool, real triangles.
+        triangles: ``(B, T, 3)`` long.
+        tri_mask: ``(B, T)`` bool, real triangles.
     """
     tip = polyline[:, 1] - polyline[:, 0]
     inner = polyline.clone()
