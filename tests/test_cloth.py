@@ -7,6 +7,7 @@ import math
 import pytest
 import torch
 from tensordict import TensorDict
+from torch import Tensor
 
 from fcvp_rl.envs.cloth import (
     ClothMesh,
@@ -138,41 +139,102 @@ def test_draped_sheet_rests_its_weight_on_the_capsule(backend):
     assert min_capsule_distance(state["pos"], scene.colliders) > 0.0
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-@pytest.mark.parametrize("bend_deg", [45.0, 90.0])
-@pytest.mark.parametrize("speed", [0.02, 0.05])
-def test_sleeve_snags_on_bent_elbow_without_tunnelling(bend_deg, speed, backend):
-    """Pulling a sleeve straight along the forearm into a bent elbow: the body
-    force keeps rising while the pull goes on, and no particle passes inside."""
+# (backend, elbow bend, pull per step); the torch backend at 2 cm/step only (its 60 steps
+# take seconds; the backends agree in test_cpp_backend_steps_like_torch)
+ELBOW_CASES = [
+    *[(backend, bend, 0.02) for backend in BACKENDS for bend in (45.0, 90.0)],
+    ("cpp", 45.0, 0.05),
+    pytest.param(
+        "cpp",
+        90.0,
+        0.05,
+        marks=pytest.mark.xfail(
+            strict=True,
+            raises=AssertionError,
+            reason="known limit (README): pulled 5 cm/step into a 90 deg elbow, a particle "
+            "gets inside the forearm from step 36 (358 N, 24x the env's safety stop), up to "
+            "32 mm deep by step 60",
+        ),
+    ),
+]
+
+
+@pytest.mark.parametrize(("backend", "bend_deg", "speed"), ELBOW_CASES)
+def test_sleeve_snags_on_bent_elbow_without_tunnelling(backend, bend_deg, speed):
+    """Pulling a sleeve straight along the forearm into a bent elbow for 60 steps: the
+    body force rises in every 5-step window, and every particle keeps at least half its
+    margin from the limbs (none gets inside)."""
     scene = sleeve_on_bent_arm(bend_deg=bend_deg, n_around=16, n_along=14, backend=backend)
     state = scene.state
     for _ in range(5):
         state, _ = scene.hold(state)
     thickness = scene.solver.model.params_list[0].thickness
     body_force = []
-    for _ in range(30):
+    for step in range(60):
         target = state["target_pos"] + torch.tensor([speed, 0.0, 0.0])
         state, forces = scene.solver.step(state, target, state["target_quat"], scene.colliders)
         body_force.append(forces["contact_force_mag"].sum().item())
-        assert min_capsule_distance(state["pos"], scene.colliders) > -thickness
-    windows = torch.tensor(body_force[10:]).view(4, 5).mean(-1)
-    assert torch.all(windows[1:] > windows[:-1] + 1.0), body_force  # keeps rising
-    assert body_force[-1] > 30.0
+        gap = min_capsule_distance(state["pos"], scene.colliders)
+        assert gap > 0.5 * thickness, f"step {step}: a particle {1e3 * gap:.1f} mm from a limb"
+    windows = torch.tensor(body_force).view(12, 5).mean(-1)
+    assert torch.all(windows[1:] > windows[:-1] + 5.0), windows  # keeps rising
+    assert body_force[-1] > 150.0
     # the gripper stays outside the arm, held back by the snag
     gripper_gap = min_capsule_distance(state["grip_pos"].view(1, 1, 3), scene.colliders)
     assert gripper_gap > -thickness
-    assert (state["target_pos"] - state["grip_pos"]).norm().item() > 0.1
+    assert (state["target_pos"] - state["grip_pos"]).norm().item() > 0.5
 
 
-def test_contact_force_decomposes_into_normal_and_friction():
-    scene = draped_sheet()
-    state = scene.state
-    for _ in range(20):
-        state, forces = scene.hold(state)
-    vec = forces["contact_force"][0, 0].norm()
-    mag = forces["contact_force_mag"][0, 0]
-    assert mag >= vec - 1e-4  # sum of magnitudes bounds the magnitude of the sum
-    assert vec > 0
+def _sheet_on_incline(tilt_deg: float, backend: str) -> tuple[ClothSolver, Colliders, Tensor]:
+    """A free 20 cm sheet just above the top face of a wide box tilted ``tilt_deg`` about
+    y; returns the solver, the box and the face's outward normal."""
+    prm = ClothParams()
+    ang = math.radians(tilt_deg)
+    c, s = math.cos(ang), math.sin(ang)
+    rot = torch.tensor([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+    half = torch.tensor([1.0, 0.5, 0.05])  # room to slide for the whole test
+    sheet = grid_mesh(0.2, 0.2, 9, 9)
+    lift = torch.tensor([0.0, 0.0, half[2] + prm.thickness + 0.002])
+    mesh = ClothMesh.from_triangles((sheet.vertices + lift) @ rot.T, sheet.triangles)
+    model = ClothModel.from_meshes(mesh, torch.zeros(0, dtype=torch.long), prm, num_envs=1)
+    box = Colliders.build(1, boxes=(torch.zeros(1, 1, 3), rot.view(1, 1, 3, 3), half.view(1, 1, 3)))
+    return ClothSolver(model, backend=backend), box, rot[:, 2]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("tilt_deg", [15.0, 24.0, 29.0, 35.0])
+def test_friction_on_an_incline_is_coulomb(tilt_deg, backend):
+    # the box's force on a sheet resting on its tilted top face, split into the part
+    # along the face's normal and the friction along it: below tan = mu_s the sheet
+    # sticks and friction carries the weight's slope part; above it, the sheet slides
+    # and friction is mu_k times the normal force
+    solver, box, normal = _sheet_on_incline(tilt_deg, backend)
+    prm = solver.model.params_list[0]
+    weight = solver.model.cloth_mass.item() * G
+    ang = math.radians(tilt_deg)
+    state, f_n, f_t, slip = solver.init_state(), [], [], []
+    for step in range(6):
+        state, forces = solver.step(state, state["target_pos"], state["target_quat"], box)
+        on_cloth = -forces["contact_force"][0, 0]
+        along = on_cloth @ normal
+        if step >= 2:  # landed in the first step
+            f_n.append(along.item())
+            f_t.append((on_cloth - along * normal).norm().item())
+            slip.append(state["vel"][0].mean(0).norm().item())
+    f_n, f_t = torch.tensor(f_n), torch.tensor(f_t)
+    assert torch.all(f_t <= prm.friction_static * f_n + 1e-3 * weight)
+    torch.testing.assert_close(f_n, torch.full_like(f_n, weight * math.cos(ang)), rtol=0.02, atol=0)
+    if math.tan(ang) < prm.friction_static:
+        torch.testing.assert_close(
+            f_t, torch.full_like(f_t, weight * math.sin(ang)), rtol=0.02, atol=0
+        )
+        assert max(slip) < 1e-3
+    else:
+        ratio = f_t / f_n
+        torch.testing.assert_close(
+            ratio, torch.full_like(ratio, prm.friction_dynamic), atol=0.01, rtol=0
+        )
+        assert slip[-1] > slip[0] > 0.1  # sliding down, faster and faster
 
 
 # ---------------------------------------------------------------- robustness
@@ -397,19 +459,40 @@ def _arm_and_box(num_envs: int) -> Colliders:
     )
 
 
-def test_cpp_backend_steps_like_torch():
-    # same states in, same states and forces out (to float rounding), step after step,
-    # with the gripper swept into limbs, cloth on a box and the keep-sides rule at work
-    scene = sleeve_on_bent_arm(num_envs=3, n_around=12, n_along=10)
-    cpp = ClothSolver(scene.solver.model, backend="cpp")
-    assert cpp.backend == "cpp" and scene.solver.backend == "torch"
+# torch and C++ stepped from the same states: (params, solver keywords, mixed garments
+# padded to 130 particles and 5 pins, whether the keep-sides rule undoes motion)
+CPP_CASES = {
+    "sleeves": (ClothParams(), {}, False, False),
+    "tethers": (ClothParams(tether_slack=0.05), {}, False, False),
+    "40_substeps_2_iterations": (ClothParams(), {"substeps": 40, "iterations": 2}, False, False),
+    "mixed_garments_padded": (None, {}, True, False),
+    # held rigidly (compliance 0), the sleeves are dragged over the limbs: the keep-sides
+    # rule has to undo faces crossing an axis
+    "rigid_grip": (ClothParams(grip_stiffness=math.inf), {}, False, True),
+}
+
+
+@pytest.mark.parametrize("case", list(CPP_CASES))
+def test_cpp_backend_steps_like_torch(case):
+    # same states in, same states and forces out (to float rounding) and the same count
+    # of keep-sides undos, step after step, with the gripper swept into limbs and cloth
+    # on a box
+    params, solver_kw, mixed, undoes = CPP_CASES[case]
+    if mixed:
+        meshes, pins, params = _mixed_batch()
+        model = ClothModel.from_meshes(meshes, pins, params, num_particles=130, num_pins=5)
+    else:
+        model = sleeve_on_bent_arm(num_envs=3, n_around=12, n_along=10, params=params).solver.model
+    torch_, cpp = (ClothSolver(model, backend=b, **solver_kw) for b in BACKENDS)
+    assert cpp.backend == "cpp" and torch_.backend == "torch"
     cols = _arm_and_box(3)
     gen = torch.Generator().manual_seed(5)
-    state = scene.state
+    state = torch_.init_state()
+    undone = 0.0
     for _ in range(8):
         pos, quat = random_pin_motion(state, gen, 0.05, 10.0)
         pos = pos - torch.tensor([0.0, 0.0, 0.03])  # down, towards the box
-        s_t, f_t = scene.solver.step(state, pos, quat, cols)
+        s_t, f_t = torch_.step(state, pos, quat, cols)
         s_c, f_c = cpp.step(state, pos, quat, cols)
         h = cpp.dt / cpp.substeps  # rounding can flip a contact from sticking to sliding
         for key, atol in (
@@ -421,8 +504,52 @@ def test_cpp_backend_steps_like_torch():
             torch.testing.assert_close(s_c[key], s_t[key], atol=atol, rtol=0)
         for key in ("pin_force", "contact_force", "contact_force_mag"):
             torch.testing.assert_close(f_c[key], f_t[key], atol=2e-2, rtol=1e-3)
+        torch.testing.assert_close(f_c["sides_undone"], f_t["sides_undone"], atol=0, rtol=0)
+        undone += f_t["sides_undone"].sum().item()
         state = s_t
     assert f_t["contact_force_mag"][:, 3].sum() > 0.1  # the box carries cloth
+    assert (undone > 0) == undoes, undone
+
+
+@pytest.mark.parametrize("change", ["swap", "drop"])
+def test_native_structs_must_match_the_cpp_ones(monkeypatch, change):
+    import ctypes
+
+    from fcvp_rl.envs.cloth import native
+
+    lib = native.library()  # loading checks the layout
+    assert lib.fcvp_cloth_layout().decode() == native._layout(native._Model, native._Step)
+    # a one-sided change (fields in another order, one missing) fails loudly on loading,
+    # and the solver does not fall back to torch on it
+    fields = list(native._Step._fields_)
+    fields = [fields[1], fields[0], *fields[2:]] if change == "swap" else fields[:-1]
+    monkeypatch.setattr(native, "_Step", type("_Step", (ctypes.Structure,), {"_fields_": fields}))
+    monkeypatch.setattr(native, "_library", None)
+    with pytest.raises(native.NativeLayoutError, match="Step"):
+        native.library()
+    model = sleeve_on_bent_arm(num_envs=1, n_around=8, n_along=5).solver.model
+    with pytest.raises(native.NativeLayoutError):
+        ClothSolver(model, backend="cpp")
+
+
+def test_cpp_source_takes_the_shared_constants_from_python():
+    import shutil
+    import subprocess
+
+    from fcvp_rl.envs.cloth import native
+    from fcvp_rl.envs.cloth.constants import CPP_DEFINES, SIDE_PASSES
+
+    assert f"-DFCVP_SIDE_PASSES={SIDE_PASSES}" in native.FLAGS
+    assert all(f"-D{k}={v}" in native.FLAGS for k, v in CPP_DEFINES.items())
+    compiler = shutil.which("g++") or shutil.which("c++")
+    if compiler is None:
+        pytest.skip("no C++ compiler")
+    bare = subprocess.run(
+        [compiler, "-fsyntax-only", "-std=c++17", str(native.SOURCE)],
+        capture_output=True,
+        text=True,
+    )
+    assert bare.returncode != 0 and "constants.py" in bare.stderr
 
 
 def test_cpp_backend_falls_back_to_torch_without_a_compiler(monkeypatch, tmp_path):

@@ -96,6 +96,7 @@ def step_results(
     target_quat: Tensor,
     motion: tuple[Tensor, Tensor, Tensor, Tensor],
     force_sums: tuple[Tensor, Tensor, Tensor],
+    sides_undone: Tensor,
     substeps: int,
 ) -> tuple[TensorDict, TensorDict]:
     """The new state and the step's forces, as every backend returns them.
@@ -108,6 +109,8 @@ def step_results(
             ``(..., 3)``.
         force_sums: pin, contact vector and contact magnitude forces summed over
             the ``substeps``; the forces are their means.
+        sides_undone: ``(B,)`` face-axis crossings the keep-sides rule undid over
+            the substeps (a count, returned as it is).
         substeps: substeps per step.
     """
     pos, vel, grip_pos, grip_vel = (t.contiguous() for t in motion)
@@ -127,7 +130,12 @@ def step_results(
     )
     f_pin, f_vec, f_mag = (f / substeps for f in force_sums)
     forces = TensorDict(
-        {"pin_force": f_pin, "contact_force": f_vec, "contact_force_mag": f_mag},
+        {
+            "pin_force": f_pin,
+            "contact_force": f_vec,
+            "contact_force_mag": f_mag,
+            "sides_undone": sides_undone,
+        },
         batch_size=[B],
         device=dev,
     )

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import itertools
 import os
 import platform
 import shutil
@@ -25,15 +26,27 @@ from torch import Tensor
 
 from .backend import GRAVITY, Backend, StepConfig, step_results
 from .colliders import Colliders
+from .constants import CPP_DEFINES
 from .model import ClothModel
 from .rotations import quat_to_matrix, slerp
 
 SOURCE = Path(__file__).with_name("csrc") / "substeps.cpp"
-FLAGS = ["-O3", "-march=native", "-std=c++17", "-shared", "-fPIC"]
+FLAGS = ["-O3", "-march=native", "-std=c++17", "-shared", "-fPIC"] + [
+    f"-D{name}={value}" for name, value in CPP_DEFINES.items()
+]
 _lock = threading.Lock()
 _library: ctypes.CDLL | None = None
 
-_f, _i64, _u8 = ctypes.POINTER(ctypes.c_float), ctypes.POINTER(ctypes.c_int64), ctypes.c_void_p
+_f, _i64 = ctypes.POINTER(ctypes.c_float), ctypes.POINTER(ctypes.c_int64)
+_u8 = ctypes.POINTER(ctypes.c_uint8)
+# the type letters of fcvp_cloth_layout() (csrc/substeps.cpp, Tag<>)
+_TAGS = {ctypes.c_int64: "q", ctypes.c_float: "f", _f: "F", _i64: "Q", _u8: "U"}
+
+
+class NativeLayoutError(Exception):
+    """The compiled structs differ from :class:`_Model` and :class:`_Step`: one side
+    of the bridge changed without the other. Not a build failure, so the solver
+    does not fall back to torch on it."""
 
 
 class _Model(ctypes.Structure):
@@ -99,7 +112,35 @@ class _Step(ctypes.Structure):
         ("f_pin", _f),
         ("f_vec", _f),
         ("f_mag", _f),
+        ("sides_undone", _f),
     ]
+
+
+def _layout(*structs: type[ctypes.Structure]) -> str:
+    """``structs`` as ``fcvp_cloth_layout()`` describes the C++ ones."""
+    return ";".join(
+        f"{s.__name__.lstrip('_')}({ctypes.sizeof(s)}):"
+        + ",".join(f"{name}@{getattr(s, name).offset}{_TAGS[kind]}" for name, kind in s._fields_)
+        for s in structs
+    )
+
+
+def _check_layout(lib: ctypes.CDLL) -> None:
+    """Raises :class:`NativeLayoutError` where the library's structs are not ours."""
+    lib.fcvp_cloth_layout.restype = ctypes.c_char_p
+    native = lib.fcvp_cloth_layout().decode()
+    ours = _layout(_Model, _Step)
+    if native != ours:
+        fields = (x.replace(";", ",").split(",") for x in (native, ours))
+        diff = [
+            f"  C++ {c!r} != Python {p!r}"
+            for c, p in itertools.zip_longest(*fields, fillvalue="-")
+            if c != p
+        ]
+        raise NativeLayoutError(
+            f"{SOURCE.name}'s Model/Step structs do not match native.py's ctypes structs "
+            "(change both together); first differences:\n" + "\n".join(diff[:5])
+        )
 
 
 def _cpu_flags() -> str:
@@ -120,6 +161,7 @@ def library() -> ctypes.CDLL:
     Raises:
         RuntimeError: when no C++ compiler is found or the build fails (its output
             is in the message).
+        NativeLayoutError: when the compiled structs differ from the ctypes ones.
     """
     global _library
     with _lock:
@@ -146,6 +188,7 @@ def library() -> ctypes.CDLL:
                     raise RuntimeError(f"building {SOURCE.name} failed:\n{run.stderr}")
                 os.replace(built, target)  # atomic: a parallel build never sees half a file
         lib = ctypes.CDLL(str(target))
+        _check_layout(lib)
         lib.fcvp_cloth_advance.argtypes = [ctypes.POINTER(_Model), ctypes.POINTER(_Step)]
         lib.fcvp_cloth_advance.restype = None
         _library = lib
@@ -281,6 +324,7 @@ class NativeBackend(Backend):
             "f_pin": torch.zeros(B, 3),
             "f_vec": torch.zeros(B, C, 3),
             "f_mag": torch.zeros(B, C),
+            "sides_undone": torch.zeros(B),
         }
         kinds = dict(_Step._fields_)
         step = _Step(
@@ -297,5 +341,6 @@ class NativeBackend(Backend):
             target_quat,
             tuple(arrays[k] for k in ("x", "v", "gp", "gv")),
             tuple(arrays[k] for k in ("f_pin", "f_vec", "f_mag")),
+            arrays["sides_undone"],
             S,
         )

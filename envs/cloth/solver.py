@@ -91,7 +91,9 @@ class ClothSolver:
     wrist sensor reads it (impedance spring and damper, gravity-compensated);
     ``contact_force`` ``(C, 3)`` the vector force the cloth exerts on each
     collider; ``contact_force_mag`` ``(C,)`` the sum of per-particle force
-    magnitudes (normal and friction) on each collider.
+    magnitudes (normal and friction) on each collider. One diagnostic, a count
+    summed over the substeps: ``sides_undone`` ``()`` the face-axis crossings
+    the keep-sides rule undid (0 where no face would have crossed a limb).
 
     Examples:
         >>> import torch

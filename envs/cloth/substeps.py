@@ -144,19 +144,23 @@ class TorchBackend(Backend):
         f_pin = torch.zeros(3, B, device=m.device)
         f_vec = torch.zeros(3, B, colliders.num_colliders, device=m.device)
         f_mag = torch.zeros(B, colliders.num_colliders, device=m.device)
+        undone = torch.zeros(B, device=m.device)
         for s in range(S):
-            x, v, gp, gv, fp, fv, fm = self._run_substep(
+            x, v, gp, gv, fp, fv, fm, held = self._run_substep(
                 x, v, gp, gv, rels[s], targets[s], v_target, cols, self._h
             )
             f_pin = f_pin + fp
             f_vec = f_vec + fv
             f_mag = f_mag + fm
+            if held is not None:
+                undone = undone + held
         return step_results(
             state,
             target_pos,
             target_quat,
             (x.permute(1, 2, 0), v.permute(1, 2, 0), gp.T, gv.T),
             (f_pin.T, f_vec.permute(1, 2, 0), f_mag),
+            undone,
             S,
         )
 
@@ -165,13 +169,14 @@ class TorchBackend(Backend):
             self._substep, x, v, gp, gv, rel, target, v_target, cols, h
         )
         # the passes that undo crossings run only in a chunk where the first found one
+        held = None  # (B,) crossings undone, where they ran
         if crossings is not None and bool(crossings[-1].any()):
-            xp, f_vec, f_mag = self._call(
+            xp, f_vec, f_mag, held = self._call(
                 self._keep_sides, x, xp, cols, f_vec, f_mag, 1.0 / (h * h), *crossings
             )
         v = (xp - x) / h
         gv = (gpp - gp) / h
-        return xp, v, gpp, gv, f_robot, f_vec, f_mag
+        return xp, v, gpp, gv, f_robot, f_vec, f_mag, held
 
     def _call(self, fn, *args):
         """``fn(*args)``, compiled where it compiles."""
@@ -356,6 +361,9 @@ class TorchBackend(Backend):
         Every pass tests the same :meth:`_face_candidates` (corners ``flat``), which
         hold every face that can cross at any mix of ``x`` and ``xp``; ``before``
         says which crossed at ``x``, ``new`` which newly cross at ``xp``.
+
+        Returns the positions, the forces, and ``(B,)`` the face-axis crossings it
+        undid (over its passes; those left after them count again).
         """
         m = self.model
         B, P = m.num_envs, m.num_particles
@@ -384,7 +392,7 @@ class TorchBackend(Backend):
         f_vec[..., :C] -= f.unsqueeze(-1) * share * inv_h2
         f_mag = f_mag.clone()
         f_mag[:, :C] += (m.mass * (out - xp).norm(dim=0)).sum(-1, keepdim=True) * share * inv_h2
-        return out, f_vec, f_mag
+        return out, f_vec, f_mag, held.sum(-1)
 
     def _substep(self, x, v, gp, gv, rel, target, v_target, cols, h):
         """Steps 1-5 of a substep on structure-of-arrays tensors: particles ``(3, B, P)``,

@@ -9,20 +9,32 @@
 //
 // Layout: every array is row-major and contiguous, float32 unless noted; particles
 // are (B, P, 3), flat index b * P + i; int arrays are int64. No allocation escapes a
-// call; the caller (solver.py, through ctypes, which releases the GIL) owns all
-// buffers.
+// call; the caller (native.py, through ctypes, which releases the GIL) owns all
+// buffers, and checks fcvp_cloth_layout() against its own structs on loading.
+//
+// The constants the torch substeps share come from constants.py, as -D defines.
+
+#if !defined(FCVP_EPS) || !defined(FCVP_AXIS_EPS) || !defined(FCVP_PARALLEL_EPS) || \
+    !defined(FCVP_TOUCH_DIST) || !defined(FCVP_SIDE_PASSES)
+#error "build through native.py, which passes constants.py's values as -D defines"
+#endif
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <vector>
 
 namespace {
 
-constexpr float kEps = 1e-9f;
+constexpr float kEps = FCVP_EPS;
+constexpr float kAxisEps = FCVP_AXIS_EPS;
+constexpr float kParallelEps = FCVP_PARALLEL_EPS;
+constexpr float kTouchDist = FCVP_TOUCH_DIST;
+constexpr int kSidePasses = FCVP_SIDE_PASSES;
 constexpr float kInf = std::numeric_limits<float>::infinity();
-constexpr int kSidePasses = 3;
 
 struct V3 {
   float x, y, z;
@@ -53,7 +65,7 @@ inline float capsule_sdf(V3 x, V3 a, V3 b, float r, V3* n) {
   float t = clamp01(dot(ap, ab) / (dot(ab, ab) + kEps));
   V3 diff = ap - t * ab;
   float norm = std::sqrt(dot(diff, diff));
-  if (norm > 1e-7f) {
+  if (norm > kAxisEps) {
     *n = (1.0f / (norm + kEps)) * diff;
   } else {  // on the axis: a fixed perpendicular exit, as in torch
     V3 f = cross(ab, {1.0f, 1.0f, 1.0f});
@@ -140,12 +152,12 @@ inline float segment_capsule_sdf(V3 p, V3 q, V3 a, V3 b, float radius, V3* n, fl
   V3 d1 = q - p, d2 = b - a, r = p - a;
   float aa = dot(d1, d1), ee = dot(d2, d2), bb = dot(d1, d2);
   float cc = dot(d1, r), ff = dot(d2, r);
-  float s = clamp01((bb * ff - cc * ee) / std::max(aa * ee - bb * bb, 1e-12f));
-  float t = clamp01((bb * s + ff) / std::max(ee, 1e-12f));
-  s = clamp01((bb * t - cc) / std::max(aa, 1e-12f));
+  float s = clamp01((bb * ff - cc * ee) / std::max(aa * ee - bb * bb, kParallelEps));
+  float t = clamp01((bb * s + ff) / std::max(ee, kParallelEps));
+  s = clamp01((bb * t - cc) / std::max(aa, kParallelEps));
   V3 diff = r + s * d1 - t * d2;
   float dist = std::sqrt(dot(diff, diff));
-  *n = (1.0f / std::max(dist, 1e-9f)) * diff;
+  *n = (1.0f / std::max(dist, kEps)) * diff;
   *s_out = s;
   return dist - radius;
 }
@@ -155,7 +167,7 @@ inline bool crosses(V3 start, V3 move, V3 v0, V3 v1, V3 v2) {
   V3 e1 = v1 - v0, e2 = v2 - v0;
   V3 h = cross(move, e2);
   float a = dot(e1, h);
-  if (!(std::fabs(a) > 1e-12f)) return false;
+  if (!(std::fabs(a) > kParallelEps)) return false;
   float inv = 1.0f / a;
   V3 s = start - v0;
   float u = inv * dot(s, h);
@@ -209,7 +221,49 @@ struct Step {
   float* f_pin;  // (B, 3) sums over the substeps
   float* f_vec;  // (B, Nc + Nb, 3)
   float* f_mag;  // (B, Nc + Nb)
+  float* sides_undone;  // (B,) face-axis crossings the keep-sides rule undid
 };
+
+}  // extern "C"
+
+namespace {
+
+// One letter per field type, as native.py spells its ctypes fields.
+template <class T>
+struct Tag;
+template <>
+struct Tag<int64_t> { static constexpr char value = 'q'; };
+template <>
+struct Tag<float> { static constexpr char value = 'f'; };
+template <>
+struct Tag<float*> { static constexpr char value = 'F'; };
+template <>
+struct Tag<const float*> { static constexpr char value = 'F'; };
+template <>
+struct Tag<const int64_t*> { static constexpr char value = 'Q'; };
+template <>
+struct Tag<const uint8_t*> { static constexpr char value = 'U'; };
+
+#define FCVP_MODEL_FIELDS(X)                                                               \
+  X(Model, B) X(Model, P) X(Model, K) X(Model, E) X(Model, T) X(Model, num_colors)         \
+  X(Model, num_jacobi) X(Model, iterations) X(Model, edge_collision) X(Model, mass)        \
+  X(Model, free) X(Model, pin_index) X(Model, pin_mask) X(Model, body_mass)                \
+  X(Model, patch_mass) X(Model, damping) X(Model, mu_s) X(Model, mu_k) X(Model, thickness) \
+  X(Model, grip_compliance) X(Model, grip_damping) X(Model, max_speed)                     \
+  X(Model, color_start) X(Model, gs_i) X(Model, gs_j) X(Model, gs_rest) X(Model, gs_wi)    \
+  X(Model, gs_wj) X(Model, gs_full) X(Model, jac_i) X(Model, jac_j) X(Model, jac_rest)     \
+  X(Model, jac_wi) X(Model, jac_wj) X(Model, jac_scale) X(Model, jac_unilateral)           \
+  X(Model, edges) X(Model, faces)
+#define FCVP_STEP_FIELDS(X)                                                                \
+  X(Step, S) X(Step, Nc) X(Step, Nb) X(Step, h) X(Step, gravity) X(Step, x) X(Step, v)     \
+  X(Step, gp) X(Step, gv) X(Step, rels) X(Step, targets) X(Step, v_target) X(Step, cap_a)  \
+  X(Step, cap_b) X(Step, cap_r) X(Step, cap_on) X(Step, box_c) X(Step, box_rot)            \
+  X(Step, box_half) X(Step, box_on) X(Step, f_pin) X(Step, f_vec) X(Step, f_mag)           \
+  X(Step, sides_undone)
+
+}  // namespace
+
+extern "C" {
 
 void fcvp_cloth_advance(const Model* m, Step* st) {
   const int64_t B = m->B, P = m->P, K = m->K, E = m->E, T = m->T;
@@ -346,7 +400,7 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
               dist = box_sdf(patch_old[k], ctr, rot, half, &n);
               on = st->box_on[b * Nb + q] != 0;
             }
-            if (dist < 1e-5f && dot(move, n) < 0) toi = 0.0f;
+            if (dist < kTouchDist && dot(move, n) < 0) toi = 0.0f;
             if (!(on && real)) toi = kInf;
             if (toi < t_min) {  // the first minimum, as torch's min
               t_min = toi;
@@ -554,6 +608,7 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
             held[c] += left[c];
             held_sum += held[c];
           }
+          st->sides_undone[b] += held_sum;
           V3 f{0, 0, 0};
           float f_abs = 0.0f;
           const float* mass = m->mass + b * P;
@@ -580,6 +635,28 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
       add(st->f_pin + b * 3, -1.0f * f_robot[b]);
     }
   }
+}
+
+// "Model(size):name@offset<tag>,...;Step(...):...", which native.py compares with its
+// ctypes structs: a field added, dropped, moved or retyped on one side fails loudly.
+const char* fcvp_cloth_layout() {
+  static const std::string layout = [] {
+    std::string out;
+    auto field = [&out](const char* name, size_t offset, char tag) {
+      out += name;
+      out += "@" + std::to_string(offset) + tag + ",";
+    };
+#define FCVP_FIELD(S, f) field(#f, offsetof(S, f), Tag<decltype(S::f)>::value);
+    out = "Model(" + std::to_string(sizeof(Model)) + "):";
+    FCVP_MODEL_FIELDS(FCVP_FIELD)
+    out.back() = ';';
+    out += "Step(" + std::to_string(sizeof(Step)) + "):";
+    FCVP_STEP_FIELDS(FCVP_FIELD)
+    out.pop_back();
+#undef FCVP_FIELD
+    return out;
+  }();
+  return layout.c_str();
 }
 
 }  // extern "C"
