@@ -47,6 +47,16 @@ class Subcommand:
 
 
 SUBCOMMANDS: dict[str, Subcommand] = {
+    "train": Subcommand(
+        config_name="train",
+        target="fcvp_rl.train:run",
+        help="Train a method (a policy, a force model) from a config.",
+    ),
+    "eval": Subcommand(
+        config_name="eval",
+        target="fcvp_rl.evaluate:run",
+        help="Evaluate a policy on a fixed episode schedule: per-region table and CSV.",
+    ),
     "render": Subcommand(
         config_name="render",
         target="fcvp_rl.render:run",

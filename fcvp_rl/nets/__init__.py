@@ -1,0 +1,1 @@
+"""Point cloud networks in pure torch: PointNet++ set abstraction and feature propagation."""
