@@ -1,5 +1,5 @@
-// The cloth solver's substeps in plain C++: the same physics as ClothSolver's torch
-// path (solver.py, _substep and _keep_sides), one chunk of envs per call.
+// The cloth solver's substeps in plain C++: the same physics as the torch backend
+// (substeps.py, TorchBackend._substep and _keep_sides), one chunk of envs per call.
 //
 // Why: the torch substep is a few hundred small gathers and scatters; compiled, they
 // became one 16k-line kernel whose emulated vector gathers, bounds checks and 40
