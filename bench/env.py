@@ -8,7 +8,7 @@ the timed window (long horizon, no safety stop).
 
     python bench/env.py                                    # B in {1, 16}, C++ cloth substeps
     python bench/env.py --backend torch --batch 4 --eager  # the torch solver, uncompiled
-    python bench/env.py --batch 16 --against 384d838       # and a previous commit, same run
+    python bench/env.py --batch 16 --against 384d838       # and a previous commit, alternating
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import os
 import re
 import resource
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -141,6 +142,7 @@ def main() -> None:
     parser.add_argument("--substeps", type=int, default=None, help="default: the env's")
     parser.add_argument("--workers", type=int, default=2, help="cloth threads")
     parser.add_argument("--against", metavar="REF", help="also run a git commit's bench")
+    parser.add_argument("--rounds", type=int, default=3, help="with --against: alternations")
     parser.add_argument(
         "--garments",
         nargs="+",
@@ -183,20 +185,36 @@ def main() -> None:
         line += f", measured {results[16]['steps_per_s'] / target:.2f}x the target"
     print(line)
     if args.against:
-        argv = ["--batch", *map(str, args.batch), "--steps", str(args.steps)]
-        argv += ["--warmup", str(args.warmup), "--backend", args.backend]
-        argv += ["--threads", str(args.threads), "--workers", str(args.workers)]
-        argv += ["--garments", *args.garments] + (["--eager"] if args.eager else [])
-        if args.substeps is not None:
-            argv += ["--substeps", str(args.substeps)]
-        theirs = run_at_commit(args.against, argv)
-        print(f"\n--- {args.against}, same arguments ---\n{theirs.rstrip()}")
-        for b, r in results.items():
-            row = re.search(rf"^\s*{b}\s+\d+\s+([\d.]+)", theirs, re.MULTILINE)
-            if row:
-                old = float(row.group(1))
-                print(f"B={b}: {r['steps_per_s']:.1f} env-steps/s here, {old:.1f} at "
-                      f"{args.against}: {r['steps_per_s'] / old:.2f}x")  # fmt: skip
+        compare(args, results)
+
+
+def compare(args: argparse.Namespace, results: dict) -> None:
+    """Runs the bench at ``args.against`` and here in alternating rounds (this machine's
+    speed drifts within minutes) and prints the medians and their ratio per batch."""
+    argv = ["--batch", *map(str, args.batch), "--steps", str(args.steps)]
+    argv += ["--warmup", str(args.warmup), "--backend", args.backend]
+    argv += ["--threads", str(args.threads), "--workers", str(args.workers)]
+    argv += ["--garments", *args.garments] + (["--eager"] if args.eager else [])
+    if args.substeps is not None:
+        argv += ["--substeps", str(args.substeps)]
+    mine = {b: [r["steps_per_s"]] for b, r in results.items()}
+    theirs: dict[int, list[float]] = {b: [] for b in results}
+    for k in range(args.rounds):
+        out = run_at_commit(args.against, argv)
+        for b in results:
+            row = re.search(rf"^\s*{b}\s+\d+\s+([\d.]+)", out, re.MULTILINE)
+            theirs[b].append(float(row.group(1)))
+        if k + 1 < args.rounds:
+            for b in results:
+                r = bench(b, args.steps, args.warmup, not args.eager, args.garments,
+                          args.substeps, args.workers, args.backend)  # fmt: skip
+                mine[b].append(r["steps_per_s"])
+    print(f"\nagainst {args.against}, {args.rounds} alternating round(s), env-steps/s:")
+    for b in results:
+        here, there = statistics.median(mine[b]), statistics.median(theirs[b])
+        print(f"B={b}: here {here:.1f} (runs {[round(x) for x in mine[b]]}), "
+              f"{args.against} {there:.1f} (runs {[round(x) for x in theirs[b]]}): "
+              f"{here / there:.2f}x")  # fmt: skip
 
 
 if __name__ == "__main__":
