@@ -1,0 +1,17 @@
+# fcvp-rl eval: run a policy once on every episode of a fixed schedule (DESIGN.md,
+# section 7) and write episodes.csv, forces.csv, metrics.json and table.md to hydra's
+# run folder. Every key is declared here, so a misspelt one is an error.
+defaults:
+  - env: sim_b           # physics set, configs/env/<name>.yaml (sim_a | sim_b): its physics
+  - _self_               # block and its other keys as env options (env.tau=2.0 overrides one)
+policy: scripted         # scripted (privileged teacher) | random | a checkpoint path
+compare: []              # more policies on the same episodes, beside it in the table: [scripted,random]
+split: heldout           # heldout (bodies 36-44 of every region) | train (bodies 0-35)
+size: cpu                # smoke (4 episodes) | cpu (bodies 36, 40, 44: 60) | paper (all: 180); train: 4 | 60 | 720
+regions: [0, 1, 2, 3]    # arm-pose regions of the schedule (forward, bent, abducted, lowered)
+garments: [gown, cardigan_1, cardigan_2, cardigan_3, cardigan_4]
+num_envs: 16             # episodes stepped together
+seed: 0                  # env seed (point cloud noise) and policy seed (random actions, sampling)
+deterministic: true      # act in the policy's mode (ExplorationType.DETERMINISTIC)
+progress: true           # progress bar per policy
+options: {}              # more DressingEnv keywords, over env's; new keys take a plus: +options.substeps=20

@@ -1,0 +1,536 @@
+"""Evaluation on a fixed episode schedule (DESIGN.md, section 7), and ``fcvp-rl eval``.
+
+:func:`evaluate` runs a policy once on every episode of a schedule
+(:func:`fcvp_rl.splits.schedule`), ``num_envs`` episodes at a time, and returns one
+record per episode plus its per-step forces; :func:`summarize` averages the records
+per region and then across regions; :func:`table_markdown` renders summaries side by
+side; :func:`write_results` writes ``episodes.csv``, ``forces.csv``, ``metrics.json``
+and ``table.md``. :func:`run` is the ``fcvp-rl eval`` command (``configs/eval.yaml``).
+
+The metrics are the paper's: the dressed ratio at the episode's end (at the stop for
+an episode ended by the safety stop) and the average force violation
+``1/T sum_t max(0, f_t - tau)`` over the ``T`` steps executed.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import os
+import statistics
+import subprocess
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
+from tqdm import tqdm
+
+from fcvp_rl.envs import DressingEnv, Episode, ScriptedController
+from fcvp_rl.envs.bodies import REGIONS
+
+log = logging.getLogger(__name__)
+
+Policy = Callable[[TensorDictBase], TensorDictBase]
+
+BUILTIN_POLICIES = ("scripted", "random")
+"""Policy names :func:`make_policy` knows; anything else is a checkpoint path."""
+
+SCHEDULE_OPTIONS = frozenset(
+    {"num_envs", "physics", "seed", "episodes", "garments", "regions", "body_indices",
+     "elastic_scales"}
+)  # fmt: skip
+"""Env keywords :func:`evaluate` sets itself (from its arguments and the schedule)."""
+
+FORCE_COLUMNS = ("force", "arm_force", "ee_force")
+"""Per-step series of :func:`evaluate`'s second return: the constrained force ``f_t``,
+the body contact force and the wrist force's norm, N."""
+
+_TRACED = ("dressed_ratio", "max_dressed_ratio", "success", "safety_stop", "force_violation")
+
+
+class RandomPolicy:
+    """Uniform random actions in ``[-1, 1]^6`` from a seeded generator.
+
+    Args:
+        seed: seed of its own ``torch.Generator`` (the global RNG is left alone).
+        action_dim: action size.
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> td = RandomPolicy(seed=0)(TensorDict(batch_size=[2]))
+        >>> td["action"].shape, bool(td["action"].abs().max() <= 1)
+        (torch.Size([2, 6]), True)
+    """
+
+    def __init__(self, seed: int = 0, action_dim: int = 6) -> None:
+        self.generator = torch.Generator().manual_seed(seed)
+        self.action_dim = action_dim
+
+    def __call__(self, td: TensorDictBase) -> TensorDictBase:
+        u = torch.rand(*td.batch_size, self.action_dim, generator=self.generator)
+        action = 2 * u - 1
+        td["action"] = action if td.device is None else action.to(td.device)
+        return td
+
+
+def check_policy_spec(spec: str) -> None:
+    """Checks that ``spec`` names a built-in policy or an existing checkpoint file.
+
+    Args:
+        spec: ``"scripted"``, ``"random"`` or a checkpoint path.
+
+    Raises:
+        FileNotFoundError: for a path (it has a folder or a suffix) that does not exist.
+        ValueError: for any other unknown name.
+
+    Examples:
+        >>> check_policy_spec("scripted")
+        >>> check_policy_spec("scrpited")
+        Traceback (most recent call last):
+        ...
+        ValueError: unknown policy 'scrpited': use one of ['scripted', 'random'] or ...
+    """
+    if spec in BUILTIN_POLICIES or Path(spec).is_file():
+        return
+    if os.sep in spec or "/" in spec or Path(spec).suffix:
+        raise FileNotFoundError(f"policy checkpoint {spec!r} not found (no such file)")
+    raise ValueError(
+        f"unknown policy {spec!r}: use one of {list(BUILTIN_POLICIES)} or a checkpoint path"
+    )
+
+
+def make_policy(spec: str, env: DressingEnv, seed: int = 0) -> Policy:
+    """A policy for ``env`` from its name or a checkpoint path.
+
+    Args:
+        spec: ``"scripted"`` (the privileged :class:`~fcvp_rl.envs.ScriptedController`,
+            scaled to ``env``), ``"random"`` (:class:`RandomPolicy`), or a checkpoint
+            file loaded by ``fcvp_rl.policies.load_policy`` (a ``TensorDictModule``
+            reading only the env's policy keys).
+        env: the env it acts in.
+        seed: seed of the random policy.
+
+    Returns:
+        A callable ``TensorDict -> TensorDict`` that writes ``"action"``.
+
+    Raises:
+        FileNotFoundError: for a checkpoint path that does not exist.
+        ValueError: for an unknown name.
+        ImportError: for a checkpoint when ``fcvp_rl.policies`` is not installed.
+    """
+    check_policy_spec(spec)
+    if spec == "scripted":
+        return ScriptedController.for_env(env)
+    if spec == "random":
+        return RandomPolicy(seed)
+    try:  # imported here: the policy module is optional for the built-ins
+        from fcvp_rl.policies import load_policy
+    except ModuleNotFoundError as err:
+        if err.name != "fcvp_rl.policies":
+            raise
+        raise ImportError(
+            f"loading the checkpoint {spec!r} needs fcvp_rl.policies.load_policy, "
+            "which this install does not have"
+        ) from err
+    return load_policy(spec, device=str(env.device))
+
+
+def evaluate(
+    policy: str | Policy,
+    physics: str | Mapping,
+    episodes: Sequence[Episode | Sequence],
+    num_envs: int = 16,
+    seed: int = 0,
+    env_options: Mapping[str, Any] | None = None,
+    deterministic: bool = True,
+    progress: bool = True,
+) -> tuple[list[dict], list[dict[str, list[float]]]]:
+    """Runs ``policy`` once on every episode of a schedule, ``num_envs`` at a time.
+
+    Each round resets all slots to the schedule's next ``num_envs`` episodes (the env
+    walks its schedule slot by slot) and steps until every slot's episode is done:
+    ``horizon`` steps, or sooner at the safety stop (or at success with
+    ``end_on_success``). A finished slot holds still (zero action) for the rest of
+    its round and is not recorded further; in the last round the slots past the
+    schedule's end are ignored. Under ``torch.no_grad``, with the global RNG seeded
+    with ``seed`` inside (and restored after), so a sampling policy is reproducible.
+
+    Args:
+        policy: a callable ``TensorDict -> TensorDict`` writing ``"action"`` (a TorchRL
+            ``TensorDictModule``), or a name or checkpoint for :func:`make_policy`.
+        physics: a physics set (``"sim_a"``, ``"sim_b"``) or its mapping.
+        episodes: the schedule, :class:`~fcvp_rl.envs.Episode` entries or tuples
+            ``(region, body, garment[, elastic_scale])`` (see :mod:`fcvp_rl.splits`).
+        num_envs: envs stepped together (fewer if the schedule is shorter).
+        seed: the env's seed (point cloud noise) and the policy's (global RNG,
+            :class:`RandomPolicy`).
+        env_options: more :class:`~fcvp_rl.envs.DressingEnv` keywords (``horizon``,
+            ``tau``, ``substeps``, ...); not those the schedule sets
+            (:data:`SCHEDULE_OPTIONS`).
+        deterministic: act under ``ExplorationType.DETERMINISTIC`` (the policy's
+            mode), else ``RANDOM``.
+        progress: show a progress bar.
+
+    Returns:
+        ``(records, forces)``: one dict per episode, in schedule order, with
+        ``episode`` (its index), ``region``, ``region_name``, ``body``, ``garment``,
+        ``elastic_scale``, ``dressed_ratio`` (final), ``max_dressed_ratio``,
+        ``success`` (the env's flag at the end; a stopped episode may have it too),
+        ``stopped`` (by the safety stop), ``steps`` (executed), ``avg_force_violation``
+        (mean of ``max(0, f_t - tau)``), ``mean_force`` and ``peak_force`` (of
+        ``f_t``, N); and per episode the per-step series of :data:`FORCE_COLUMNS`.
+
+    Raises:
+        ValueError: for an empty schedule or a keyword of :data:`SCHEDULE_OPTIONS`
+            in ``env_options``.
+    """
+    episodes = [Episode.parse(e) for e in episodes]
+    if not episodes:
+        raise ValueError("the schedule has no episodes")
+    options = dict(env_options or {})
+    clash = sorted(SCHEDULE_OPTIONS & set(options))
+    if clash:
+        raise ValueError(f"env_options may not set {clash}: evaluate() sets them itself")
+    B = min(num_envs, len(episodes))
+    env = DressingEnv(
+        num_envs=B,
+        physics=physics,
+        episodes=episodes,
+        # sampling fields, unused with a schedule: only the schedule's garments are padded
+        garments=tuple(dict.fromkeys(e.garment for e in episodes)),
+        regions=tuple(dict.fromkeys(e.region for e in episodes)),
+        seed=seed,
+        **options,
+    )
+    if isinstance(policy, str):
+        policy = make_policy(policy, env, seed=seed)
+    mode = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
+    records, forces = [], []
+    bar = tqdm(total=len(episodes), desc="eval", disable=not progress, leave=False)
+    with torch.no_grad(), set_exploration_type(mode), torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        for start in range(0, len(episodes), B):
+            chunk = episodes[start : start + B]
+            trace, steps = _run_round(env, policy, len(chunk))
+            if env.episodes[: len(chunk)] != chunk:  # the env's schedule walk, checked
+                raise RuntimeError(f"env slots hold {env.episodes}, expected {chunk}")
+            for i, ep in enumerate(chunk):
+                record, series = _record(start + i, ep, trace, i, int(steps[i]))
+                records.append(record)
+                forces.append(series)
+            bar.update(len(chunk))
+    bar.close()
+    env.close()
+    return records, forces
+
+
+def _run_round(env: DressingEnv, policy: Policy, n: int) -> tuple[dict, torch.Tensor]:
+    """One round: resets every slot, steps until slots ``0..n-1`` are all done.
+
+    Returns:
+        Per-step ``(T, B)`` series (:data:`_TRACED` and :data:`FORCE_COLUMNS`) and the
+        steps each slot executed ``(B,)``.
+    """
+    B = env.num_envs
+    td = env.reset()
+    active = torch.arange(B, device=env.device) < n
+    steps = torch.zeros(B, dtype=torch.long, device=env.device)
+    trace = {k: [] for k in (*_TRACED, *FORCE_COLUMNS)}
+    for _ in range(env.task_config.horizon):
+        td = policy(td)
+        td["action"] = torch.where(active.unsqueeze(-1), td["action"], 0.0)
+        td = env.step(td)
+        nxt = td["next"]
+        for key in (*_TRACED, "force", "arm_force"):
+            trace[key].append(nxt[key].reshape(B).float())
+        trace["ee_force"].append(nxt["ee_force"].norm(dim=-1))
+        steps += active.long()
+        active &= ~nxt["done"].reshape(B)
+        if not active.any():
+            break
+        td = step_mdp(td)
+    return {k: torch.stack(v).cpu() for k, v in trace.items()}, steps.cpu()
+
+
+def _record(index: int, ep: Episode, trace: dict, slot: int, n: int) -> tuple[dict, dict]:
+    """The record and the per-step forces of the episode in ``slot``, ``n`` steps long."""
+    last = n - 1
+    force = trace["force"][:n, slot]
+    record = {
+        "episode": index,
+        "region": ep.region,
+        "region_name": REGIONS[ep.region],
+        "body": ep.body,
+        "garment": ep.garment,
+        "elastic_scale": ep.elastic_scale,
+        "dressed_ratio": float(trace["dressed_ratio"][last, slot]),
+        "max_dressed_ratio": float(trace["max_dressed_ratio"][last, slot]),
+        "success": bool(trace["success"][last, slot]),
+        "stopped": bool(trace["safety_stop"][last, slot]),
+        "steps": n,
+        "avg_force_violation": float(trace["force_violation"][:n, slot].mean()),
+        "mean_force": float(force.mean()),
+        "peak_force": float(force.max()),
+    }
+    return record, {k: trace[k][:n, slot].tolist() for k in FORCE_COLUMNS}
+
+
+# ---------------------------------------------------------------------------- summaries
+
+
+def _stats(records: Sequence[dict]) -> dict:
+    ratio = [r["dressed_ratio"] for r in records]
+    violation = [r["avg_force_violation"] for r in records]
+    return {
+        "episodes": len(records),
+        "dressed_ratio_mean": statistics.fmean(ratio),
+        "dressed_ratio_std": statistics.pstdev(ratio),
+        "force_violation_mean": statistics.fmean(violation),
+        "force_violation_std": statistics.pstdev(violation),
+        "success_rate": statistics.fmean(float(r["success"]) for r in records),
+        "stop_rate": statistics.fmean(float(r["stopped"]) for r in records),
+    }
+
+
+def summarize(records: Sequence[dict]) -> dict:
+    """Per-region and across-region statistics of one policy's records.
+
+    Standard deviations are over episodes (population, ``ddof=0``: a one-episode
+    region has std 0).
+
+    Args:
+        records: :func:`evaluate`'s records (at least ``region``, ``dressed_ratio``,
+            ``avg_force_violation``, ``success``, ``stopped``).
+
+    Returns:
+        ``{"regions": {name: stats}, "all": stats}``, regions in
+        :data:`~fcvp_rl.envs.bodies.REGIONS` order. ``stats``: ``episodes``,
+        ``dressed_ratio_mean`` / ``_std``, ``force_violation_mean`` / ``_std``,
+        ``success_rate``, ``stop_rate``. Across regions (``"all"``) every mean and
+        rate is the mean of the region values (each region weighs the same), each std
+        is over all episodes, ``episodes`` their total.
+
+    Examples:
+        >>> rows = [dict(region=0, dressed_ratio=r, avg_force_violation=v, success=s,
+        ...              stopped=False) for r, v, s in ((0.9, 0.0, True), (0.5, 0.2, False))]
+        >>> rows.append(dict(region=1, dressed_ratio=0.4, avg_force_violation=1.0,
+        ...                  success=False, stopped=True))
+        >>> s = summarize(rows)
+        >>> round(s["regions"]["forward"]["dressed_ratio_std"], 3), s["all"]["stop_rate"]
+        (0.2, 0.5)
+    """
+    if not records:
+        raise ValueError("no records to summarize")
+    regions = {}
+    for index, name in enumerate(REGIONS):
+        rows = [r for r in records if r["region"] == index]
+        if rows:
+            regions[name] = _stats(rows)
+    overall = _stats(records)
+    for key in ("dressed_ratio_mean", "force_violation_mean", "success_rate", "stop_rate"):
+        overall[key] = statistics.fmean(s[key] for s in regions.values())
+    return {"regions": regions, "all": overall}
+
+
+def table_markdown(summaries: Mapping[str, dict], split: str, physics: str = "") -> str:
+    """A markdown table of policies' summaries, region by region, side by side.
+
+    Args:
+        summaries: policy name -> its :func:`summarize` output, in table order.
+        split: the schedule's split (``heldout``, ``train``), named in the title.
+        physics: the physics set, named in the title when given.
+
+    Returns:
+        The title and the table, one row per policy and region plus each policy's
+        across-region row (mean of region means, std over episodes).
+
+    Examples:
+        >>> rows = [dict(region=0, dressed_ratio=0.9, avg_force_violation=0.1,
+        ...              success=True, stopped=False)]
+        >>> print(table_markdown({"scripted": summarize(rows)}, "heldout").splitlines()[-1])
+        | scripted | **all regions** | 1 | 0.900 ± 0.000 | 0.100 ± 0.000 | 100% | 0% |
+    """
+    if "regions" in summaries and "all" in summaries:
+        raise ValueError("pass {policy_name: summarize(records)}, not one summary")
+    where = f", {physics}" if physics else ""
+    lines = [
+        f"### Evaluation on the `{split}` split{where}",
+        "",
+        "Final dressed ratio and average force violation (N), mean ± std over episodes; "
+        "across regions: mean of the region means.",
+        "",
+        "| policy | region | episodes | dressed ratio | avg force violation (N) | success "
+        "| safety stop |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, summary in summaries.items():
+        rows = [*summary["regions"].items(), ("**all regions**", summary["all"])]
+        for region, s in rows:
+            lines.append(
+                f"| {name} | {region} | {s['episodes']} "
+                f"| {s['dressed_ratio_mean']:.3f} ± {s['dressed_ratio_std']:.3f} "
+                f"| {s['force_violation_mean']:.3f} ± {s['force_violation_std']:.3f} "
+                f"| {s['success_rate']:.0%} | {s['stop_rate']:.0%} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------- files
+
+
+def git_commit() -> str | None:
+    """The commit of the code's checkout (``git rev-parse HEAD``), or ``None``."""
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    commit = out.stdout.strip()
+    return commit if out.returncode == 0 and commit else None
+
+
+def write_results(
+    out_dir: str | Path,
+    records: Sequence[dict],
+    forces: Sequence[Mapping[str, Sequence[float]]],
+    summary: Mapping[str, dict],
+    meta: Mapping[str, Any],
+) -> dict[str, Path]:
+    """Writes an evaluation's files into ``out_dir``.
+
+    - ``episodes.csv``: one row per record, its keys as columns (``policy`` first
+      when records carry it);
+    - ``forces.csv``: one row per executed step: ``policy`` (if records carry it),
+      ``episode``, ``step`` (1-based) and the :data:`FORCE_COLUMNS`, N;
+    - ``metrics.json``: ``{"meta": meta, "summary": summary}``;
+    - ``table.md``: :func:`table_markdown` of ``summary``.
+
+    Args:
+        out_dir: the folder (created if missing).
+        records: per-episode records (every one with the same keys).
+        forces: per-step series of each record, in the same order.
+        summary: policy name -> :func:`summarize` output.
+        meta: what ran: at least ``split``; ``physics`` is named in the table title.
+
+    Returns:
+        File kind (``episodes``, ``forces``, ``metrics``, ``table``) -> path.
+    """
+    if len(records) != len(forces):
+        raise ValueError(f"{len(records)} records but {len(forces)} force series")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    names = {"episodes": "episodes.csv", "forces": "forces.csv", "metrics": "metrics.json",
+             "table": "table.md"}  # fmt: skip
+    paths = {k: out / n for k, n in names.items()}
+    with open(paths["episodes"], "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(records[0]) if records else [])
+        writer.writeheader()
+        writer.writerows(records)
+    with open(paths["forces"], "w", newline="") as f:
+        writer = csv.writer(f)
+        tagged = bool(records) and "policy" in records[0]
+        writer.writerow([*(["policy"] if tagged else []), "episode", "step", *FORCE_COLUMNS])
+        for record, series in zip(records, forces, strict=True):
+            tag = [record["policy"]] if tagged else []
+            columns = [series[k] for k in FORCE_COLUMNS]
+            for step, values in enumerate(zip(*columns, strict=True), start=1):
+                writer.writerow([*tag, record["episode"], step, *(f"{v:.6g}" for v in values)])
+    paths["metrics"].write_text(json.dumps({"meta": meta, "summary": summary}, indent=2) + "\n")
+    paths["table"].write_text(table_markdown(summary, meta["split"], meta.get("physics", "")))
+    return paths
+
+
+# ---------------------------------------------------------------------------- fcvp-rl eval
+
+
+def run(cfg) -> dict[str, Path]:
+    """``fcvp-rl eval``: evaluates ``cfg.policy`` (and ``cfg.compare``) on a schedule.
+
+    Writes :func:`write_results`' files to hydra's run folder and prints the table.
+
+    Args:
+        cfg: the composed ``configs/eval.yaml``.
+
+    Returns:
+        The written files, as :func:`write_results` returns them.
+    """
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import OmegaConf
+
+    from fcvp_rl.splits import schedule
+
+    out_dir = Path(HydraConfig.get().runtime.output_dir)
+    episodes = schedule(cfg.split, cfg.size, regions=list(cfg.regions), garments=list(cfg.garments))
+    specs = [str(cfg.policy), *(str(p) for p in cfg.compare)]
+    if len(set(specs)) != len(specs):
+        raise ValueError(f"policy and compare name a policy twice: {specs}")
+    for spec in specs:  # before any episode runs: a typo in `compare` fails fast
+        check_policy_spec(spec)
+    env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
+    # the env yaml's other keys are env options; num_envs and the sampling fields are ours
+    options = {k: v for k, v in env_cfg.items() if k not in {"id", "physics"} | SCHEDULE_OPTIONS}
+    options.update(OmegaConf.to_container(cfg.options, resolve=True))
+    summaries, records, forces, wall = {}, [], [], {}
+    for spec in specs:
+        start = time.perf_counter()
+        recs, series = evaluate(
+            spec,
+            env_cfg["physics"],
+            episodes,
+            num_envs=cfg.num_envs,
+            seed=cfg.seed,
+            env_options=options,
+            deterministic=cfg.deterministic,
+            progress=cfg.progress,
+        )
+        wall[spec] = round(time.perf_counter() - start, 2)
+        log.info("%s: %d episodes in %.1f s", spec, len(recs), wall[spec])
+        summaries[spec] = summarize(recs)
+        records += [{"policy": spec, **r} for r in recs]
+        forces += series
+    meta = {
+        "policy": specs[0],
+        "compare": specs[1:],
+        "physics": env_cfg["physics"]["name"],
+        "split": cfg.split,
+        "size": cfg.size,
+        "regions": list(cfg.regions),
+        "garments": list(cfg.garments),
+        "seed": cfg.seed,
+        "num_envs": cfg.num_envs,
+        "deterministic": cfg.deterministic,
+        "episodes": len(episodes),
+        "env_options": options,
+        "wall_time_s": round(sum(wall.values()), 2),
+        "policy_wall_time_s": wall,
+        "git_commit": git_commit(),
+    }
+    paths = write_results(out_dir, records, forces, summaries, meta)
+    print(paths["table"].read_text())
+    print(f"wrote {', '.join(p.name for p in paths.values())} to {out_dir}")
+    return paths
+
+
+__all__ = [
+    "BUILTIN_POLICIES",
+    "FORCE_COLUMNS",
+    "SCHEDULE_OPTIONS",
+    "RandomPolicy",
+    "check_policy_spec",
+    "evaluate",
+    "make_policy",
+    "run",
+    "summarize",
+    "table_markdown",
+    "write_results",
+]

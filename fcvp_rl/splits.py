@@ -1,0 +1,124 @@
+"""The evaluation protocol's body splits and episode schedules (DESIGN.md, section 7).
+
+Per arm-pose region the 45 procedural bodies split into **training** bodies 0-35
+(policy training, data collection, tuning) and **held-out** bodies 36-44 (reported
+numbers). A schedule is a fixed list of :class:`~fcvp_rl.envs.config.Episode`
+entries, region-major, then body, then garment: the same list for every method and
+seed, so methods are compared episode by episode. Named sizes:
+
+- ``paper``: every body of the split x every garment x every region (held out:
+  9 x 5 x 4 = 180 episodes; train: 36 x 5 x 4 = 720).
+- ``cpu``: three bodies per region, the first, middle and last of the split (held out:
+  36, 40, 44; train: 0, 18, 35) x every garment x every region (60 episodes).
+- ``smoke``: one episode per region, the split's first body (36 or 0), the garment
+  cycling with the region (gown, cardigan_1, cardigan_2, cardigan_3): 4 episodes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from fcvp_rl.envs.bodies import BODIES_PER_REGION, REGIONS
+from fcvp_rl.envs.config import ALL_GARMENTS, Episode
+
+TRAIN_BODIES: tuple[int, ...] = tuple(range(36))
+"""Body indices 0-35 of every region: training, data collection and tuning."""
+
+HELDOUT_BODIES: tuple[int, ...] = tuple(range(36, BODIES_PER_REGION))
+"""Body indices 36-44 of every region: the evaluation bodies no method trains on."""
+
+SPLITS: dict[str, tuple[int, ...]] = {"train": TRAIN_BODIES, "heldout": HELDOUT_BODIES}
+"""Split name -> its body indices (the same in every region)."""
+
+CPU_BODIES: dict[str, tuple[int, ...]] = {"train": (0, 18, 35), "heldout": (36, 40, 44)}
+"""The ``cpu`` size's bodies: first, middle and last of each split."""
+
+SIZES: tuple[str, ...] = ("smoke", "cpu", "paper")
+"""The named schedule sizes, smallest first."""
+
+
+def split_bodies(split: str) -> tuple[int, ...]:
+    """The body indices of a split.
+
+    Args:
+        split: ``"train"`` or ``"heldout"``.
+
+    Returns:
+        The split's body indices, ascending.
+
+    Raises:
+        ValueError: for another name.
+
+    Examples:
+        >>> split_bodies("heldout")
+        (36, 37, 38, 39, 40, 41, 42, 43, 44)
+    """
+    if split not in SPLITS:
+        raise ValueError(f"unknown split {split!r}; known: {sorted(SPLITS)}")
+    return SPLITS[split]
+
+
+def schedule(
+    split: str,
+    size: str,
+    regions: Sequence[int] = (0, 1, 2, 3),
+    garments: Sequence[str] = ALL_GARMENTS,
+    elastic_scales: Sequence[float] = (1.0,),
+) -> list[Episode]:
+    """The fixed episode schedule of a split and size.
+
+    Args:
+        split: ``"heldout"`` (bodies 36-44, for reported numbers) or ``"train"``
+            (bodies 0-35, for tuning and data collection).
+        size: ``"smoke"``, ``"cpu"`` or ``"paper"`` (see the module docstring).
+        regions: arm-pose regions, indices into :data:`~fcvp_rl.envs.bodies.REGIONS`.
+        garments: garment names of :data:`~fcvp_rl.envs.config.ALL_GARMENTS`.
+        elastic_scales: spring scales; every other entry is repeated for each (the
+            elastic-garment study), innermost.
+
+    Returns:
+        The episodes, region-major, then body, garment and elastic scale.
+
+    Raises:
+        ValueError: for an unknown split, size, region or garment, or a repeated or
+            empty list.
+
+    Examples:
+        >>> [(e.region, e.body, e.garment) for e in schedule("heldout", "smoke")]
+        [(0, 36, 'gown'), (1, 36, 'cardigan_1'), (2, 36, 'cardigan_2'), (3, 36, 'cardigan_3')]
+        >>> len(schedule("heldout", "cpu")), len(schedule("heldout", "paper"))
+        (60, 180)
+    """
+    bodies = split_bodies(split)
+    regions, garments = tuple(int(r) for r in regions), tuple(garments)
+    scales = tuple(float(s) for s in elastic_scales)
+    for name, values in (("regions", regions), ("garments", garments), ("scales", scales)):
+        if not values or len(set(values)) != len(values):
+            raise ValueError(f"{name} must be a non-empty list without repeats, got {values}")
+    if any(r not in range(len(REGIONS)) for r in regions):
+        raise ValueError(f"regions must lie in 0..{len(REGIONS) - 1}, got {regions}")
+    unknown = sorted(set(garments) - set(ALL_GARMENTS))
+    if unknown:
+        raise ValueError(f"unknown garment(s) {unknown}; known: {list(ALL_GARMENTS)}")
+    if size == "smoke":
+        return [
+            Episode(r, bodies[0], garments[i % len(garments)], s)
+            for i, r in enumerate(regions)
+            for s in scales
+        ]
+    if size == "cpu":
+        bodies = CPU_BODIES[split]
+    elif size != "paper":
+        raise ValueError(f"unknown schedule size {size!r}; known: {list(SIZES)}")
+    return [Episode(r, b, g, s) for r in regions for b in bodies for g in garments for s in scales]
+
+
+__all__ = [
+    "CPU_BODIES",
+    "HELDOUT_BODIES",
+    "SIZES",
+    "SPLITS",
+    "TRAIN_BODIES",
+    "schedule",
+    "split_bodies",
+]

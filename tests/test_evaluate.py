@@ -1,0 +1,271 @@
+"""The evaluation protocol: schedules, ``evaluate()``, summaries and ``fcvp-rl eval``."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+import types
+from types import SimpleNamespace
+
+import pytest
+import torch
+from torchrl.envs.utils import ExplorationType, exploration_type
+
+from fcvp_rl.envs.config import ALL_GARMENTS, Episode
+from fcvp_rl.evaluate import (
+    FORCE_COLUMNS,
+    RandomPolicy,
+    evaluate,
+    make_policy,
+    summarize,
+    table_markdown,
+)
+from fcvp_rl.splits import HELDOUT_BODIES, TRAIN_BODIES, schedule
+
+# physics quality does not matter here: few substeps, short settling
+FAST = dict(substeps=10, settle_steps=3)
+
+# --------------------------------------------------------------------------- schedules
+
+
+@pytest.mark.parametrize(
+    "split, bodies, sizes",
+    [("heldout", HELDOUT_BODIES, (4, 60, 180)), ("train", TRAIN_BODIES, (4, 60, 720))],
+)
+def test_schedule_sizes_use_only_the_splits_bodies(split, bodies, sizes):
+    for size, n in zip(("smoke", "cpu", "paper"), sizes, strict=True):
+        eps = schedule(split, size)
+        assert len(eps) == n and len(set(eps)) == n
+        assert {e.body for e in eps} <= set(bodies)
+        assert {e.region for e in eps} == {0, 1, 2, 3}
+        assert eps == schedule(split, size)  # the same list every time
+    paper = schedule(split, "paper")
+    assert {e.body for e in paper} == set(bodies)
+    assert {e.garment for e in paper} == set(ALL_GARMENTS)
+
+
+def test_schedule_contents_and_disjoint_splits():
+    assert set(TRAIN_BODIES).isdisjoint(HELDOUT_BODIES)
+    assert set(TRAIN_BODIES) | set(HELDOUT_BODIES) == set(range(45))
+    for size in ("smoke", "cpu", "paper"):
+        held, train = schedule("heldout", size), schedule("train", size)
+        assert {e.body for e in held}.isdisjoint(e.body for e in train)
+    assert {e.body for e in schedule("heldout", "cpu")} == {36, 40, 44}
+    assert schedule("heldout", "smoke") == [
+        Episode(0, 36, "gown"),
+        Episode(1, 36, "cardigan_1"),
+        Episode(2, 36, "cardigan_2"),
+        Episode(3, 36, "cardigan_3"),
+    ]
+    eps = schedule("heldout", "cpu", regions=(2,), garments=("gown",), elastic_scales=(0.5, 1))
+    assert [(e.body, e.elastic_scale) for e in eps] == [
+        (36, 0.5), (36, 1.0), (40, 0.5), (40, 1.0), (44, 0.5), (44, 1.0),
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(split="test", size="cpu"), "unknown split 'test'"),
+        (dict(split="heldout", size="large"), "unknown schedule size 'large'"),
+        (dict(split="heldout", size="cpu", regions=(4,)), "regions must lie in 0..3"),
+        (dict(split="heldout", size="cpu", garments=("robe",)), "unknown garment"),
+        (dict(split="heldout", size="cpu", regions=(1, 1)), "without repeats"),
+    ],
+)
+def test_schedule_rejects_bad_input(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        schedule(**kwargs)
+
+
+# --------------------------------------------------------------------------- evaluate
+
+
+def test_scripted_dresses_the_smoke_schedule_and_random_does_not():
+    eps = schedule("heldout", "smoke")
+    means = {}
+    for name in ("scripted", "random"):
+        records, forces = evaluate(
+            name, "sim_a", eps, num_envs=4, env_options=dict(horizon=40), progress=False
+        )
+        assert [r["episode"] for r in records] == [0, 1, 2, 3]
+        assert [(r["region"], r["body"], r["garment"]) for r in records] == [
+            (e.region, e.body, e.garment) for e in eps
+        ]
+        assert [r["region_name"] for r in records] == ["forward", "bent", "abducted", "lowered"]
+        means[name] = summarize(records)["all"]["dressed_ratio_mean"]
+    assert means["scripted"] >= 0.7
+    assert means["random"] < means["scripted"] - 0.4
+
+
+def test_every_episode_recorded_once_with_safety_stops_and_a_short_last_round():
+    eps = schedule("heldout", "cpu")[:7]  # 3 + 3 + 1: num_envs does not divide it
+    tau, limit, horizon = 0.1, 0.5, 25
+    options = dict(FAST, horizon=horizon, tau=tau, safety_limit=limit)
+    records, forces = evaluate("random", "sim_a", eps, num_envs=3, env_options=options,
+                               progress=False)  # fmt: skip
+    assert [r["episode"] for r in records] == list(range(7))
+    assert [(r["region"], r["body"], r["garment"]) for r in records] == [
+        (e.region, e.body, e.garment) for e in eps
+    ]
+    stopped = [r for r in records if r["stopped"]]
+    assert stopped and len(stopped) < len(records)  # random actions trip the 0.5 N stop
+    for r, series in zip(records, forces, strict=True):
+        f = torch.tensor(series["force"])
+        assert set(series) == set(FORCE_COLUMNS)
+        assert all(len(s) == r["steps"] for s in series.values())
+        if r["stopped"]:  # ended at its first step over the limit, not recorded after
+            assert r["steps"] < horizon and f[-1] > limit and (f[:-1] <= limit).all()
+        else:
+            assert r["steps"] == horizon and (f <= limit).all()
+        hinge = (f - tau).clamp(min=0).mean()
+        assert r["avg_force_violation"] == pytest.approx(float(hinge), rel=1e-4, abs=1e-6)
+        assert r["peak_force"] == pytest.approx(float(f.max()), rel=1e-5)
+        assert r["mean_force"] == pytest.approx(float(f.mean()), rel=1e-4)
+        assert 0 <= r["dressed_ratio"] <= r["max_dressed_ratio"] <= 1
+
+
+def test_evaluate_takes_a_callable_under_deterministic_exploration():
+    seen = []
+
+    def still(td):
+        seen.append(exploration_type())
+        td["action"] = torch.zeros(*td.batch_size, 6)
+        return td
+
+    eps = [(0, 36, "gown")]
+    records, _ = evaluate(still, "sim_a", eps, env_options=dict(FAST, horizon=3), progress=False)
+    assert len(records) == 1 and records[0]["steps"] == 3
+    assert set(seen) == {ExplorationType.DETERMINISTIC}
+    with pytest.raises(ValueError, match=r"may not set \['garments'\]"):
+        evaluate(still, "sim_a", eps, env_options=dict(garments=("gown",)), progress=False)
+
+
+# --------------------------------------------------------------------------- policies
+
+
+def test_make_policy_errors_and_checkpoint_loading(tmp_path, monkeypatch):
+    env = SimpleNamespace(device=torch.device("cpu"))
+    with pytest.raises(ValueError, match="unknown policy 'scrpited'.*scripted.*random"):
+        make_policy("scrpited", env)
+    with pytest.raises(FileNotFoundError, match="checkpoint 'runs/none.pt' not found"):
+        make_policy("runs/none.pt", env)
+    assert isinstance(make_policy("random", env), RandomPolicy)
+    ckpt = tmp_path / "actor.pt"
+    ckpt.write_bytes(b"")
+    monkeypatch.setitem(sys.modules, "fcvp_rl.policies", None)  # not written yet
+    with pytest.raises(ImportError, match="needs fcvp_rl.policies.load_policy"):
+        make_policy(str(ckpt), env)
+    fake = types.ModuleType("fcvp_rl.policies")
+    fake.load_policy = lambda path, device: ("loaded", path, device)
+    monkeypatch.setitem(sys.modules, "fcvp_rl.policies", fake)
+    assert make_policy(str(ckpt), env) == ("loaded", str(ckpt), "cpu")
+
+
+def test_random_policy_is_seeded():
+    from tensordict import TensorDict
+
+    a = RandomPolicy(seed=3)(TensorDict(batch_size=[4]))["action"]
+    b = RandomPolicy(seed=3)(TensorDict(batch_size=[4]))["action"]
+    assert torch.equal(a, b) and a.shape == (4, 6) and a.abs().max() <= 1
+
+
+# --------------------------------------------------------------------------- summaries
+
+
+def _rec(region, ratio, violation, success=False, stopped=False):
+    return dict(region=region, dressed_ratio=ratio, avg_force_violation=violation,
+                success=success, stopped=stopped)  # fmt: skip
+
+
+def test_summarize_per_region_and_across_regions():
+    records = [
+        _rec(0, 0.9, 0.0, success=True),
+        _rec(0, 0.5, 0.2),
+        _rec(2, 0.4, 1.0, stopped=True),
+    ]
+    s = summarize(records)
+    assert list(s["regions"]) == ["forward", "abducted"]
+    fwd, abd, every = s["regions"]["forward"], s["regions"]["abducted"], s["all"]
+    assert fwd == pytest.approx(dict(
+        episodes=2, dressed_ratio_mean=0.7, dressed_ratio_std=0.2, force_violation_mean=0.1,
+        force_violation_std=0.1, success_rate=0.5, stop_rate=0.0,
+    ))  # fmt: skip
+    assert abd == pytest.approx(dict(
+        episodes=1, dressed_ratio_mean=0.4, dressed_ratio_std=0.0, force_violation_mean=1.0,
+        force_violation_std=0.0, success_rate=0.0, stop_rate=1.0,
+    ))  # fmt: skip
+    # across regions: the mean of region means; the std over all three episodes
+    assert every == pytest.approx(dict(
+        episodes=3, dressed_ratio_mean=0.55, dressed_ratio_std=(0.14 / 3) ** 0.5,
+        force_violation_mean=0.55, force_violation_std=(0.56 / 3) ** 0.5,
+        success_rate=0.25, stop_rate=0.5,
+    ))  # fmt: skip
+    with pytest.raises(ValueError, match="no records"):
+        summarize([])
+
+
+def test_table_names_the_split_and_puts_policies_side_by_side():
+    a, b = summarize([_rec(0, 0.9, 0.0, True)]), summarize([_rec(0, 0.1, 0.5)])
+    table = table_markdown({"scripted": a, "random": b}, "heldout", "sim_b")
+    lines = table.splitlines()
+    assert "`heldout`" in lines[0] and "sim_b" in lines[0]
+    assert "| scripted | forward | 1 | 0.900 ± 0.000 | 0.000 ± 0.000 | 100% | 0% |" in lines
+    assert "| random | **all regions** | 1 | 0.100 ± 0.000 | 0.500 ± 0.000 | 0% | 0% |" in lines
+    with pytest.raises(ValueError, match="not one summary"):
+        table_markdown(a, "heldout")
+
+
+# --------------------------------------------------------------------------- fcvp-rl eval
+
+
+def fcvp_rl(*args: str, cwd) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "fcvp_rl", "eval", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+
+
+def test_cli_eval_writes_every_file(tmp_path):
+    run = tmp_path / "run"
+    proc = fcvp_rl(
+        "policy=scripted", "compare=[random]", "env=sim_a", "size=smoke", "num_envs=4",
+        "env.horizon=5", "+options.substeps=10", "+options.settle_steps=3",
+        "progress=false", f"hydra.run.dir={run}", cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "| scripted | **all regions** | 4 |" in proc.stdout
+    with open(run / "episodes.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["policy"], r["episode"]) for r in rows] == [
+        (p, str(i)) for p in ("scripted", "random") for i in range(4)
+    ]
+    assert {"region_name", "dressed_ratio", "avg_force_violation", "stopped"} <= set(rows[0])
+    with open(run / "forces.csv") as f:
+        steps = list(csv.DictReader(f))
+    assert len(steps) == sum(int(r["steps"]) for r in rows)
+    assert list(steps[0]) == ["policy", "episode", "step", *FORCE_COLUMNS]
+    metrics = json.loads((run / "metrics.json").read_text())
+    meta = metrics["meta"]
+    assert (meta["policy"], meta["compare"], meta["physics"]) == ("scripted", ["random"], "sim_a")
+    assert (meta["split"], meta["size"], meta["seed"], meta["episodes"]) == ("heldout", "smoke",
+                                                                             0, 4)  # fmt: skip
+    assert meta["wall_time_s"] > 0 and "git_commit" in meta
+    assert meta["env_options"]["horizon"] == 5
+    assert set(metrics["summary"]) == {"scripted", "random"}
+    assert metrics["summary"]["scripted"]["all"]["episodes"] == 4
+    assert "`heldout`" in (run / "table.md").read_text()
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("polcy=random", "polcy"),  # a misspelt key: hydra's struct mode
+        ("policy=scrpited", "unknown policy 'scrpited'"),
+        ("compare=[ckpt/missing.pt]", "policy checkpoint 'ckpt/missing.pt' not found"),
+    ],
+)
+def test_cli_eval_rejects_bad_input(tmp_path, override, message):
+    proc = fcvp_rl(override, f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    assert proc.returncode != 0
+    assert message in proc.stderr
