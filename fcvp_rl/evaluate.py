@@ -27,6 +27,7 @@ from typing import Any
 
 import torch
 from tensordict import TensorDictBase
+from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 from tqdm import tqdm
 
@@ -149,6 +150,7 @@ def evaluate(
     env_options: Mapping[str, Any] | None = None,
     deterministic: bool = True,
     progress: bool = True,
+    wrap_env: Callable[[DressingEnv], EnvBase] | None = None,
 ) -> tuple[list[dict], list[dict[str, list[float]]]]:
     """Runs ``policy`` once on every episode of a schedule, ``num_envs`` at a time.
 
@@ -175,6 +177,9 @@ def evaluate(
         deterministic: act under ``ExplorationType.DETERMINISTIC`` (the policy's
             mode), else ``RANDOM``.
         progress: show a progress bar.
+        wrap_env: wraps the built env before the policy meets it, e.g. in a
+            ``TransformedEnv`` with the FCVP action filter; it must keep the metric
+            keys (the schedule walk and the horizon are the base env's).
 
     Returns:
         ``(records, forces)``: one dict per episode, in schedule order, with
@@ -197,7 +202,7 @@ def evaluate(
     if clash:
         raise ValueError(f"env_options may not set {clash}: evaluate() sets them itself")
     B = min(num_envs, len(episodes))
-    env = DressingEnv(
+    base = DressingEnv(
         num_envs=B,
         physics=physics,
         episodes=episodes,
@@ -207,6 +212,7 @@ def evaluate(
         seed=seed,
         **options,
     )
+    env = base if wrap_env is None else wrap_env(base)
     if isinstance(policy, str):
         policy = make_policy(policy, env, seed=seed)
     mode = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
@@ -216,9 +222,9 @@ def evaluate(
         torch.manual_seed(seed)
         for start in range(0, len(episodes), B):
             chunk = episodes[start : start + B]
-            trace, steps = _run_round(env, policy, len(chunk))
-            if env.episodes[: len(chunk)] != chunk:  # the env's schedule walk, checked
-                raise RuntimeError(f"env slots hold {env.episodes}, expected {chunk}")
+            trace, steps = _run_round(env, policy, len(chunk), base.task_config.horizon)
+            if base.episodes[: len(chunk)] != chunk:  # the env's schedule walk, checked
+                raise RuntimeError(f"env slots hold {base.episodes}, expected {chunk}")
             for i, ep in enumerate(chunk):
                 record, series = _record(start + i, ep, trace, i, int(steps[i]))
                 records.append(record)
@@ -229,19 +235,19 @@ def evaluate(
     return records, forces
 
 
-def _run_round(env: DressingEnv, policy: Policy, n: int) -> tuple[dict, torch.Tensor]:
+def _run_round(env: EnvBase, policy: Policy, n: int, horizon: int) -> tuple[dict, torch.Tensor]:
     """One round: resets every slot, steps until slots ``0..n-1`` are all done.
 
     Returns:
         Per-step ``(T, B)`` series (:data:`_TRACED` and :data:`FORCE_COLUMNS`) and the
         steps each slot executed ``(B,)``.
     """
-    B = env.num_envs
+    B = env.batch_size[0]
     td = env.reset()
     active = torch.arange(B, device=env.device) < n
     steps = torch.zeros(B, dtype=torch.long, device=env.device)
     trace = {k: [] for k in (*_TRACED, *FORCE_COLUMNS)}
-    for _ in range(env.task_config.horizon):
+    for _ in range(horizon):
         td = policy(td)
         td["action"] = torch.where(active.unsqueeze(-1), td["action"], 0.0)
         td = env.step(td)

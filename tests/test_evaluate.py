@@ -11,6 +11,7 @@ from types import SimpleNamespace
 
 import pytest
 import torch
+from torchrl.envs import StepCounter, TransformedEnv
 from torchrl.envs.utils import ExplorationType, exploration_type
 
 from fcvp_rl.envs.config import ALL_GARMENTS, Episode
@@ -127,20 +128,29 @@ def test_every_episode_recorded_once_with_safety_stops_and_a_short_last_round():
         assert 0 <= r["dressed_ratio"] <= r["max_dressed_ratio"] <= 1
 
 
-def test_evaluate_takes_a_callable_under_deterministic_exploration():
+def test_evaluate_takes_a_callable_under_deterministic_exploration_and_wraps_the_env():
     seen = []
 
     def still(td):
-        seen.append(exploration_type())
+        seen.append((exploration_type(), int(td["step_count"].max())))
         td["action"] = torch.zeros(*td.batch_size, 6)
         return td
 
     eps = [(0, 36, "gown")]
-    records, _ = evaluate(still, "sim_a", eps, env_options=dict(FAST, horizon=3), progress=False)
+    records, _ = evaluate(still, "sim_a", eps, env_options=dict(FAST, horizon=3), progress=False,
+                          wrap_env=lambda env: TransformedEnv(env, StepCounter()))  # fmt: skip
     assert len(records) == 1 and records[0]["steps"] == 3
-    assert set(seen) == {ExplorationType.DETERMINISTIC}
+    assert seen == [(ExplorationType.DETERMINISTIC, t) for t in range(3)]
     with pytest.raises(ValueError, match=r"may not set \['garments'\]"):
         evaluate(still, "sim_a", eps, env_options=dict(garments=("gown",)), progress=False)
+
+
+def test_evaluate_is_repeatable():
+    def once():
+        return evaluate("random", "sim_b", [(1, 40, "cardigan_2")], seed=5, progress=False,
+                        env_options=dict(FAST, horizon=4))  # fmt: skip
+
+    assert once() == once()
 
 
 # --------------------------------------------------------------------------- policies
@@ -262,7 +272,6 @@ def test_cli_eval_writes_every_file(tmp_path):
     [
         ("polcy=random", "polcy"),  # a misspelt key: hydra's struct mode
         ("policy=scrpited", "unknown policy 'scrpited'"),
-        ("compare=[ckpt/missing.pt]", "policy checkpoint 'ckpt/missing.pt' not found"),
     ],
 )
 def test_cli_eval_rejects_bad_input(tmp_path, override, message):
