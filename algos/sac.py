@@ -1,0 +1,502 @@
+"""Soft Actor-Critic from TorchRL parts, generic over the actor and critic modules.
+
+The loop, top to bottom in :func:`train_sac`: a single-process ``Collector`` steps the
+batched env (uniform random actions for the first ``init_random_frames``), each batch
+is flattened, optionally passed through a frozen ``encoder``, cut down to the keys the
+heads read and written to a ``TensorDictReplayBuffer``; then ``updates_per_batch``
+gradient steps of ``SACLoss`` (two Q nets, TD(0) targets, learned temperature) with
+``SoftUpdate`` target nets, an optional behaviour-cloning term toward a
+``"teacher_action"`` key, periodic evaluation (``best.pt``) and checkpoints
+(``last.pt`` plus the replay buffer, which ``resume=True`` continues from).
+
+Frozen-encoder mode: the actor and critic are small heads over latents an ``encoder``
+(e.g. a PointNet++) writes. The encoder runs once per collected transition, under
+``torch.no_grad()``, and the buffer stores its outputs, so no update recomputes it.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule
+from torchrl.collectors import Collector
+from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs import EnvBase
+from torchrl.modules import ProbabilisticActor
+from torchrl.objectives import SACLoss, SoftUpdate
+from torchrl.record.loggers import get_logger
+from tqdm import tqdm
+
+from fcvp_rl.checkpoint import (
+    CheckpointError,
+    git_commit,
+    load_checkpoint,
+    load_state,
+    save_checkpoint,
+)
+
+# TanhNormal.log_prob is -inf at exactly +-1: BC targets are pulled just inside.
+BC_CLAMP = 1.0 - 1e-4
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    """SAC hyperparameters; plain types only, so a hydra yaml maps onto it.
+
+    Attributes:
+        total_frames: env frames to collect in all (a resumed run counts its past frames).
+        frames_per_batch: frames per collector batch, a multiple of the env's batch size.
+        init_random_frames: frames of uniform random actions before the policy acts;
+            no update happens before this many frames are in the buffer.
+        batch_size: transitions per gradient update.
+        updates_per_batch: gradient updates after each collected batch (the
+            update-to-data ratio is ``updates_per_batch / frames_per_batch``).
+        buffer_size: replay buffer capacity in transitions.
+        storage: ``"memory"`` (``LazyTensorStorage``) or ``"memmap"``
+            (``LazyMemmapStorage`` under ``out_dir/replay``, for buffers larger than RAM).
+        gamma: discount factor of the TD(0) target.
+        target_update: polyak rate ``tau`` of the target Q nets (``SoftUpdate``).
+        lr_actor: Adam learning rate of the actor.
+        lr_critic: Adam learning rate of the two Q nets.
+        lr_alpha: Adam learning rate of ``log_alpha`` (unused when ``fixed_alpha``).
+        alpha_init: initial entropy temperature.
+        fixed_alpha: keep the temperature at ``alpha_init``.
+        target_entropy: the temperature's entropy target; ``"auto"`` is ``-action_dim``.
+        bc_weight: weight of ``-log pi(teacher_action | s)`` added to the actor loss
+            when a sampled batch holds ``"teacher_action"``; 0 turns it off.
+        eval_every: frames between calls of ``evaluate`` (and once at the end); 0: never.
+        checkpoint_every: frames between ``last.pt`` checkpoints (and one at the end);
+            0: only at the end.
+        logger: a TorchRL logger type (``"csv"``, ``"tensorboard"``, ``"wandb"``,
+            ``"mlflow"``) or ``""`` for none.
+        seed: seed of torch and of the env (offset by the frame count on resume).
+        device: where the losses, optimisers and replay storage live.
+
+    Examples:
+        >>> cfg = SACConfig(total_frames=2_000, frames_per_batch=100, init_random_frames=200)
+        >>> cfg.updates_per_batch, cfg.target_entropy
+        (100, 'auto')
+    """
+
+    total_frames: int = 100_000
+    frames_per_batch: int = 1_000
+    init_random_frames: int = 5_000
+    batch_size: int = 64
+    updates_per_batch: int = 100
+    buffer_size: int = 100_000
+    storage: str = "memory"
+    gamma: float = 0.99
+    target_update: float = 0.005
+    lr_actor: float = 3e-4
+    lr_critic: float = 3e-4
+    lr_alpha: float = 3e-4
+    alpha_init: float = 1.0
+    fixed_alpha: bool = False
+    target_entropy: float | str = "auto"
+    bc_weight: float = 0.0
+    eval_every: int = 10_000
+    checkpoint_every: int = 10_000
+    logger: str = "csv"
+    seed: int = 0
+    device: str = "cpu"
+
+
+def make_loss(
+    cfg: SACConfig, actor: ProbabilisticActor, qvalue: TensorDictModule, action_spec=None
+) -> SACLoss:
+    """The SAC loss with two Q nets (and their target copies) and a TD(0) value estimator.
+
+    Args:
+        cfg: the hyperparameters.
+        actor: a ``ProbabilisticActor`` with a ``TanhNormal`` head, ``return_log_prob=True``.
+        qvalue: a ``TensorDictModule`` reading observations and ``"action"``, writing
+            ``"state_action_value"``; ``SACLoss`` makes two freshly initialised copies.
+        action_spec: the unbatched action spec (for ``target_entropy="auto"``); by
+            default the actor's.
+
+    Returns:
+        The loss module, on ``cfg.device``.
+    """
+    loss = SACLoss(
+        actor,
+        qvalue,
+        num_qvalue_nets=2,
+        loss_function="l2",  # the SAC paper's squared Bellman error
+        alpha_init=cfg.alpha_init,
+        fixed_alpha=cfg.fixed_alpha,
+        target_entropy=cfg.target_entropy,
+        action_spec=action_spec,
+    )
+    loss.make_value_estimator(gamma=cfg.gamma)
+    return loss.to(cfg.device)
+
+
+def make_optimizers(cfg: SACConfig, loss: SACLoss) -> dict[str, torch.optim.Adam]:
+    """One Adam per part: ``actor``, ``critic`` and (unless ``fixed_alpha``) ``alpha``."""
+    optimizers = {
+        "actor": torch.optim.Adam(loss.actor_network_params.values(True, True), cfg.lr_actor),
+        "critic": torch.optim.Adam(loss.qvalue_network_params.values(True, True), cfg.lr_critic),
+    }
+    if not cfg.fixed_alpha:
+        optimizers["alpha"] = torch.optim.Adam([loss.log_alpha], cfg.lr_alpha)
+    return optimizers
+
+
+def bc_loss(actor: ProbabilisticActor, batch: TensorDictBase) -> torch.Tensor:
+    """Mean ``-log pi(teacher_action | s)`` under the actor's ``TanhNormal``."""
+    dist = actor.get_dist(batch.copy())  # a shallow copy: loc/scale stay out of the batch
+    target = batch["teacher_action"].clamp(-BC_CLAMP, BC_CLAMP)
+    return -dist.log_prob(target).mean()
+
+
+def sac_update(
+    loss_module: SACLoss,
+    optimizers: dict[str, torch.optim.Optimizer],
+    batch: TensorDictBase,
+    target_updater: SoftUpdate | None = None,
+    *,
+    bc_weight: float = 0.0,
+    update: int = 0,
+) -> dict[str, float]:
+    """One gradient step of every part of SAC on ``batch``, then the target nets' step.
+
+    The actor loss is computed on detached Q params and the Q target without gradients,
+    so one backward pass of the summed losses gives each optimiser its own gradient.
+
+    Args:
+        loss_module: from :func:`make_loss`.
+        optimizers: from :func:`make_optimizers`.
+        batch: sampled transitions.
+        target_updater: the ``SoftUpdate`` of ``loss_module``'s target Q nets.
+        bc_weight: weight of :func:`bc_loss`, applied when ``batch`` has ``"teacher_action"``.
+        update: the update's number, for the error message.
+
+    Returns:
+        The losses, ``alpha`` and ``entropy`` as floats (``loss_bc`` with the BC term).
+
+    Raises:
+        FloatingPointError: a loss is NaN/inf; no parameter has been changed.
+    """
+    out = loss_module(batch)
+    losses = {k: out[k] for k in ("loss_actor", "loss_qvalue", "loss_alpha")}
+    actor_loss = losses["loss_actor"]
+    if bc_weight > 0 and "teacher_action" in batch:
+        losses["loss_bc"] = bc_loss(loss_module.actor_network, batch)
+        actor_loss = actor_loss + bc_weight * losses["loss_bc"]
+    bad = [k for k, v in losses.items() if not torch.isfinite(v).all()]
+    if bad:
+        values = {k: v.item() for k, v in losses.items()}
+        raise FloatingPointError(f"SAC update {update}: non-finite {bad} in {values}")
+    for opt in optimizers.values():
+        opt.zero_grad(set_to_none=True)
+    (actor_loss + losses["loss_qvalue"] + losses["loss_alpha"]).backward()
+    for opt in optimizers.values():
+        opt.step()
+    if target_updater is not None:
+        target_updater.step()
+    logs = {k: v.item() for k, v in losses.items()}
+    logs.update(alpha=float(out["alpha"]), entropy=float(out["entropy"]))
+    return logs
+
+
+def stored_keys(actor: TensorDictModule, qvalue: TensorDictModule) -> list:
+    """What the loss reads from a transition: the heads' inputs now and next, the
+    action, reward and done flags, and ``teacher_action`` (kept when present)."""
+    obs = list(dict.fromkeys(k for k in (*actor.in_keys, *qvalue.in_keys) if k != "action"))
+    flags = [("next", k) for k in ("reward", "done", "terminated")]
+    return ["action", "teacher_action", *obs, *[("next", k) for k in obs], *flags]
+
+
+def train_sac(
+    cfg: SACConfig,
+    make_env: Callable[[], EnvBase],
+    actor: ProbabilisticActor,
+    qvalue: TensorDictModule,
+    out_dir: str | Path,
+    *,
+    policy_config: dict,
+    collect_policy: TensorDictModule | None = None,
+    encoder: TensorDictModule | None = None,
+    evaluate: Callable[[TensorDictModule], dict] | None = None,
+    resume: bool = False,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Trains ``actor`` and ``qvalue`` with SAC on the env ``make_env()`` builds.
+
+    Args:
+        cfg: the hyperparameters.
+        make_env: builds the batched training env (a policy view: the heads must read
+            only what a deployed policy may).
+        actor: a ``ProbabilisticActor`` over a ``TanhNormal``; trained in place.
+        qvalue: the critic template; ``SACLoss`` trains two copies of it (the module
+            passed is left untrained: the critics are in ``last.pt``'s ``"qvalue"``).
+        out_dir: where ``last.pt``, ``best.pt``, the saved replay buffer and the logs go.
+        policy_config: plain data from which a loader rebuilds ``collect_policy``;
+            stored in every checkpoint as ``config["policy"]``.
+        collect_policy: what the collector runs and ``evaluate`` scores, from env
+            observations to ``"action"``; by default ``actor``. With an ``encoder`` it is
+            the encoder followed by the actor (sharing the actor's parameters).
+        encoder: a frozen module applied (``torch.no_grad()``, eval mode) to every
+            collected batch and its ``"next"``; the buffer keeps its outputs for the heads.
+        evaluate: scores a policy, returns floats with a ``"score"`` key; the best
+            score's ``collect_policy`` weights go to ``best.pt``.
+        resume: continue from ``out_dir/last.pt`` and its replay buffer.
+        progress: show a tqdm bar over frames.
+
+    Returns:
+        ``frames``, ``updates``, ``best_score`` (``None`` without ``evaluate``), ``wall_s``
+        (all sessions of the run) and ``paths`` (``last``, ``best``, ``logs``).
+
+    Raises:
+        CheckpointError: ``resume`` without a usable ``out_dir/last.pt`` (missing,
+            corrupt, of other module shapes, or its replay buffer missing).
+        FloatingPointError: a loss went non-finite (nothing is written for that update).
+    """
+    started = time.perf_counter()
+    out_dir = Path(out_dir)
+    torch.manual_seed(cfg.seed)
+    env = make_env()
+    collect_policy = actor if collect_policy is None else collect_policy
+    if encoder is not None:  # frozen: eval mode too, so no normalisation statistic moves
+        encoder.requires_grad_(False).eval()
+    loss_module = make_loss(cfg, actor, qvalue, env.action_spec_unbatched)
+    target_updater = SoftUpdate(loss_module, tau=cfg.target_update)
+    optimizers = make_optimizers(cfg, loss_module)
+    replay_buffer = _make_replay_buffer(cfg, out_dir)
+    keys = stored_keys(actor, qvalue)
+
+    frames, updates, best_score, past_wall = 0, 0, None, 0.0
+    if resume:
+        meta = _restore(out_dir, collect_policy, loss_module, optimizers, replay_buffer)
+        frames, updates, best_score, past_wall = (
+            meta["frames"], meta["updates"], meta["best_score"], meta["wall_s"]
+        )  # fmt: skip
+    evaluated_at, saved_at = frames, frames
+
+    def checkpoint(path: Path, state: dict[str, Any]) -> None:
+        wall_s = past_wall + time.perf_counter() - started
+        meta = {"frames": frames, "updates": updates, "best_score": best_score,
+                "commit": git_commit(), "wall_s": wall_s}  # fmt: skip
+        save_checkpoint(path, "sac", {"policy": policy_config, "sac": asdict(cfg)}, state, meta)
+
+    def save_last() -> None:
+        nonlocal saved_at
+        saved_at = frames
+        buffer_dir = _dump_buffer(replay_buffer, out_dir, frames)
+        state = {
+            "actor": collect_policy.state_dict(),
+            "qvalue": loss_module.qvalue_network_params.data.flatten_keys(".").to_dict(),
+            "loss": loss_module.state_dict(),
+            "optimizers": {k: opt.state_dict() for k, opt in optimizers.items()},
+            "rng": torch.get_rng_state(),
+            "buffer": buffer_dir.name,
+        }
+        checkpoint(out_dir / "last.pt", state)
+        _remove_stale_buffers(out_dir, keep=buffer_dir)
+
+    logger = None
+    if cfg.logger:
+        logger = get_logger(cfg.logger, logger_name=str(out_dir), experiment_name="logs")
+
+    def log(scalars: dict[str, float]) -> None:
+        if logger is not None:
+            for name, value in scalars.items():
+                logger.log_scalar(name, value, step=frames)
+
+    def run_evaluation() -> None:
+        nonlocal best_score, evaluated_at
+        evaluated_at = frames
+        scores = {k: float(v) for k, v in evaluate(collect_policy).items()}
+        log({f"eval/{k}": v for k, v in scores.items()})
+        if best_score is None or scores["score"] > best_score:
+            best_score = scores["score"]
+            checkpoint(out_dir / "best.pt", {"actor": collect_policy.state_dict()})
+
+    if frames < cfg.total_frames:
+        collector = Collector(
+            env,
+            collect_policy,
+            frames_per_batch=cfg.frames_per_batch,
+            total_frames=cfg.total_frames - frames,
+            init_random_frames=max(0, cfg.init_random_frames - frames),
+            auto_register_policy_transforms=False,  # feed-forward policies: leave the env as is
+        )
+        collector.set_seed(cfg.seed + frames)  # a resumed run sees new episodes
+        bar = tqdm(total=cfg.total_frames, initial=frames, disable=not progress, desc="sac")
+        for data in collector:
+            data = data.reshape(-1)  # rollouts are [env, time]
+            if encoder is not None:
+                with torch.no_grad():
+                    encoder(data)
+                    encoder(data["next"])
+            _check_keys(data, keys)
+            replay_buffer.extend(data.select(*keys, strict=False))
+            before, frames = frames, frames + data.numel()
+
+            stats: dict[str, list[float]] = {}
+            if frames >= cfg.init_random_frames:
+                for _ in range(cfg.updates_per_batch):
+                    batch = replay_buffer.sample().to(cfg.device)
+                    out = sac_update(loss_module, optimizers, batch, target_updater,
+                                     bc_weight=cfg.bc_weight, update=updates)  # fmt: skip
+                    updates += 1
+                    for k, v in out.items():
+                        stats.setdefault(k, []).append(v)
+                collector.update_policy_weights_()
+            reward = float(data["next", "reward"].mean())
+            log({"train/reward": reward, "train/updates": updates,
+                 **{f"train/{k}": sum(v) / len(v) for k, v in stats.items()}})  # fmt: skip
+            bar.update(frames - before)
+            bar.set_postfix(reward=f"{reward:.3f}", updates=updates)
+
+            if evaluate is not None and _crossed(before, frames, cfg.eval_every):
+                run_evaluation()
+            if _crossed(before, frames, cfg.checkpoint_every):
+                save_last()
+        bar.close()
+        collector.shutdown()
+    if evaluate is not None and evaluated_at != frames:
+        run_evaluation()
+    if saved_at != frames or not (out_dir / "last.pt").is_file():
+        save_last()
+
+    wall_s = past_wall + time.perf_counter() - started
+    best = out_dir / "best.pt"
+    return {
+        "frames": frames,
+        "updates": updates,
+        "best_score": best_score,
+        "wall_s": wall_s,
+        "paths": {
+            "last": out_dir / "last.pt",
+            "best": best if best.is_file() else None,
+            "logs": out_dir / "logs" if logger is not None else None,
+        },
+    }
+
+
+def _crossed(before: int, after: int, every: int) -> bool:
+    """Whether a multiple of ``every`` lies in ``(before, after]``."""
+    return every > 0 and after // every > before // every
+
+
+def _check_keys(data: TensorDictBase, keys: list) -> None:
+    present = set(data.keys(True))
+    missing = [k for k in keys if k != "teacher_action" and k not in present]
+    if missing:
+        raise KeyError(
+            f"the SAC heads read {missing}, which the collected data lacks "
+            "(a privileged key hidden by the policy view, or an encoder output without "
+            "its encoder?)"
+        )
+
+
+# ---------------------------------------------------------------------- replay buffer files
+
+
+def _make_replay_buffer(cfg: SACConfig, out_dir: Path) -> TensorDictReplayBuffer:
+    if cfg.storage == "memory":
+        storage = LazyTensorStorage(cfg.buffer_size, device=cfg.device)
+    elif cfg.storage == "memmap":
+        storage = LazyMemmapStorage(cfg.buffer_size, scratch_dir=out_dir / "replay")
+    else:
+        raise ValueError(f"storage must be 'memory' or 'memmap', got {cfg.storage!r}")
+    return TensorDictReplayBuffer(storage=storage, batch_size=cfg.batch_size)
+
+
+def _dump_buffer(replay_buffer: TensorDictReplayBuffer, out_dir: Path, frames: int) -> Path:
+    """Writes the buffer to ``out_dir/buffer_<frames>``: dumped to a temporary folder,
+    renamed into place, so a crash mid-dump leaves the last good one (which ``last.pt``
+    names) intact."""
+    final = out_dir / f"buffer_{frames:010d}"
+    tmp = out_dir / f".{final.name}.tmp"
+    shutil.rmtree(tmp, ignore_errors=True)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    replay_buffer.dumps(tmp)
+    shutil.rmtree(final, ignore_errors=True)
+    os.replace(tmp, final)
+    return final
+
+
+def _remove_stale_buffers(out_dir: Path, keep: Path) -> None:
+    for path in out_dir.glob("buffer_*"):
+        if path != keep:
+            shutil.rmtree(path, ignore_errors=True)
+
+
+# ---------------------------------------------------------------------- resume
+
+
+def _restore(
+    out_dir: Path,
+    collect_policy: torch.nn.Module,
+    loss_module: SACLoss,
+    optimizers: dict[str, torch.optim.Optimizer],
+    replay_buffer: TensorDictReplayBuffer,
+) -> dict[str, Any]:
+    """Loads ``out_dir/last.pt`` and its buffer into the modules; returns its meta.
+
+    Everything is checked before anything is loaded; no file is written.
+    """
+    path = out_dir / "last.pt"
+    if not path.is_file():
+        raise CheckpointError(f"resume=True but there is no checkpoint at {path}")
+    ckpt = load_checkpoint(path, kind="sac")
+    state, meta = ckpt["state"], ckpt["meta"]
+    needed = {"actor", "loss", "optimizers", "rng", "buffer"}
+    if not needed <= state.keys() or not {"frames", "updates"} <= meta.keys():
+        raise CheckpointError(f"{path} is not a SAC training checkpoint (a best.pt?)")
+    _check_fits(collect_policy, state["actor"], path, "policy")
+    _check_fits(loss_module, state["loss"], path, "SAC loss (actor, critics, targets)")
+    if state["optimizers"].keys() != optimizers.keys():
+        raise CheckpointError(
+            f"{path} has optimizers {sorted(state['optimizers'])}, this run "
+            f"{sorted(optimizers)} (fixed_alpha changed?)"
+        )
+    buffer_dir = out_dir / state["buffer"]
+    if not buffer_dir.is_dir():
+        raise CheckpointError(f"{path} names the replay buffer {buffer_dir}, which is missing")
+
+    load_state(collect_policy, state["actor"], path)
+    load_state(loss_module, state["loss"], path)
+    for name, opt in optimizers.items():
+        try:
+            opt.load_state_dict(state["optimizers"][name])
+        except (ValueError, KeyError) as err:
+            raise CheckpointError(f"{path}: optimizer {name!r} does not fit: {err}") from err
+    try:
+        replay_buffer.loads(buffer_dir)
+    except Exception as err:  # noqa: BLE001 - any failure to read means a bad buffer
+        raise CheckpointError(f"cannot read the replay buffer {buffer_dir}: {err}") from err
+    torch.set_rng_state(state["rng"])
+    return {"best_score": None, "wall_s": 0.0, **meta}
+
+
+def _check_fits(module: torch.nn.Module, state: dict, path: Path, what: str) -> None:
+    """Raises a CheckpointError naming the keys and shapes that differ, if any."""
+    own = {k: tuple(v.shape) for k, v in module.state_dict().items()}
+    theirs = {k: tuple(v.shape) for k, v in state.items()}
+    problems = [f"missing {k}" for k in own.keys() - theirs.keys()]
+    problems += [f"unexpected {k}" for k in theirs.keys() - own.keys()]
+    problems += [
+        f"{k}: checkpoint {theirs[k]} vs module {own[k]}"
+        for k in own.keys() & theirs.keys()
+        if own[k] != theirs[k]
+    ]
+    if problems:
+        shown = "; ".join(sorted(problems)[:5])
+        more = f" (and {len(problems) - 5} more)" if len(problems) > 5 else ""
+        raise CheckpointError(
+            f"checkpoint {path} does not fit this {what} (other module shapes?): {shown}{more}"
+        )
+
+
+__all__ = ["SACConfig", "bc_loss", "make_loss", "make_optimizers", "sac_update", "train_sac"]

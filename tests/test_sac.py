@@ -1,0 +1,307 @@
+"""SAC (``fcvp_rl.algos.sac``) on the real dressing env's policy view, with tiny modules.
+
+The modules are stand-ins built here (the PointNet++ ones live elsewhere): an encoder
+that mean-pools an MLP of each point and its class over ``point_mask`` and appends
+``ee_force``; a ``TanhNormal`` actor head and a Q head over its ``features``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+from tensordict import TensorDict
+from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.data import Bounded, LazyTensorStorage, TensorDictReplayBuffer, Unbounded
+from torchrl.envs import Transform
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+from torchrl.objectives import SoftUpdate
+
+from fcvp_rl.algos.sac import SACConfig, make_loss, make_optimizers, sac_update, train_sac
+from fcvp_rl.checkpoint import CheckpointError, load_checkpoint
+from fcvp_rl.envs import DressingEnv
+from fcvp_rl.envs.keys import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS
+
+ACTION_DIM = 6
+TEACHER = torch.tensor([0.5, -0.4, 0.3, 0.0, 0.2, -0.6])
+TINY = dict(total_frames=40, frames_per_batch=20, init_random_frames=20, updates_per_batch=4,
+            batch_size=16, buffer_size=1000, eval_every=20, checkpoint_every=20,
+            progress=False)  # fmt: skip
+
+
+def make_env() -> DressingEnv:
+    env = DressingEnv(num_envs=2, garments=("gown",), settle_steps=3, substeps=10, horizon=10)
+    return env.policy_view()
+
+
+class ConstantTeacher(Transform):
+    """Writes a constant ``teacher_action`` into every observation (a teacher stand-in)."""
+
+    def _call(self, next_tensordict: TensorDict) -> TensorDict:
+        shape = (*next_tensordict.batch_size, ACTION_DIM)
+        return next_tensordict.set("teacher_action", TEACHER.expand(shape).clone())
+
+    def _reset(self, tensordict: TensorDict, tensordict_reset: TensorDict) -> TensorDict:
+        return self._call(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec):
+        shape = (*observation_spec.shape, ACTION_DIM)
+        observation_spec["teacher_action"] = Unbounded(shape=shape)
+        return observation_spec
+
+
+def make_teacher_env():
+    env = make_env()
+    env.append_transform(ConstantTeacher())
+    return env
+
+
+class PoolEncoder(nn.Module):
+    """Mean of an MLP over the masked points (xyz and class), then ``ee_force``."""
+
+    def __init__(self, width: int) -> None:
+        super().__init__()
+        self.point_mlp = MLP(in_features=6, out_features=width, num_cells=[width])
+
+    def forward(self, cloud, point_class, mask, ee_force):
+        h = self.point_mlp(torch.cat([cloud, point_class], -1))
+        m = mask.unsqueeze(-1).float()
+        return torch.cat([(h * m).sum(-2) / m.sum(-2).clamp_min(1.0), ee_force], -1)
+
+
+class QHead(nn.Module):
+    def __init__(self, features: int, width: int) -> None:
+        super().__init__()
+        self.mlp = MLP(in_features=features + ACTION_DIM, out_features=1, num_cells=[width])
+
+    def forward(self, features, action):
+        return self.mlp(torch.cat([features, action], -1))
+
+
+def make_encoder(width: int = 8) -> TensorDictModule:
+    keys = ["pointcloud", "point_class", "point_mask", "ee_force"]
+    return TensorDictModule(PoolEncoder(width), in_keys=keys, out_keys=["features"])
+
+
+def make_modules(width: int = 8, frozen: bool = False) -> dict:
+    """Actor, critic and collect policy; ``frozen``: the heads read a separate encoder's
+    ``features``, else each of actor and critic holds its own encoder (raw observations)."""
+    features = width + 3
+    head = TensorDictModule(
+        nn.Sequential(MLP(in_features=features, out_features=2 * ACTION_DIM, num_cells=[16]),
+                      NormalParamExtractor()),
+        in_keys=["features"], out_keys=["loc", "scale"],
+    )  # fmt: skip
+    q = ValueOperator(QHead(features, 16), in_keys=["features", "action"])
+    encoder = make_encoder(width)
+    if not frozen:
+        head = TensorDictSequential(encoder, head)
+        q = TensorDictSequential(make_encoder(width), q)
+    spec = Bounded(-1.0, 1.0, shape=(ACTION_DIM,))
+    actor = ProbabilisticActor(
+        head, in_keys=["loc", "scale"], spec=spec, distribution_class=TanhNormal,
+        return_log_prob=True,
+    )  # fmt: skip
+    modules = {"actor": actor, "qvalue": q}
+    if frozen:
+        modules.update(encoder=encoder, collect_policy=TensorDictSequential(encoder, actor))
+    return modules
+
+
+@pytest.fixture(scope="module")
+def transitions() -> TensorDict:
+    """20 transitions of random actions in the policy view."""
+    torch.manual_seed(0)
+    return make_env().rollout(10).reshape(-1)
+
+
+def encoded(data: TensorDict, encoder: TensorDictModule) -> TensorDict:
+    """``data`` with the encoder's ``features`` now and next, as the buffer stores them."""
+    data = data.clone()
+    with torch.no_grad():
+        encoder(data)
+        encoder(data["next"])
+    return data
+
+
+def learner(cfg: SACConfig, modules: dict) -> tuple:
+    """The loss, its optimisers and its target updater, as :func:`train_sac` builds them."""
+    loss = make_loss(cfg, modules["actor"], modules["qvalue"])
+    return loss, make_optimizers(cfg, loss), SoftUpdate(loss, tau=cfg.target_update)
+
+
+def load_buffer(out_dir: Path) -> TensorDictReplayBuffer:
+    """The replay buffer saved beside ``out_dir/last.pt``."""
+    ckpt = load_checkpoint(out_dir / "last.pt", "sac")
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(TINY["buffer_size"]))
+    buffer.loads(out_dir / ckpt["state"]["buffer"])
+    return buffer
+
+
+def run(out_dir: Path, modules: dict, evaluate=None, resume=False, **overrides) -> dict:
+    options = {**TINY, **overrides}
+    progress = options.pop("progress")
+    make = options.pop("make_env", make_env)
+    cfg = SACConfig(**options)
+    return train_sac(cfg, make, modules["actor"], modules["qvalue"], out_dir,
+                     policy_config={"width": 8}, collect_policy=modules.get("collect_policy"),
+                     encoder=modules.get("encoder"), evaluate=evaluate, resume=resume,
+                     progress=progress)  # fmt: skip
+
+
+def test_critic_loss_decreases_on_a_fixed_batch(transitions: TensorDict) -> None:
+    torch.manual_seed(0)
+    modules = make_modules(frozen=True)
+    batch = encoded(transitions, modules["encoder"])
+    cfg = SACConfig(lr_actor=1e-2, lr_critic=1e-2)
+    loss, optimizers, updater = learner(cfg, modules)
+    logs = [sac_update(loss, optimizers, batch.clone(), updater, update=i) for i in range(50)]
+    assert set(logs[0]) == {"loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy"}
+    first, last = logs[0]["loss_qvalue"], sum(x["loss_qvalue"] for x in logs[-5:]) / 5
+    assert last < 0.2 * first, (first, last)
+    assert logs[-1]["alpha"] < logs[0]["alpha"]  # the temperature is learned
+
+
+def test_non_finite_loss_names_the_update(transitions: TensorDict) -> None:
+    modules = make_modules()
+    batch = transitions.clone()
+    batch["next", "reward"][0] = float("nan")
+    loss, optimizers, updater = learner(SACConfig(), modules)
+    before = [p.clone() for p in loss.parameters()]
+    with pytest.raises(FloatingPointError, match="SAC update 7: non-finite.*loss_qvalue"):
+        sac_update(loss, optimizers, batch, updater, update=7)
+    assert all(torch.equal(a, b) for a, b in zip(before, loss.parameters(), strict=True))
+
+
+def test_train_writes_checkpoints_and_logs(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    modules = make_modules()
+    scores = iter([0.5, 0.2])
+    result = run(tmp_path, modules, evaluate=lambda policy: {"score": next(scores), "n": 2})
+    assert result["frames"] == 40 and result["updates"] == 8
+    assert result["best_score"] == 0.5
+    assert result["paths"]["best"] == tmp_path / "best.pt"
+
+    last = load_checkpoint(tmp_path / "last.pt", "sac")
+    assert set(last["state"]) == {"actor", "qvalue", "loss", "optimizers", "rng", "buffer"}
+    assert set(last["state"]["optimizers"]) == {"actor", "critic", "alpha"}
+    assert last["config"]["policy"] == {"width": 8}
+    assert last["config"]["sac"]["total_frames"] == 40
+    assert {"frames": 40, "updates": 8, "best_score": 0.5}.items() <= last["meta"].items()
+    assert {"commit", "wall_s"} <= last["meta"].keys()
+    # the critics in the checkpoint are the two trained copies, stacked
+    critic = next(iter(last["state"]["qvalue"].values()))
+    assert critic.shape[0] == 2
+
+    best = load_checkpoint(tmp_path / "best.pt", "sac")
+    assert set(best["state"]) == {"actor"} and best["meta"]["frames"] == 20
+    assert best["state"]["actor"].keys() == modules["actor"].state_dict().keys()
+
+    rows = (tmp_path / "logs" / "scalars" / "eval" / "score.csv").read_text().split()
+    assert rows == ["20,0.5", "40,0.2"]
+    assert (tmp_path / "logs" / "scalars" / "train" / "loss_qvalue.csv").is_file()
+    assert len(list(tmp_path.glob("buffer_*"))) == 1
+
+
+def test_resume_continues_from_the_saved_frame_count(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    modules = make_modules(frozen=True)
+    run(tmp_path, modules)
+    assert len(load_buffer(tmp_path)) == 40
+
+    seen = []
+    result = run(tmp_path, make_modules(frozen=True), resume=True, total_frames=80,
+                 evaluate=lambda policy: seen.append(1) or {"score": 1.0})  # fmt: skip
+    assert result["frames"] == 80 and result["updates"] == 16
+    assert len(seen) == 2  # at 60 and 80: nothing before 40 was collected again
+    last = load_checkpoint(tmp_path / "last.pt", "sac")
+    adam = last["state"]["optimizers"]["critic"]["state"][0]
+    assert float(adam["step"]) == 16  # Adam's moments went on from the first run's 8 steps
+    assert len(load_buffer(tmp_path)) == 80
+    rows = (tmp_path / "logs" / "scalars" / "train" / "reward.csv").read_text().split()
+    assert [int(r.split(",")[0]) for r in rows] == [20, 40, 60, 80]
+
+    done = run(tmp_path, make_modules(frozen=True), resume=True, total_frames=80)
+    assert done["frames"] == 80 and done["updates"] == 16  # nothing left to do
+
+
+def test_resume_needs_a_fitting_readable_checkpoint(tmp_path: Path) -> None:
+    with pytest.raises(CheckpointError, match="no checkpoint at"):
+        run(tmp_path, make_modules(frozen=True), resume=True)
+
+    run(tmp_path, make_modules(frozen=True), total_frames=20)
+    last = tmp_path / "last.pt"
+    good = last.read_bytes()
+    with pytest.raises(CheckpointError, match="does not fit this policy.*checkpoint"):
+        run(tmp_path, make_modules(width=12, frozen=True), resume=True)
+    assert last.read_bytes() == good
+
+    last.write_bytes(good[: len(good) // 2])
+    with pytest.raises(CheckpointError, match="cannot read checkpoint"):
+        run(tmp_path, make_modules(frozen=True), resume=True)
+
+
+def test_frozen_encoder_fills_the_buffer_with_its_outputs(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    modules = make_modules(frozen=True)
+    encoder_before = {k: v.clone() for k, v in modules["encoder"].state_dict().items()}
+    actor_before = {k: v.clone() for k, v in modules["actor"].state_dict().items()}
+    run(tmp_path, modules)
+
+    for k, v in modules["encoder"].state_dict().items():
+        assert torch.equal(v, encoder_before[k]), k
+    assert any(
+        not torch.equal(v, actor_before[k]) for k, v in modules["actor"].state_dict().items()
+    )
+    stored = set(load_buffer(tmp_path)[:].keys(True, True))
+    assert {"features", ("next", "features"), "action", ("next", "reward")} <= stored
+    assert "pointcloud" not in stored  # the heads read latents: no cloud is kept
+    hidden = {*PRIVILEGED_KEYS, *METRIC_KEYS}
+    assert not {k[-1] if isinstance(k, tuple) else k for k in stored} & hidden
+
+
+def test_raw_observation_heads_read_only_policy_keys(tmp_path: Path) -> None:
+    modules = make_modules()
+    run(tmp_path, modules, total_frames=20)
+    stored = load_buffer(tmp_path)[:].keys(True, True)
+    names = {k[-1] if isinstance(k, tuple) else k for k in stored}
+    assert names <= {*POLICY_KEYS, "action", "reward", "done", "terminated", "index"}
+
+    # a head reading a privileged key fails at once with a clear message
+    spy = make_modules()
+    spy["qvalue"] = TensorDictSequential(
+        TensorDictModule(lambda x: x.sum(-1, keepdim=True), ["arm_polyline"], ["leak"]),
+        spy["qvalue"],
+    )
+    with pytest.raises(KeyError, match="arm_polyline"):
+        run(tmp_path / "spy", spy)
+
+
+def test_bc_term_moves_the_actor_mode_toward_the_teacher(
+    transitions: TensorDict, tmp_path: Path
+) -> None:
+    torch.manual_seed(0)
+    modules = make_modules(frozen=True)
+    batch = encoded(transitions, modules["encoder"])
+    batch["teacher_action"] = TEACHER.expand(batch.shape[0], ACTION_DIM).clone()
+    cfg = SACConfig(lr_actor=1e-2)
+    loss, optimizers, updater = learner(cfg, modules)
+
+    def gap() -> float:
+        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+            mode = modules["actor"](batch.clone())["action"]
+        return float((mode - TEACHER).norm(dim=-1).mean())
+
+    start = gap()
+    for _ in range(30):
+        logs = sac_update(loss, optimizers, batch.clone(), updater, bc_weight=10.0)
+    assert "loss_bc" in logs
+    assert gap() < 0.5 * start, (start, gap())
+
+    # through train_sac: the teacher's key reaches the buffer and its loss is logged
+    run(tmp_path, make_modules(frozen=True), bc_weight=1.0, make_env=make_teacher_env)
+    assert "teacher_action" in load_buffer(tmp_path)[:]
+    assert (tmp_path / "logs" / "scalars" / "train" / "loss_bc.csv").is_file()
