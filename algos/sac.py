@@ -406,7 +406,8 @@ def _make_replay_buffer(cfg: SACConfig, out_dir: Path) -> TensorDictReplayBuffer
     if cfg.storage == "memory":
         storage = LazyTensorStorage(cfg.buffer_size, device=cfg.device)
     elif cfg.storage == "memmap":
-        storage = LazyMemmapStorage(cfg.buffer_size, scratch_dir=out_dir / "replay")
+        # the scratch files are working memory: a resumed run overwrites the last one's
+        storage = LazyMemmapStorage(cfg.buffer_size, scratch_dir=out_dir / "replay", existsok=True)
     else:
         raise ValueError(f"storage must be 'memory' or 'memmap', got {cfg.storage!r}")
     return TensorDictReplayBuffer(storage=storage, batch_size=cfg.batch_size)
@@ -427,7 +428,8 @@ def _dump_buffer(replay_buffer: TensorDictReplayBuffer, out_dir: Path, frames: i
 
 
 def _remove_stale_buffers(out_dir: Path, keep: Path) -> None:
-    for path in out_dir.glob("buffer_*"):
+    """Removes older saved buffers and the leftovers of interrupted dumps."""
+    for path in [*out_dir.glob("buffer_*"), *out_dir.glob(".buffer_*.tmp")]:
         if path != keep:
             shutil.rmtree(path, ignore_errors=True)
 

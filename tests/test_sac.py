@@ -32,6 +32,15 @@ TINY = dict(total_frames=40, frames_per_batch=20, init_random_frames=20, updates
             progress=False)  # fmt: skip
 
 
+@pytest.fixture(autouse=True, scope="module")
+def one_thread():
+    """Tiny modules run fastest on one thread, and far faster on a busy 2-core machine."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 def make_env() -> DressingEnv:
     env = DressingEnv(num_envs=2, garments=("gown",), settle_steps=3, substeps=10, horizon=10)
     return env.policy_view()
@@ -206,15 +215,20 @@ def test_train_writes_checkpoints_and_logs(tmp_path: Path) -> None:
     assert len(list(tmp_path.glob("buffer_*"))) == 1
 
 
-def test_resume_continues_from_the_saved_frame_count(tmp_path: Path) -> None:
+@pytest.mark.parametrize("storage", ["memory", "memmap"])
+def test_resume_continues_from_the_saved_frame_count(tmp_path: Path, storage: str) -> None:
     torch.manual_seed(0)
-    modules = make_modules(frozen=True)
-    run(tmp_path, modules)
+    run(tmp_path, make_modules(frozen=True), storage=storage)
     assert len(load_buffer(tmp_path)) == 40
 
     seen = []
-    result = run(tmp_path, make_modules(frozen=True), resume=True, total_frames=80,
-                 evaluate=lambda policy: seen.append(1) or {"score": 1.0})  # fmt: skip
+
+    def evaluate(policy) -> dict:
+        seen.append(policy)
+        return {"score": 1.0}
+
+    modules = make_modules(frozen=True)
+    result = run(tmp_path, modules, evaluate, resume=True, total_frames=80, storage=storage)
     assert result["frames"] == 80 and result["updates"] == 16
     assert len(seen) == 2  # at 60 and 80: nothing before 40 was collected again
     last = load_checkpoint(tmp_path / "last.pt", "sac")
@@ -224,7 +238,7 @@ def test_resume_continues_from_the_saved_frame_count(tmp_path: Path) -> None:
     rows = (tmp_path / "logs" / "scalars" / "train" / "reward.csv").read_text().split()
     assert [int(r.split(",")[0]) for r in rows] == [20, 40, 60, 80]
 
-    done = run(tmp_path, make_modules(frozen=True), resume=True, total_frames=80)
+    done = run(tmp_path, make_modules(frozen=True), resume=True, total_frames=80, storage=storage)
     assert done["frames"] == 80 and done["updates"] == 16  # nothing left to do
 
 
@@ -242,6 +256,28 @@ def test_resume_needs_a_fitting_readable_checkpoint(tmp_path: Path) -> None:
     last.write_bytes(good[: len(good) // 2])
     with pytest.raises(CheckpointError, match="cannot read checkpoint"):
         run(tmp_path, make_modules(frozen=True), resume=True)
+
+
+def test_a_crash_mid_dump_keeps_the_last_good_checkpoint(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run(tmp_path, make_modules(frozen=True), total_frames=20)
+    good = (tmp_path / "last.pt").read_bytes()
+
+    def crash(self, path):  # writes part of a dump, then the process "dies"
+        Path(path).mkdir()
+        (Path(path) / "storage").write_bytes(b"partial")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(TensorDictReplayBuffer, "dumps", crash)
+    with pytest.raises(KeyboardInterrupt):
+        run(tmp_path, make_modules(frozen=True), resume=True)
+    assert (tmp_path / "last.pt").read_bytes() == good
+    assert len(load_buffer(tmp_path)) == 20
+
+    monkeypatch.undo()
+    assert run(tmp_path, make_modules(frozen=True), resume=True)["frames"] == 40
+    assert sorted(p.name for p in tmp_path.glob("*buffer_*")) == ["buffer_0000000040"]
 
 
 def test_frozen_encoder_fills_the_buffer_with_its_outputs(tmp_path: Path) -> None:
