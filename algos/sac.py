@@ -248,7 +248,10 @@ def train_sac(
             collected batch and its ``"next"``; the buffer keeps its outputs for the heads.
         evaluate: scores a policy, returns floats with a ``"score"`` key; the best
             score's ``collect_policy`` weights go to ``best.pt``.
-        resume: continue from ``out_dir/last.pt`` and its replay buffer.
+        resume: continue from ``out_dir/last.pt`` and its replay buffer (modules,
+            optimisers, target nets, temperature, counters, best score, torch RNG). The
+            env restarts its episodes; logs are appended, so the steps a crashed run
+            logged after its last checkpoint appear twice.
         progress: show a tqdm bar over frames.
 
     Returns:
@@ -258,13 +261,16 @@ def train_sac(
     Raises:
         CheckpointError: ``resume`` without a usable ``out_dir/last.pt`` (missing,
             corrupt, of other module shapes, or its replay buffer missing).
+        FileExistsError: not ``resume`` and ``out_dir`` holds a ``last.pt`` already.
         FloatingPointError: a loss went non-finite (nothing is written for that update).
     """
     started = time.perf_counter()
     out_dir = Path(out_dir)
+    if not resume and (out_dir / "last.pt").exists():
+        raise FileExistsError(f"{out_dir} holds a run already: pass resume=True or a new out_dir")
     torch.manual_seed(cfg.seed)
     env = make_env()
-    collect_policy = actor if collect_policy is None else collect_policy
+    collect_policy = (actor if collect_policy is None else collect_policy).to(cfg.device)
     if encoder is not None:  # frozen: eval mode too, so no normalisation statistic moves
         encoder.requires_grad_(False).eval()
     loss_module = make_loss(cfg, actor, qvalue, env.action_spec_unbatched)
@@ -315,6 +321,8 @@ def train_sac(
         nonlocal best_score, evaluated_at
         evaluated_at = frames
         scores = {k: float(v) for k, v in evaluate(collect_policy).items()}
+        if "score" not in scores:
+            raise KeyError(f"evaluate must return a 'score', got {sorted(scores)}")
         log({f"eval/{k}": v for k, v in scores.items()})
         if best_score is None or scores["score"] > best_score:
             best_score = scores["score"]
@@ -327,6 +335,8 @@ def train_sac(
             frames_per_batch=cfg.frames_per_batch,
             total_frames=cfg.total_frames - frames,
             init_random_frames=max(0, cfg.init_random_frames - frames),
+            policy_device=cfg.device,  # the env keeps its own device
+            storing_device=cfg.device,
             auto_register_policy_transforms=False,  # feed-forward policies: leave the env as is
         )
         collector.set_seed(cfg.seed + frames)  # a resumed run sees new episodes

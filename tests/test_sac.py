@@ -161,6 +161,14 @@ def run(out_dir: Path, modules: dict, evaluate=None, resume=False, **overrides) 
                      progress=progress)  # fmt: skip
 
 
+def test_config_maps_from_a_yaml() -> None:
+    omegaconf = pytest.importorskip("omegaconf")
+    yaml = omegaconf.OmegaConf.create({"total_frames": 500, "target_entropy": -3.0})
+    merged = omegaconf.OmegaConf.merge(omegaconf.OmegaConf.structured(SACConfig), yaml)
+    cfg = SACConfig(**omegaconf.OmegaConf.to_container(merged))
+    assert cfg.total_frames == 500 and cfg.target_entropy == -3.0 and cfg.storage == "memory"
+
+
 def test_critic_loss_decreases_on_a_fixed_batch(transitions: TensorDict) -> None:
     torch.manual_seed(0)
     modules = make_modules(frozen=True)
@@ -249,7 +257,12 @@ def test_resume_needs_a_fitting_readable_checkpoint(tmp_path: Path) -> None:
     run(tmp_path, make_modules(frozen=True), total_frames=20)
     last = tmp_path / "last.pt"
     good = last.read_bytes()
-    with pytest.raises(CheckpointError, match="does not fit this policy.*checkpoint"):
+    with pytest.raises(FileExistsError, match="resume=True"):
+        run(tmp_path, make_modules(frozen=True))
+    shape = (
+        r"does not fit this policy .*point_mlp.0.weight: checkpoint \(8, 6\) vs module \(12, 6\)"
+    )
+    with pytest.raises(CheckpointError, match=shape):
         run(tmp_path, make_modules(width=12, frozen=True), resume=True)
     assert last.read_bytes() == good
 
