@@ -12,7 +12,14 @@ import pkgutil
 
 import pytest
 
-PACKAGES = ("fcvp_rl", "fcvp_rl.envs", "fcvp_rl.envs.cloth", "fcvp_rl.algos", "fcvp_rl.baselines")
+PACKAGES = (
+    "fcvp_rl",
+    "fcvp_rl.nets",
+    "fcvp_rl.envs",
+    "fcvp_rl.envs.cloth",
+    "fcvp_rl.algos",
+    "fcvp_rl.baselines",
+)
 
 
 def _modules() -> list[str]:
