@@ -178,6 +178,9 @@ def test_leading_batch_dims(cloud, nets) -> None:
         geometry = seg.geometry(xyz, mask)
         assert geometry.batch_size == (3, 2)
         assert torch.equal(seg(xyz, cls, mask, geometry, query), seg(xyz, cls, mask, query=query))
+        one = xyz[0, 0], cls[0, 0], mask[0, 0]  # a single cloud, no batch dims
+        assert enc(*one, seg.geometry(one[0], one[2])).shape == (16,)
+        assert seg(*one, query=query[0, 0]).shape == (1, 5)
 
 
 def test_permutation_invariance(cloud, nets) -> None:

@@ -543,6 +543,7 @@ class _PointNet2(nn.Module):
         return self._geometry(flat_xyz, flat_mask).reshape(batch)
 
     def _geometry(self, xyz: Tensor, mask: Tensor, query: Tensor | None = None) -> TensorDict:
+        """:meth:`geometry` of flat ``(B, N, 3)`` clouds; ``query`` is the seg net's."""
         geometry = TensorDict(batch_size=mask.shape[:1], device=mask.device)
         for i, level in enumerate(self.config.sa):
             centres, centre_mask = farthest_point_sample(xyz, mask, level.centroids)
@@ -580,11 +581,13 @@ class PointNet2Encoder(_PointNet2):
         >>> enc(xyz, cls, mask).shape
         torch.Size([4, 32])
         >>> geometry = enc.geometry(xyz, mask)
-        >>> sorted(geometry.keys(include_nested=True, leaves_only=True))
-        [('sa0', 'centres'), ('sa0', 'mask'), ('sa0', 'neighbours'), ('sa1', 'centres'), ('sa1', 'mask'), ('sa1', 'neighbours')]
+        >>> sorted(geometry.keys()), sorted(geometry["sa0"].keys())
+        (['sa0', 'sa1'], ['centres', 'mask', 'neighbours'])
+        >>> geometry["sa0", "neighbours"].shape  # 128 centroids, 16 neighbours each
+        torch.Size([4, 128, 16])
         >>> torch.equal(enc(xyz, cls, mask, geometry=geometry), enc(xyz, cls, mask))
         True
-    """  # noqa: E501
+    """
 
     def __init__(
         self, in_features: int, out_features: int, preset: str | PointNetConfig = "cpu"
@@ -656,6 +659,8 @@ class PointNet2Seg(_PointNet2):
         self.head = nn.Linear(coarse, out_features)
 
     def _geometry(self, xyz: Tensor, mask: Tensor, query: Tensor | None = None) -> TensorDict:
+        """Adds the interpolation neighbours; with ``query``, those of the input points
+        only at the query points (what forward needs when it computes the geometry)."""
         geometry = super()._geometry(xyz, mask)
         level_xyz, level_mask = [xyz], [mask]
         for i in range(len(self.sa)):
