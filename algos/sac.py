@@ -35,6 +35,7 @@ from torchrl.objectives import SACLoss, SoftUpdate
 from torchrl.record.loggers import get_logger
 from tqdm import tqdm
 
+from fcvp_rl.algos.teacher import TEACHER_KEY, teacher_nll
 from fcvp_rl.checkpoint import (
     CheckpointError,
     git_commit,
@@ -42,9 +43,6 @@ from fcvp_rl.checkpoint import (
     load_state,
     save_checkpoint,
 )
-
-# TanhNormal.log_prob is -inf at exactly +-1: BC targets are pulled just inside.
-BC_CLAMP = 1.0 - 1e-4
 
 
 @dataclass(frozen=True)
@@ -150,13 +148,6 @@ def make_optimizers(cfg: SACConfig, loss: SACLoss) -> dict[str, torch.optim.Adam
     return optimizers
 
 
-def bc_loss(actor: ProbabilisticActor, batch: TensorDictBase) -> torch.Tensor:
-    """Mean ``-log pi(teacher_action | s)`` under the actor's ``TanhNormal``."""
-    dist = actor.get_dist(batch.copy())  # a shallow copy: loc/scale stay out of the batch
-    target = batch["teacher_action"].clamp(-BC_CLAMP, BC_CLAMP)
-    return -dist.log_prob(target).mean()
-
-
 def sac_update(
     loss_module: SACLoss,
     optimizers: dict[str, torch.optim.Optimizer],
@@ -176,7 +167,8 @@ def sac_update(
         optimizers: from :func:`make_optimizers`.
         batch: sampled transitions.
         target_updater: the ``SoftUpdate`` of ``loss_module``'s target Q nets.
-        bc_weight: weight of :func:`bc_loss`, applied when ``batch`` has ``"teacher_action"``.
+        bc_weight: weight of :func:`~fcvp_rl.algos.teacher.teacher_nll`, applied when
+            ``batch`` has ``"teacher_action"``.
         update: the update's number, for the error message.
 
     Returns:
@@ -188,8 +180,8 @@ def sac_update(
     out = loss_module(batch)
     losses = {k: out[k] for k in ("loss_actor", "loss_qvalue", "loss_alpha")}
     actor_loss = losses["loss_actor"]
-    if bc_weight > 0 and "teacher_action" in batch:
-        losses["loss_bc"] = bc_loss(loss_module.actor_network, batch)
+    if bc_weight > 0 and TEACHER_KEY in batch:
+        losses["loss_bc"] = teacher_nll(loss_module.actor_network, batch)
         actor_loss = actor_loss + bc_weight * losses["loss_bc"]
     bad = [k for k, v in losses.items() if not torch.isfinite(v).all()]
     if bad:
@@ -511,4 +503,4 @@ def _check_fits(module: torch.nn.Module, state: dict, path: Path, what: str) -> 
         )
 
 
-__all__ = ["SACConfig", "bc_loss", "make_loss", "make_optimizers", "sac_update", "train_sac"]
+__all__ = ["SACConfig", "make_loss", "make_optimizers", "sac_update", "train_sac"]

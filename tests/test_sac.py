@@ -14,13 +14,13 @@ import torch
 from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
 from torch import nn
-from torchrl.data import Bounded, LazyTensorStorage, TensorDictReplayBuffer, Unbounded
-from torchrl.envs import Transform
+from torchrl.data import Bounded, LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SoftUpdate
 
 from fcvp_rl.algos.sac import SACConfig, make_loss, make_optimizers, sac_update, train_sac
+from fcvp_rl.algos.teacher import TeacherLabel
 from fcvp_rl.checkpoint import CheckpointError, load_checkpoint
 from fcvp_rl.envs import DressingEnv
 from fcvp_rl.envs.keys import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS
@@ -46,25 +46,14 @@ def make_env() -> DressingEnv:
     return env.policy_view()
 
 
-class ConstantTeacher(Transform):
-    """Writes a constant ``teacher_action`` into every observation (a teacher stand-in)."""
-
-    def _call(self, next_tensordict: TensorDict) -> TensorDict:
-        shape = (*next_tensordict.batch_size, ACTION_DIM)
-        return next_tensordict.set("teacher_action", TEACHER.expand(shape).clone())
-
-    def _reset(self, tensordict: TensorDict, tensordict_reset: TensorDict) -> TensorDict:
-        return self._call(tensordict_reset)
-
-    def transform_observation_spec(self, observation_spec):
-        shape = (*observation_spec.shape, ACTION_DIM)
-        observation_spec["teacher_action"] = Unbounded(shape=shape)
-        return observation_spec
+def constant_teacher(td: TensorDict) -> TensorDict:
+    """A teacher stand-in: the same action everywhere."""
+    return td.set("action", TEACHER.expand(*td.batch_size, ACTION_DIM).clone())
 
 
 def make_teacher_env():
     env = make_env()
-    env.append_transform(ConstantTeacher())
+    env.append_transform(TeacherLabel(constant_teacher))
     return env
 
 

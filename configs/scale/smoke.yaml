@@ -1,0 +1,21 @@
+# smoke: every stage runs on a tiny budget (CI; seconds to minutes).
+name: smoke
+vision_only:
+  horizon: 20             # DAgger rollouts' horizon (evaluation keeps the env's)
+  dagger:                 # fcvp_rl.algos.dagger.DAggerConfig
+    iterations: 2
+    steps_per_iteration: 5
+    beta0: 1.0
+    beta_decay: 0.5
+    updates_per_iteration: 3
+    batch_size: 8
+    lr: 3.0e-4
+    grad_clip: 1.0
+    buffer_size: 1000
+    eval_every: 1
+    logger: csv
+  validation:             # best-checkpoint selection, on training bodies
+    size: smoke           # fcvp_rl.splits sizes: smoke (4 episodes), cpu, paper
+    horizon: 10
+  sac:                    # fine-tuning after DAgger; total_frames 0 skips it
+    total_frames: 0

@@ -1,0 +1,246 @@
+"""The vision policy and its critics: PointNet++ modules on the env's policy view.
+
+- **Actor**: a segmentation PointNet++ over the cloud (garment, arm, gripper point), its
+  output read at the gripper point: ``loc`` and ``scale`` of a ``TanhNormal`` over the
+  6D action (as in Wang et al., RSS 2023, and the paper). The cloud is centred on the
+  gripper, so the net sees the scene from the hand.
+- **Critics**: twin Q-networks. ``"latent"`` (default) encodes the cloud once with a
+  PointNet++ encoder and attaches the action to the latent; ``"pointwise"`` repeats the
+  action on every point as the prior work does (several times dearer: ``bench/nets.py``);
+  ``"privileged"`` is an MLP on simulator ground truth, for asymmetric actor-critic in
+  sim A only (never for anything trained in sim B).
+
+Every module reads only keys of the env's policy group, except the privileged critic.
+:func:`load_policy` rebuilds an actor from any checkpoint a trainer wrote.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict.nn import TensorDictModule, TensorDictModuleBase
+from torch import nn
+from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+
+from fcvp_rl.checkpoint import load_checkpoint, load_state
+from fcvp_rl.envs.keys import POLICY_KEYS
+from fcvp_rl.nets import PointNet2Encoder, PointNet2Seg
+
+CLOUD_KEYS = ("pointcloud", "point_class", "point_mask")
+GRIPPER_CLASS = 2  # point_class column of the gripper point
+ACTION_DIM = 6
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    """How the actor and critics are built.
+
+    Args:
+        preset: PointNet++ width preset (``"cpu"`` narrow, ``"paper"`` the prior work's).
+        min_scale: floor of the action scale (before the tanh), so the log-probability
+            of any action stays finite.
+        init_scale: the scale an untrained actor starts near.
+        critic: ``"latent"``, ``"pointwise"`` or ``"privileged"`` (sim A only).
+        critic_latent: width of the critic's cloud latent.
+        critic_hidden: hidden widths of the critic MLP.
+    """
+
+    preset: str = "cpu"
+    min_scale: float = 0.01
+    init_scale: float = 0.3
+    critic: str = "latent"
+    critic_latent: int = 256
+    critic_hidden: tuple[int, ...] = (256, 256)
+
+    def __post_init__(self) -> None:
+        if self.critic not in ("latent", "pointwise", "privileged"):
+            raise ValueError(
+                f"critic must be 'latent', 'pointwise' or 'privileged', got {self.critic!r}"
+            )
+        object.__setattr__(self, "critic_hidden", tuple(self.critic_hidden))
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any] | None) -> PolicyConfig:
+        """From a mapping (a yaml block), rejecting unknown keys."""
+        values = dict(values or {})
+        known = set(cls.__dataclass_fields__)
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown policy key(s) {unknown}; known: {sorted(known)}")
+        return cls(**values)
+
+
+def _flat(x: torch.Tensor, tail: int) -> tuple[torch.Tensor, torch.Size]:
+    """``x`` with its leading (batch, time, ...) dims flattened into one."""
+    lead = x.shape[: x.dim() - tail]
+    return x.reshape(-1, *x.shape[x.dim() - tail :]), lead
+
+
+def gripper_centred(cloud: torch.Tensor, point_class: torch.Tensor, mask: torch.Tensor):
+    """The cloud relative to its gripper point, and that point's index ``(B, 1)``."""
+    index = (point_class[..., GRIPPER_CLASS] * mask).argmax(-1, keepdim=True)
+    grip = cloud.gather(1, index.unsqueeze(-1).expand(-1, -1, 3))
+    return torch.where(mask.unsqueeze(-1), cloud - grip, torch.zeros_like(cloud)), index
+
+
+class GripperPointNet(nn.Module):
+    """Per-point PointNet++ outputs read at the gripper point: ``loc``, ``scale``.
+
+    Args:
+        config: the :class:`PolicyConfig`.
+    """
+
+    def __init__(self, config: PolicyConfig) -> None:
+        super().__init__()
+        self.config = config
+        self.net = PointNet2Seg(3, 2 * ACTION_DIM, preset=config.preset)
+        # softplus(bias) + min_scale = init_scale at a zero output
+        target = config.init_scale - config.min_scale
+        self.scale_bias = float(torch.log(torch.expm1(torch.tensor(target))))
+
+    def forward(
+        self, cloud: torch.Tensor, point_class: torch.Tensor, mask: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        (cloud, lead), (point_class, _), (mask, _) = (
+            _flat(cloud, 2), _flat(point_class, 2), _flat(mask, 1)
+        )  # fmt: skip
+        xyz, index = gripper_centred(cloud, point_class, mask)
+        out = self.net(xyz, point_class, mask, query=index).squeeze(1)
+        loc, raw = out.split(ACTION_DIM, dim=-1)
+        scale = nn.functional.softplus(raw + self.scale_bias) + self.config.min_scale
+        return loc.reshape(*lead, ACTION_DIM), scale.reshape(*lead, ACTION_DIM)
+
+
+def make_actor(config: PolicyConfig | Mapping | None = None) -> ProbabilisticActor:
+    """The vision actor: ``TanhNormal`` over ``[-1, 1]^6`` from the gripper point's output.
+
+    Reads ``pointcloud``, ``point_class``, ``point_mask``; writes ``loc``, ``scale``,
+    ``action`` and ``action_log_prob``. Its mode is the deterministic action.
+    """
+    config = config if isinstance(config, PolicyConfig) else PolicyConfig.from_dict(config)
+    net = TensorDictModule(GripperPointNet(config), in_keys=list(CLOUD_KEYS),
+                           out_keys=["loc", "scale"])  # fmt: skip
+    return ProbabilisticActor(
+        net,
+        in_keys=["loc", "scale"],
+        distribution_class=TanhNormal,
+        distribution_kwargs={"low": -1.0, "high": 1.0},
+        return_log_prob=True,
+        default_interaction_type="random",
+    )
+
+
+class LatentCritic(nn.Module):
+    """Q(o, a): a PointNet++ latent of the cloud with the action attached, then an MLP."""
+
+    def __init__(self, config: PolicyConfig) -> None:
+        super().__init__()
+        self.encoder = PointNet2Encoder(3, config.critic_latent, preset=config.preset)
+        self.head = MLP(
+            in_features=config.critic_latent + ACTION_DIM,
+            out_features=1,
+            num_cells=list(config.critic_hidden),
+        )
+
+    def forward(self, cloud, point_class, mask, action):
+        (cloud, lead), (point_class, _), (mask, _), (action, _) = (
+            _flat(cloud, 2), _flat(point_class, 2), _flat(mask, 1), _flat(action, 1)
+        )  # fmt: skip
+        xyz, _ = gripper_centred(cloud, point_class, mask)
+        latent = self.encoder(xyz, point_class, mask)
+        return self.head(torch.cat([latent, action], -1)).reshape(*lead, 1)
+
+
+class PointwiseCritic(nn.Module):
+    """Q(o, a) with the action repeated on every point (the prior work's critic)."""
+
+    def __init__(self, config: PolicyConfig) -> None:
+        super().__init__()
+        self.encoder = PointNet2Encoder(3 + ACTION_DIM, config.critic_latent, config.preset)
+        self.head = MLP(
+            in_features=config.critic_latent, out_features=1, num_cells=list(config.critic_hidden)
+        )
+
+    def forward(self, cloud, point_class, mask, action):
+        (cloud, lead), (point_class, _), (mask, _), (action, _) = (
+            _flat(cloud, 2), _flat(point_class, 2), _flat(mask, 1), _flat(action, 1)
+        )  # fmt: skip
+        xyz, _ = gripper_centred(cloud, point_class, mask)
+        per_point = action.unsqueeze(1).expand(-1, xyz.shape[1], -1)
+        latent = self.encoder(xyz, torch.cat([point_class, per_point], -1), mask)
+        return self.head(latent).reshape(*lead, 1)
+
+
+PRIVILEGED_STATE = ("arm_polyline", "armhole_center", "armhole_normal", "gripper_pos")
+
+
+class PrivilegedCritic(nn.Module):
+    """Q(s, a) on simulator ground truth (arm polyline, armhole frame, gripper): sim A only."""
+
+    def __init__(self, config: PolicyConfig) -> None:
+        super().__init__()
+        width = 12 + 3 + 3 + 3 + ACTION_DIM
+        self.head = MLP(in_features=width, out_features=1, num_cells=list(config.critic_hidden))
+
+    def forward(self, polyline, centre, normal, gripper, action):
+        grip = gripper.unsqueeze(-2)
+        rel = torch.cat([(polyline - grip).flatten(-2), centre - gripper, normal], -1)
+        return self.head(torch.cat([rel, gripper, action], -1))
+
+
+def make_critic(config: PolicyConfig | Mapping | None = None) -> ValueOperator:
+    """One Q-network (``SACLoss`` makes the twin); writes ``state_action_value``."""
+    config = config if isinstance(config, PolicyConfig) else PolicyConfig.from_dict(config)
+    if config.critic == "privileged":
+        return ValueOperator(PrivilegedCritic(config), in_keys=[*PRIVILEGED_STATE, "action"])
+    cls = LatentCritic if config.critic == "latent" else PointwiseCritic
+    return ValueOperator(cls(config), in_keys=[*CLOUD_KEYS, "action"])
+
+
+def read_keys(module: TensorDictModuleBase) -> set[str]:
+    """The env keys a module reads: its ``in_keys``, less the actor's own intermediates."""
+    keys = {k if isinstance(k, str) else k[-1] for k in module.in_keys}
+    if isinstance(module, ProbabilisticActor):
+        keys = {k for m in module.module for k in m.in_keys}
+    return keys - {"loc", "scale"}
+
+
+def check_policy_inputs(module: TensorDictModuleBase) -> TensorDictModuleBase:
+    """Raises unless ``module`` reads only the policy group (and ``action``): what a
+    deployed actor, and anything trained in sim B, may see."""
+    leaked = read_keys(module) - set(POLICY_KEYS) - {"action"}
+    if leaked:
+        raise ValueError(f"reads keys outside the policy group: {sorted(leaked)}")
+    return module
+
+
+def policy_config_dict(config: PolicyConfig) -> dict[str, Any]:
+    """Plain data for a checkpoint's ``config["policy"]``."""
+    out = asdict(config)
+    out["critic_hidden"] = list(out["critic_hidden"])
+    return out
+
+
+def load_policy(path: str | Path, device: str = "cpu") -> ProbabilisticActor:
+    """The actor stored in a checkpoint written by any trainer (``dagger``, ``sac``, ...).
+
+    Raises:
+        fcvp_rl.checkpoint.CheckpointError: missing, unreadable or mismatched checkpoint.
+    """
+    payload = load_checkpoint(path, ("dagger", "sac", "policy"), map_location=device)
+    actor = make_actor(payload["config"]["policy"])
+    load_state(actor, payload["state"]["actor"], path)
+    return actor.to(device).eval()
+
+
+__all__ = [
+    "PolicyConfig",
+    "check_policy_inputs",
+    "load_policy",
+    "make_actor",
+    "make_critic",
+]

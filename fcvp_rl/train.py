@@ -1,0 +1,128 @@
+"""``fcvp-rl train``: train a method from a config (``configs/train.yaml``).
+
+``method=vision_only``: the vision policy in the configured sim (sim A): DAgger from the
+scripted privileged teacher on training bodies, best checkpoint by the dressed ratio on
+a validation schedule of training bodies (held-out bodies are for reporting only),
+then optional SAC fine-tuning. Writes ``policy.pt`` (the actor to evaluate),
+``dagger/`` (checkpoints, buffer, CSV logs) and ``train.json`` (commit, wall time,
+budgets) to the run folder.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from fcvp_rl import splits
+from fcvp_rl.algos.dagger import DAggerConfig, train_dagger
+from fcvp_rl.checkpoint import git_commit
+from fcvp_rl.envs import ScriptedController, make_env_from_config
+from fcvp_rl.evaluate import evaluate, summarize
+from fcvp_rl.policies import PolicyConfig, check_policy_inputs, make_actor, policy_config_dict
+
+
+def _dataclass(cls, values: dict[str, Any], what: str):
+    known = set(cls.__dataclass_fields__)
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ValueError(f"unknown {what} key(s) {unknown}; known: {sorted(known)}")
+    return cls(**values)
+
+
+def train_vision_only(cfg: DictConfig, out: Path) -> dict[str, Any]:
+    """DAgger (then optional SAC) for the vision policy; returns a summary."""
+    env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
+    budget = OmegaConf.to_container(cfg.scale.vision_only, resolve=True)
+    dagger = _dataclass(DAggerConfig, {**budget["dagger"], "seed": int(cfg.seed)}, "dagger")
+    policy = PolicyConfig.from_dict(OmegaConf.to_container(cfg.method.policy, resolve=True))
+    torch.manual_seed(int(cfg.seed))
+
+    def make_env():
+        return make_env_from_config(
+            env_cfg,
+            num_envs=int(cfg.num_envs),
+            body_indices=splits.TRAIN_BODIES,
+            horizon=int(budget["horizon"]),
+            seed=int(cfg.seed),
+        )
+
+    validation = splits.schedule("train", budget["validation"]["size"])
+    physics = env_cfg["physics"]
+    options = {"horizon": int(budget["validation"].get("horizon", 150))}
+
+    def validate(actor) -> dict[str, float]:
+        records, _ = evaluate(actor, physics, validation, num_envs=int(cfg.num_envs),
+                              seed=int(cfg.seed), env_options=options, progress=False)  # fmt: skip
+        overall = summarize(records)["all"]
+        return {
+            "score": overall["dressed_ratio_mean"],
+            "dressed_ratio": overall["dressed_ratio_mean"],
+            "force_violation": overall["force_violation_mean"],
+        }
+
+    actor = check_policy_inputs(make_actor(policy))
+    teacher = ScriptedController.for_env(make_env())
+    result = train_dagger(
+        dagger,
+        make_env,
+        actor,
+        teacher,
+        out / "dagger",
+        policy_config=policy_config_dict(policy),
+        evaluate=validate,
+        resume=bool(cfg.resume),
+        progress=bool(cfg.progress),
+    )
+    if int(budget["sac"].get("total_frames", 0)) > 0:
+        raise NotImplementedError("SAC fine-tuning of the vision policy is not wired yet")
+    shutil.copyfile(result["best"], out / "policy.pt")
+    return {"dagger": result, "policy": str(out / "policy.pt")}
+
+
+TRAINERS = {"vision_only": train_vision_only}
+"""Method name -> trainer(cfg, out_dir) -> summary."""
+
+
+def run(cfg: DictConfig) -> None:
+    """The ``fcvp-rl train`` app."""
+    from hydra.core.hydra_config import HydraConfig
+
+    name = cfg.method.name
+    if name not in TRAINERS:
+        raise ValueError(f"no trainer for method {name!r}; trainable: {sorted(TRAINERS)}")
+    out = Path(HydraConfig.get().runtime.output_dir)
+    start = time.perf_counter()
+    summary = TRAINERS[name](cfg, out)
+    card = {
+        "method": name,
+        "command": " ".join(["fcvp-rl train", *sys.argv[1:]]),
+        "commit": git_commit(),
+        "wall_s": time.perf_counter() - start,
+        "seed": int(cfg.seed),
+        "config": OmegaConf.to_container(cfg, resolve=True),
+        "result": summary,
+    }
+    (out / "train.json").write_text(json.dumps(card, indent=2))
+    print(f"trained {name} in {card['wall_s']:.0f} s: {summary['policy']}")
+    if cfg.publish:
+        publish(out, Path(cfg.publish))
+
+
+def publish(run: Path, folder: Path) -> None:
+    """Copies what a results card needs from a run folder: the policy, ``train.json`` and
+    the CSV logs (not the replay buffers)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(run / "policy.pt", folder / "policy.pt")
+    shutil.copyfile(run / "train.json", folder / "train.json")
+    for log in run.rglob("*.csv"):
+        target = folder / "logs" / log.relative_to(run)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(log, target)
+    print(f"published to {folder}")
