@@ -102,17 +102,66 @@ class GripperPointNet(nn.Module):
         target = config.init_scale - config.min_scale
         self.scale_bias = float(torch.log(torch.expm1(torch.tensor(target))))
 
-    def forward(
+    def features(
         self, cloud: torch.Tensor, point_class: torch.Tensor, mask: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
+    ) -> torch.Tensor:
+        """The net's feature at the gripper point ``(*B, F)``, before its output layer."""
         (cloud, lead), (point_class, _), (mask, _) = (
             _flat(cloud, 2), _flat(point_class, 2), _flat(mask, 1)
         )  # fmt: skip
         xyz, index = gripper_centred(cloud, point_class, mask)
-        out = self.net(xyz, point_class, mask, query=index).squeeze(1)
-        loc, raw = out.split(ACTION_DIM, dim=-1)
-        scale = nn.functional.softplus(raw + self.scale_bias) + self.config.min_scale
-        return loc.reshape(*lead, ACTION_DIM), scale.reshape(*lead, ACTION_DIM)
+        feature = self.net.features_at(xyz, point_class, mask, query=index).squeeze(1)
+        return feature.reshape(*lead, -1)
+
+    def action_params(self, feature: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``loc`` and ``scale`` of the action from a gripper-point feature."""
+        return _action_params(self.net.head, feature, self.scale_bias, self.config.min_scale)
+
+    def forward(
+        self, cloud: torch.Tensor, point_class: torch.Tensor, mask: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.action_params(self.features(cloud, point_class, mask))
+
+
+def _action_params(head: nn.Linear, feature: torch.Tensor, bias: float, floor: float):
+    loc, raw = head(feature).split(ACTION_DIM, dim=-1)
+    return loc, nn.functional.softplus(raw + bias) + floor
+
+
+class _GripperFeature(nn.Module):
+    """A vision actor's net up to the gripper-point feature. The net is referenced, not
+    registered: this module has no parameters of its own, so freezing it leaves the
+    actor's output layer (shared with :class:`_ActionHead`) trainable."""
+
+    def __init__(self, net: GripperPointNet) -> None:
+        super().__init__()
+        object.__setattr__(self, "_net", net)
+
+    def forward(self, cloud, point_class, mask):
+        return self._net.features(cloud, point_class, mask)
+
+
+class _ActionHead(nn.Module):
+    """A vision actor's output layer (shared, not copied) on its gripper-point feature."""
+
+    def __init__(self, net: GripperPointNet) -> None:
+        super().__init__()
+        self.linear = net.net.head
+        self.bias, self.floor = net.scale_bias, net.config.min_scale
+
+    def forward(self, feature):
+        return _action_params(self.linear, feature, self.bias, self.floor)
+
+
+def _actor(module: TensorDictModuleBase) -> ProbabilisticActor:
+    return ProbabilisticActor(
+        module,
+        in_keys=["loc", "scale"],
+        distribution_class=TanhNormal,
+        distribution_kwargs={"low": -1.0, "high": 1.0},
+        return_log_prob=True,
+        default_interaction_type="random",
+    )
 
 
 def make_actor(config: PolicyConfig | Mapping | None = None) -> ProbabilisticActor:
@@ -124,14 +173,32 @@ def make_actor(config: PolicyConfig | Mapping | None = None) -> ProbabilisticAct
     config = config if isinstance(config, PolicyConfig) else PolicyConfig.from_dict(config)
     net = TensorDictModule(GripperPointNet(config), in_keys=list(CLOUD_KEYS),
                            out_keys=["loc", "scale"])  # fmt: skip
-    return ProbabilisticActor(
-        net,
-        in_keys=["loc", "scale"],
-        distribution_class=TanhNormal,
-        distribution_kwargs={"low": -1.0, "high": 1.0},
-        return_log_prob=True,
-        default_interaction_type="random",
+    return _actor(net)
+
+
+def frozen_heads(
+    actor: ProbabilisticActor, config: PolicyConfig | Mapping | None = None
+) -> tuple[TensorDictModule, ProbabilisticActor, ValueOperator]:
+    """The frozen-encoder split of a vision actor, for cheap fine-tuning on a CPU.
+
+    Returns:
+        ``encoder`` (the actor's PointNet++ up to the gripper-point feature, written as
+        ``actor_feature``; SAC runs it once per collected transition, frozen), ``head``
+        (the actor's output layer on ``actor_feature``: a ``ProbabilisticActor`` that
+        shares its weights with ``actor``, so training it trains ``actor``) and a
+        critic on ``actor_feature`` and ``action``.
+    """
+    config = config if isinstance(config, PolicyConfig) else PolicyConfig.from_dict(config)
+    net: GripperPointNet = actor.module[0].module
+    encoder = TensorDictModule(
+        _GripperFeature(net), in_keys=list(CLOUD_KEYS), out_keys=["actor_feature"]
     )
+    head = _actor(
+        TensorDictModule(_ActionHead(net), in_keys=["actor_feature"], out_keys=["loc", "scale"])
+    )
+    mlp = MLP(in_features=net.net.feature_dim + ACTION_DIM, out_features=1,
+              num_cells=list(config.critic_hidden))  # fmt: skip
+    return encoder, head, ValueOperator(mlp, in_keys=["actor_feature", "action"])
 
 
 class LatentCritic(nn.Module):

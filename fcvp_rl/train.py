@@ -3,8 +3,10 @@
 ``method=vision_only``: the vision policy in the configured sim (sim A): DAgger from the
 scripted privileged teacher on training bodies, best checkpoint by the dressed ratio on
 a validation schedule of training bodies (held-out bodies are for reporting only),
-then optional SAC fine-tuning. Writes ``policy.pt`` (the actor to evaluate),
-``dagger/`` (checkpoints, buffer, CSV logs) and ``train.json`` (commit, wall time,
+then optional SAC fine-tuning (BC term on the teacher's labels; the frozen-encoder
+mode trains the output layer and a critic on the gripper-point feature). Writes
+``policy.pt`` (the better of the two stages' best actors, to evaluate), ``dagger/`` and
+``sac/`` (checkpoints, buffers, CSV logs) and ``train.json`` (commit, wall time,
 budgets) to the run folder.
 """
 
@@ -19,13 +21,24 @@ from typing import Any
 
 import torch
 from omegaconf import DictConfig, OmegaConf
+from torchrl.envs import TransformedEnv
 
 from fcvp_rl import splits
 from fcvp_rl.algos.dagger import DAggerConfig, train_dagger
+from fcvp_rl.algos.sac import SACConfig, train_sac
+from fcvp_rl.algos.teacher import TeacherLabel
 from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.envs import ScriptedController, make_env_from_config
 from fcvp_rl.evaluate import evaluate, summarize
-from fcvp_rl.policies import PolicyConfig, check_policy_inputs, make_actor, policy_config_dict
+from fcvp_rl.policies import (
+    PolicyConfig,
+    check_policy_inputs,
+    frozen_heads,
+    load_policy,
+    make_actor,
+    make_critic,
+    policy_config_dict,
+)
 
 
 def _dataclass(cls, values: dict[str, Any], what: str):
@@ -80,10 +93,42 @@ def train_vision_only(cfg: DictConfig, out: Path) -> dict[str, Any]:
         resume=bool(cfg.resume),
         progress=bool(cfg.progress),
     )
-    if int(budget["sac"].get("total_frames", 0)) > 0:
-        raise NotImplementedError("SAC fine-tuning of the vision policy is not wired yet")
-    shutil.copyfile(result["best"], out / "policy.pt")
-    return {"dagger": result, "policy": str(out / "policy.pt")}
+    summary = {"dagger": result}
+    best = Path(result["best"])
+    sac = dict(budget["sac"])
+    if int(sac.get("total_frames", 0)) > 0:
+        summary["sac"] = fine_tune(cfg, sac, policy, best, make_env, teacher, validate, out)
+        if summary["sac"]["best_score"] > result["best_score"]:
+            best = Path(summary["sac"]["paths"]["best"])
+    shutil.copyfile(best, out / "policy.pt")
+    summary["policy"] = str(out / "policy.pt")
+    summary["policy_from"] = str(best)
+    return summary
+
+
+def fine_tune(cfg, sac: dict, policy: PolicyConfig, start: Path, make_env, teacher, validate, out):
+    """SAC from a DAgger checkpoint in the same sim, with a BC term on the teacher's labels.
+
+    ``frozen_encoder`` (a field of the yaml block, not of SACConfig) trains the actor's
+    output layer and a critic on its gripper-point feature only, the PointNet++ frozen
+    and run once per collected transition.
+    """
+    frozen = bool(sac.pop("frozen_encoder", False))
+    sac_cfg = _dataclass(SACConfig, {**sac, "seed": int(cfg.seed)}, "sac")
+    actor = load_policy(start).train()
+
+    def make_sac_env():
+        env = make_env()
+        return TransformedEnv(env, TeacherLabel(teacher)) if sac_cfg.bc_weight > 0 else env
+
+    resume = bool(cfg.resume) and (out / "sac" / "last.pt").exists()
+    common = {"policy_config": policy_config_dict(policy), "evaluate": validate,
+              "resume": resume, "progress": bool(cfg.progress)}  # fmt: skip
+    if frozen:
+        encoder, head, critic = frozen_heads(actor, policy)
+        return train_sac(sac_cfg, make_sac_env, head, critic, out / "sac",
+                         collect_policy=actor, encoder=encoder, **common)  # fmt: skip
+    return train_sac(sac_cfg, make_sac_env, actor, make_critic(policy), out / "sac", **common)
 
 
 TRAINERS = {"vision_only": train_vision_only}
@@ -109,7 +154,7 @@ def run(cfg: DictConfig) -> None:
         "config": OmegaConf.to_container(cfg, resolve=True),
         "result": summary,
     }
-    (out / "train.json").write_text(json.dumps(card, indent=2))
+    (out / "train.json").write_text(json.dumps(card, indent=2, default=str))
     print(f"trained {name} in {card['wall_s']:.0f} s: {summary['policy']}")
     if cfg.publish:
         publish(out, Path(cfg.publish))

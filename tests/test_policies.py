@@ -12,6 +12,7 @@ from fcvp_rl.envs import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, DressingEnv
 from fcvp_rl.policies import (
     PolicyConfig,
     check_policy_inputs,
+    frozen_heads,
     gripper_centred,
     load_policy,
     make_actor,
@@ -90,3 +91,19 @@ def test_load_policy_round_trip_and_mismatch(tmp_path, obs):
         load_policy(bad)
     with pytest.raises(ValueError, match="unknown policy key"):
         PolicyConfig.from_dict({"presets": "cpu"})
+
+
+def test_frozen_heads_share_the_actors_output_layer(obs):
+    actor = make_actor()
+    encoder, head, critic = frozen_heads(actor)
+    assert not list(encoder.parameters())  # freezing it freezes nothing of the head
+    td = encoder(obs.select(*POLICY_KEYS).clone())
+    assert td["actor_feature"].shape == (3, actor.module[0].module.net.feature_dim)
+    full = actor.module[0](obs.select(*POLICY_KEYS).clone())
+    torch.testing.assert_close(head.module[0](td.clone())["loc"], full["loc"])
+    with torch.no_grad():
+        head.module[0].module.linear.bias.add_(0.5)  # training the head trains the actor
+    moved = actor.module[0](obs.select(*POLICY_KEYS).clone())["loc"]
+    torch.testing.assert_close(moved, full["loc"] + 0.5)
+    assert set(critic.in_keys) == {"actor_feature", "action"}
+    assert critic(td.set("action", torch.zeros(3, 6)))["state_action_value"].shape == (3, 1)

@@ -27,8 +27,11 @@ def test_train_runs_resumes_and_publishes(tmp_path: Path, method: str) -> None:
     assert done.returncode == 0, done.stderr[-3000:]
     assert load_checkpoint(run / "dagger" / "last.pt", "dagger")["meta"]["iteration"] == 2
     load_policy(run / "policy.pt")
+    assert load_checkpoint(run / "sac" / "last.pt", "sac")["meta"]["frames"] == 20
     card = json.loads((run / "train.json").read_text())
     assert card["method"] == method and card["wall_s"] > 0
+    assert card["result"]["policy_from"] in (str(run / "dagger" / "best.pt"),
+                                             str(run / "sac" / "best.pt"))  # fmt: skip
     more = "scale.vision_only.dagger.iterations=3"
     done = _train(f"method={method}", *TINY, more, "resume=true", f"publish={tmp_path / 'pub'}",
                   f"hydra.run.dir={run}", cwd=tmp_path)  # fmt: skip

@@ -17,5 +17,15 @@ vision_only:
   validation:             # best-checkpoint selection, on training bodies
     size: smoke           # fcvp_rl.splits sizes: smoke (4 episodes), cpu, paper
     horizon: 10
-  sac:                    # fine-tuning after DAgger; total_frames 0 skips it
-    total_frames: 0
+  sac:                    # fcvp_rl.algos.sac.SACConfig fields (+ frozen_encoder); total_frames 0 skips it
+    frozen_encoder: true  # train the actor's output layer and a critic on its gripper feature
+    total_frames: 20
+    frames_per_batch: 10
+    init_random_frames: 10
+    batch_size: 8
+    updates_per_batch: 2
+    buffer_size: 100
+    bc_weight: 0.1
+    eval_every: 20
+    checkpoint_every: 20
+    logger: csv
