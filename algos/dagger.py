@@ -156,12 +156,12 @@ def train_dagger(
         buffer.loads(str(out / "buffer"))
     logger = get_logger(cfg.logger, logger_name=str(out), experiment_name="dagger")
     env = make_env()
-    clock = time.perf_counter()
+    clock, commit = time.perf_counter(), git_commit()  # the code that runs, not a later HEAD
 
     def checkpoint(name: str, iteration: int) -> None:
         meta = {
             "iteration": iteration, "updates": updates, "best": best,
-            "transitions": len(buffer), "commit": git_commit(),
+            "transitions": len(buffer), "commit": commit,
             "wall_s": wall0 + time.perf_counter() - clock,
         }  # fmt: skip
         state = {

@@ -256,7 +256,7 @@ def train_sac(
         FileExistsError: not ``resume`` and ``out_dir`` holds a ``last.pt`` already.
         FloatingPointError: a loss went non-finite (nothing is written for that update).
     """
-    started = time.perf_counter()
+    started, commit = time.perf_counter(), git_commit()  # the code that runs, not a later HEAD
     out_dir = Path(out_dir)
     if not resume and (out_dir / "last.pt").exists():
         raise FileExistsError(f"{out_dir} holds a run already: pass resume=True or a new out_dir")
@@ -282,7 +282,7 @@ def train_sac(
     def checkpoint(path: Path, state: dict[str, Any]) -> None:
         wall_s = past_wall + time.perf_counter() - started
         meta = {"frames": frames, "updates": updates, "best_score": best_score,
-                "commit": git_commit(), "wall_s": wall_s}  # fmt: skip
+                "commit": commit, "wall_s": wall_s}  # fmt: skip
         save_checkpoint(path, "sac", {"policy": policy_config, "sac": asdict(cfg)}, state, meta)
 
     def save_last() -> None:

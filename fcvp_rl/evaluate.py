@@ -19,7 +19,6 @@ import json
 import logging
 import os
 import statistics
-import subprocess
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -31,6 +30,7 @@ from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 from tqdm import tqdm
 
+from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.envs import DressingEnv, Episode, ScriptedController
 from fcvp_rl.envs.bodies import REGIONS
 
@@ -389,22 +389,6 @@ def table_markdown(summaries: Mapping[str, dict], split: str, physics: str = "")
 # ---------------------------------------------------------------------------- files
 
 
-def git_commit() -> str | None:
-    """The commit of the code's checkout (``git rev-parse HEAD``), or ``None``."""
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=Path(__file__).resolve().parent,
-            capture_output=True,
-            text=True,
-            timeout=10,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    commit = out.stdout.strip()
-    return commit if out.returncode == 0 and commit else None
-
-
 def write_results(
     out_dir: str | Path,
     records: Sequence[dict],
@@ -473,6 +457,8 @@ def run(cfg) -> dict[str, Path]:
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
 
+    commit = git_commit()  # the code that runs, not a later HEAD
+
     from fcvp_rl.splits import schedule
 
     out_dir = Path(HydraConfig.get().runtime.output_dir)
@@ -519,7 +505,7 @@ def run(cfg) -> dict[str, Path]:
         "env_options": options,
         "wall_time_s": round(sum(wall.values()), 2),
         "policy_wall_time_s": wall,
-        "git_commit": git_commit(),
+        "git_commit": commit,
     }
     paths = write_results(out_dir, records, forces, summaries, meta)
     print(paths["table"].read_text())

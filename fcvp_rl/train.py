@@ -143,12 +143,12 @@ def run(cfg: DictConfig) -> None:
     if name not in TRAINERS:
         raise ValueError(f"no trainer for method {name!r}; trainable: {sorted(TRAINERS)}")
     out = Path(HydraConfig.get().runtime.output_dir)
-    start = time.perf_counter()
+    start, commit = time.perf_counter(), git_commit()  # the code that runs, not a later HEAD
     summary = TRAINERS[name](cfg, out)
     card = {
         "method": name,
         "command": " ".join(["fcvp-rl train", *sys.argv[1:]]),
-        "commit": git_commit(),
+        "commit": commit,
         "wall_s": time.perf_counter() - start,
         "seed": int(cfg.seed),
         "config": OmegaConf.to_container(cfg, resolve=True),
