@@ -1,14 +1,15 @@
 """SAC updates/s: one ``sac_update`` (actor, both critics, temperature, target nets).
 
 The modules come from a factory, ``factory(batch_size) -> (actor, qvalue, batch)``, so
-any actor and critic can be measured: the PointNet++ nets on raw point-cloud batches,
-or their heads on stored latents (frozen-encoder mode). The default factory is a
-stand-in, SAC-paper-sized MLPs (2 x 256) on a 64-d observation.
+any actor and critic can be measured. By default: SAC-paper-sized stand-in MLPs, the
+vision actor (cpu preset) with the latent critic and with the pointwise critic end to
+end on the env's clouds, the frozen-encoder heads on stored features, and DAgger's
+maximum-likelihood update of the vision actor.
 
 Usage::
 
-    python bench/sac.py                                     # the stand-in MLPs, batch 64
-    python bench/sac.py --factory fcvp_rl.nets.pointnet:sac_modules --batch 64 --updates 20
+    python bench/sac.py                                  # every factory, batch 64, 2 threads
+    python bench/sac.py --factory mypkg.mod:modules      # your (actor, qvalue, batch)
     python bench/sac.py --threads 1
 """
 
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import time
 from collections.abc import Callable
 
@@ -101,6 +103,82 @@ def stand_in_modules(batch_size: int, obs_dim: int = 64, width: int = 256) -> tu
     return actor, qvalue, batch
 
 
+def env_batch(batch_size: int) -> TensorDict:
+    """Transitions with the dressing env's reset clouds (16 envs, tiled to the batch)."""
+    from fcvp_rl.envs import POLICY_KEYS, DressingEnv
+
+    td = DressingEnv(num_envs=16, settle_steps=3).reset().select(*POLICY_KEYS)
+    obs = torch.cat([td] * math.ceil(batch_size / 16))[:batch_size]
+    return TensorDict(
+        {
+            **obs.to_dict(),
+            "action": torch.rand(batch_size, ACTION_DIM) * 2 - 1,
+            "teacher_action": torch.rand(batch_size, ACTION_DIM) * 2 - 1,
+            "next": {
+                **obs.to_dict(),
+                "reward": torch.randn(batch_size, 1),
+                "done": torch.zeros(batch_size, 1, dtype=torch.bool),
+                "terminated": torch.zeros(batch_size, 1, dtype=torch.bool),
+            },
+        },
+        batch_size=[batch_size],
+    )
+
+
+def vision(batch_size: int, critic: str = "latent") -> tuple:
+    """The vision actor (cpu preset) and a PointNet++ critic, end to end."""
+    from fcvp_rl.policies import PolicyConfig, make_actor, make_critic
+
+    config = PolicyConfig(critic=critic)
+    return make_actor(config), make_critic(config), env_batch(batch_size)
+
+
+def vision_pointwise(batch_size: int) -> tuple:
+    """The prior work's critic: the action repeated on every point."""
+    return vision(batch_size, "pointwise")
+
+
+def vision_frozen(batch_size: int) -> tuple:
+    """Frozen-encoder mode: the actor's output layer and a critic on the stored feature."""
+    from fcvp_rl.policies import frozen_heads, make_actor
+
+    encoder, head, critic = frozen_heads(make_actor())
+    batch = env_batch(batch_size)
+    with torch.no_grad():
+        batch = encoder(batch)
+        batch["next"] = encoder(batch["next"])
+    return head, critic, batch.exclude("pointcloud", "point_class", "point_mask")
+
+
+def dagger_updates_per_second(batch_size: int, n: int) -> float:
+    """DAgger's maximum-likelihood updates per second on the vision actor."""
+    from fcvp_rl.algos.teacher import teacher_nll
+    from fcvp_rl.policies import make_actor
+
+    actor, batch = make_actor(), env_batch(batch_size)
+    optim = torch.optim.Adam(actor.parameters(), lr=3e-4)
+
+    def update() -> None:
+        loss = teacher_nll(actor, batch)
+        optim.zero_grad()
+        loss.backward()
+        optim.step()
+
+    update()
+    start = time.perf_counter()
+    for _ in range(n):
+        update()
+    return n / (time.perf_counter() - start)
+
+
+FACTORIES = {
+    "stand-in MLPs": stand_in_modules,
+    "vision, latent critic": vision,
+    "vision, pointwise critic": vision_pointwise,
+    "vision, frozen encoder": vision_frozen,
+}
+
+
 def load_factory(spec: str) -> Callable[[int], tuple]:
     """``"package.module:function"`` -> the function."""
     module, _, name = spec.partition(":")
@@ -112,19 +190,23 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--factory", default=None,
                         help="module:function returning (actor, qvalue, batch)")  # fmt: skip
     parser.add_argument("--batch", type=int, default=64)
-    parser.add_argument("--updates", type=int, default=100)
+    parser.add_argument("--updates", type=int, default=20)
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args(argv)
 
     torch.set_num_threads(args.threads)
-    factory = load_factory(args.factory) if args.factory else stand_in_modules
-    actor, qvalue, batch = factory(args.batch)
-    loss = make_loss(SACConfig(), actor, qvalue)
-    rate = updates_per_second(loss, make_optimizers(SACConfig(), loss), batch, args.updates)
-    params = sum(p.numel() for p in loss.parameters())
-    print(f"{args.factory or 'stand-in MLPs'}: {rate:.1f} updates/s "
-          f"({1e3 / rate:.1f} ms) at batch {args.batch}, {args.threads} threads, "
-          f"{params / 1e3:.0f}k loss parameters")  # fmt: skip
+    factories = {args.factory: load_factory(args.factory)} if args.factory else FACTORIES
+    for name, factory in factories.items():
+        actor, qvalue, batch = factory(args.batch)
+        loss = make_loss(SACConfig(), actor, qvalue)
+        rate = updates_per_second(loss, make_optimizers(SACConfig(), loss), batch, args.updates)
+        params = sum(p.numel() for p in loss.parameters())
+        print(f"SAC {name}: {rate:.1f} updates/s ({1e3 / rate:.0f} ms) at batch {args.batch}, "
+              f"{args.threads} threads, {params / 1e3:.0f}k loss parameters")  # fmt: skip
+    if not args.factory:
+        rate = dagger_updates_per_second(args.batch, args.updates)
+        print(f"DAgger vision actor: {rate:.1f} updates/s ({1e3 / rate:.0f} ms) at batch "
+              f"{args.batch}")  # fmt: skip
 
 
 if __name__ == "__main__":
