@@ -5,10 +5,37 @@ in a second one, and a random-shooting action filter that keeps the predicted
 force under a threshold, on a batched XPBD cloth solver inside SAPIEN scenes.
 
 Subpackages: :mod:`fcvp_rl.envs` (the dressing simulation), :mod:`fcvp_rl.algos`
-(learning algorithms), :mod:`fcvp_rl.baselines` (the compared methods). The
-``fcvp-rl`` command line lives in :mod:`fcvp_rl.cli`.
+(learning algorithms), :mod:`fcvp_rl.transforms` (the FCVP action filter),
+:mod:`fcvp_rl.baselines` (the compared methods). The ``fcvp-rl`` command line lives
+in :mod:`fcvp_rl.cli`.
+
+``FCVPTransform`` and ``ForceDynamicsModel`` are imported on first use, so
+``import fcvp_rl`` (and ``fcvp-rl --help``) stays light.
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__"]
+_LAZY = {
+    "FCVPTransform": "fcvp_rl.transforms",
+    "ForceDynamicsModel": "fcvp_rl.force_model",
+}
+"""Public name -> the module that defines it, imported when the name is first read."""
+
+__all__ = ["FCVPTransform", "ForceDynamicsModel", "__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_LAZY[name]), name)
+    globals()[name] = value  # later reads skip this hook
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})

@@ -1,0 +1,11 @@
+"""TorchRL transforms of the method, installed as ``fcvp_rl.transforms``.
+
+:class:`FCVPTransform` is FCVP's action filter (the paper's random shooting, Sec. IV-B)
+for any TorchRL env whose TensorDict has the keys of DESIGN.md section 4;
+:class:`ExecutedAction` is the collector ``postproc`` that puts the action it executed
+where a learner reads ``action``.
+"""
+
+from fcvp_rl.transforms.fcvp import RECORDED_KEYS, ExecutedAction, FCVPTransform, ForceModel
+
+__all__ = ["RECORDED_KEYS", "ExecutedAction", "FCVPTransform", "ForceModel"]
