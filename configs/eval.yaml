@@ -3,8 +3,9 @@
 # run folder. Every key is declared here, so a misspelt one is an error.
 defaults:
   - env: sim_b           # physics set, configs/env/<name>.yaml (sim_a | sim_b): its physics
-  - _self_               # block and its other keys as env options (env.tau=2.0 overrides one)
-policy: scripted         # scripted (privileged teacher) | random | a checkpoint path
+  - method: null         # a registered method instead of `policy` (configs/method/<name>.yaml):
+  - _self_               #   method=fcvp method.policy_path=... ; env keys are env options (env.tau=2.0)
+policy: scripted         # scripted (privileged teacher) | random | a checkpoint path; unused with method=
 compare: []              # more policies on the same episodes, beside it in the table: [scripted,random]
 split: heldout           # heldout (bodies 36-44 of every region) | train (bodies 0-35)
 size: cpu                # smoke (4 episodes) | cpu (bodies 36, 40, 44: 60) | paper (all: 180); train: 4 | 60 | 720

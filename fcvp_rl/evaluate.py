@@ -22,7 +22,7 @@ import statistics
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import torch
 from tensordict import TensorDictBase
@@ -52,6 +52,16 @@ FORCE_COLUMNS = ("force", "arm_force", "ee_force")
 the body contact force and the wrist force's norm, N."""
 
 _TRACED = ("dressed_ratio", "max_dressed_ratio", "success", "safety_stop", "force_violation")
+_FCVP_TRACED = ("fcvp_filtered", "fcvp_feasible", "fcvp_decision_time")
+"""Traced when the env records them (:class:`~fcvp_rl.transforms.FCVPTransform`)."""
+
+
+class ActsInEnv(Protocol):
+    """A method's acting hooks (a registered :class:`fcvp_rl.baselines.Method`)."""
+
+    def wrap_env(self, env: EnvBase) -> EnvBase: ...
+
+    def make_policy(self, env: EnvBase) -> Policy: ...
 
 
 class RandomPolicy:
@@ -142,7 +152,7 @@ def make_policy(spec: str, env: DressingEnv, seed: int = 0) -> Policy:
 
 
 def evaluate(
-    policy: str | Policy,
+    policy: str | Policy | ActsInEnv,
     physics: str | Mapping,
     episodes: Sequence[Episode | Sequence],
     num_envs: int = 16,
@@ -164,7 +174,9 @@ def evaluate(
 
     Args:
         policy: a callable ``TensorDict -> TensorDict`` writing ``"action"`` (a TorchRL
-            ``TensorDictModule``), or a name or checkpoint for :func:`make_policy`.
+            ``TensorDictModule``), a name or checkpoint for :func:`make_policy`, or a
+            method (:func:`fcvp_rl.baselines.make_method`): its ``wrap_env`` wraps the
+            env and its ``make_policy`` makes the policy for the wrapped env.
         physics: a physics set (``"sim_a"``, ``"sim_b"``) or its mapping.
         episodes: the schedule, :class:`~fcvp_rl.envs.Episode` entries or tuples
             ``(region, body, garment[, elastic_scale])`` (see :mod:`fcvp_rl.splits`).
@@ -179,7 +191,8 @@ def evaluate(
         progress: show a progress bar.
         wrap_env: wraps the built env before the policy meets it, e.g. in a
             ``TransformedEnv`` with the FCVP action filter; it must keep the metric
-            keys (the schedule walk and the horizon are the base env's).
+            keys (the schedule walk and the horizon are the base env's). Not with a
+            method, which brings its own.
 
     Returns:
         ``(records, forces)``: one dict per episode, in schedule order, with
@@ -188,11 +201,15 @@ def evaluate(
         ``success`` (the env's flag at the end; a stopped episode may have it too),
         ``stopped`` (by the safety stop), ``steps`` (executed), ``avg_force_violation``
         (mean of ``max(0, f_t - tau)``), ``mean_force`` and ``peak_force`` (of
-        ``f_t``, N); and per episode the per-step series of :data:`FORCE_COLUMNS`.
+        ``f_t``, N); where the env records FCVP's decisions, also
+        ``fcvp_infeasible_ratio`` (the share of the filtered steps with no feasible
+        candidate) and ``fcvp_decision_time_s`` (their mean decision time, for the
+        whole batch of envs); and per episode the per-step series of
+        :data:`FORCE_COLUMNS`.
 
     Raises:
-        ValueError: for an empty schedule or a keyword of :data:`SCHEDULE_OPTIONS`
-            in ``env_options``.
+        ValueError: for an empty schedule, a keyword of :data:`SCHEDULE_OPTIONS`
+            in ``env_options``, or ``wrap_env`` with a method.
     """
     episodes = [Episode.parse(e) for e in episodes]
     if not episodes:
@@ -201,6 +218,11 @@ def evaluate(
     clash = sorted(SCHEDULE_OPTIONS & set(options))
     if clash:
         raise ValueError(f"env_options may not set {clash}: evaluate() sets them itself")
+    method = policy if hasattr(policy, "make_policy") else None
+    if method is not None:
+        if wrap_env is not None:
+            raise ValueError("a method wraps the env itself: pass no wrap_env with it")
+        wrap_env = method.wrap_env
     B = min(num_envs, len(episodes))
     base = DressingEnv(
         num_envs=B,
@@ -213,7 +235,9 @@ def evaluate(
         **options,
     )
     env = base if wrap_env is None else wrap_env(base)
-    if isinstance(policy, str):
+    if method is not None:
+        policy = method.make_policy(env)
+    elif isinstance(policy, str):
         policy = make_policy(policy, env, seed=seed)
     mode = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
     records, forces = [], []
@@ -247,12 +271,13 @@ def _run_round(env: EnvBase, policy: Policy, n: int, horizon: int) -> tuple[dict
     active = torch.arange(B, device=env.device) < n
     steps = torch.zeros(B, dtype=torch.long, device=env.device)
     trace = {k: [] for k in (*_TRACED, *FORCE_COLUMNS)}
+    trace.update({k: [] for k in _FCVP_TRACED if k in env.observation_spec})
     for _ in range(horizon):
         td = policy(td)
         td["action"] = torch.where(active.unsqueeze(-1), td["action"], 0.0)
         td = env.step(td)
         nxt = td["next"]
-        for key in (*_TRACED, "force", "arm_force"):
+        for key in trace.keys() - {"ee_force"}:
             trace[key].append(nxt[key].reshape(B).float())
         trace["ee_force"].append(nxt["ee_force"].norm(dim=-1))
         steps += active.long()
@@ -283,6 +308,12 @@ def _record(index: int, ep: Episode, trace: dict, slot: int, n: int) -> tuple[di
         "mean_force": float(force.mean()),
         "peak_force": float(force.max()),
     }
+    if "fcvp_filtered" in trace:
+        filtered = trace["fcvp_filtered"][:n, slot].bool()
+        chosen = {k: trace[k][:n, slot][filtered] for k in ("fcvp_feasible", "fcvp_decision_time")}
+        # NaN for an episode the filter never acted in (a policy without loc and scale)
+        record["fcvp_infeasible_ratio"] = float(1 - chosen["fcvp_feasible"].mean())
+        record["fcvp_decision_time_s"] = float(chosen["fcvp_decision_time"].mean())
     return record, {k: trace[k][:n, slot].tolist() for k in FORCE_COLUMNS}
 
 
@@ -300,7 +331,14 @@ def _stats(records: Sequence[dict]) -> dict:
         "force_violation_std": statistics.pstdev(violation),
         "success_rate": statistics.fmean(float(r["success"]) for r in records),
         "stop_rate": statistics.fmean(float(r["stopped"]) for r in records),
+    } | {
+        key: statistics.fmean(r[key] for r in records)
+        for key in _FCVP_RECORDED
+        if all(key in r for r in records)
     }
+
+
+_FCVP_RECORDED = ("fcvp_infeasible_ratio", "fcvp_decision_time_s")
 
 
 def summarize(records: Sequence[dict]) -> dict:
@@ -317,9 +355,10 @@ def summarize(records: Sequence[dict]) -> dict:
         ``{"regions": {name: stats}, "all": stats}``, regions in
         :data:`~fcvp_rl.envs.bodies.REGIONS` order. ``stats``: ``episodes``,
         ``dressed_ratio_mean`` / ``_std``, ``force_violation_mean`` / ``_std``,
-        ``success_rate``, ``stop_rate``. Across regions (``"all"``) every mean and
-        rate is the mean of the region values (each region weighs the same), each std
-        is over all episodes, ``episodes`` their total.
+        ``success_rate``, ``stop_rate`` (and the means of ``fcvp_infeasible_ratio`` and
+        ``fcvp_decision_time_s`` when every record has them). Across regions (``"all"``)
+        every mean and rate is the mean of the region values (each region weighs the
+        same), each std is over all episodes, ``episodes`` their total.
 
     Examples:
         >>> rows = [dict(region=0, dressed_ratio=r, avg_force_violation=v, success=s,
@@ -338,7 +377,8 @@ def summarize(records: Sequence[dict]) -> dict:
         if rows:
             regions[name] = _stats(rows)
     overall = _stats(records)
-    for key in ("dressed_ratio_mean", "force_violation_mean", "success_rate", "stop_rate"):
+    means = ("dressed_ratio_mean", "force_violation_mean", "success_rate", "stop_rate")
+    for key in (*means, *(k for k in _FCVP_RECORDED if k in overall)):
         overall[key] = statistics.fmean(s[key] for s in regions.values())
     return {"regions": regions, "all": overall}
 
@@ -398,8 +438,8 @@ def write_results(
 ) -> dict[str, Path]:
     """Writes an evaluation's files into ``out_dir``.
 
-    - ``episodes.csv``: one row per record, its keys as columns (``policy`` first
-      when records carry it);
+    - ``episodes.csv``: one row per record, the keys of all records as columns
+      (``policy`` first when records carry it; a record without a key leaves it empty);
     - ``forces.csv``: one row per executed step: ``policy`` (if records carry it),
       ``episode``, ``step`` (1-based) and the :data:`FORCE_COLUMNS`, N;
     - ``metrics.json``: ``{"meta": meta, "summary": summary}``;
@@ -423,7 +463,7 @@ def write_results(
              "table": "table.md"}  # fmt: skip
     paths = {k: out / n for k, n in names.items()}
     with open(paths["episodes"], "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(records[0]) if records else [])
+        writer = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in records for k in r)))
         writer.writeheader()
         writer.writerows(records)
     with open(paths["forces"], "w", newline="") as f:
@@ -446,6 +486,9 @@ def write_results(
 def run(cfg) -> dict[str, Path]:
     """``fcvp-rl eval``: evaluates ``cfg.policy`` (and ``cfg.compare``) on a schedule.
 
+    With ``method=<name>`` (``cfg.method``, a ``configs/method`` yaml) the registered
+    method (:mod:`fcvp_rl.baselines`) takes the place of ``cfg.policy``, under its name.
+
     Writes :func:`write_results`' files to hydra's run folder and prints the table.
 
     Args:
@@ -463,20 +506,32 @@ def run(cfg) -> dict[str, Path]:
 
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     episodes = schedule(cfg.split, cfg.size, regions=list(cfg.regions), garments=list(cfg.garments))
-    specs = [str(cfg.policy), *(str(p) for p in cfg.compare)]
-    if len(set(specs)) != len(specs):
-        raise ValueError(f"policy and compare name a policy twice: {specs}")
-    for spec in specs:  # before any episode runs: a typo in `compare` fails fast
-        check_policy_spec(spec)
+    first: Any = str(cfg.policy)  # what evaluate() runs, by its label
+    method_cfg = OmegaConf.to_container(cfg.method, resolve=True) if cfg.get("method") else None
+    if method_cfg is not None:
+        from fcvp_rl.baselines import make_method  # the methods' stack, only when asked
+
+        if first != "scripted":
+            raise ValueError(f"give policy= or method=, not both (policy={first!r})")
+        first = make_method(method_cfg)  # before any episode runs: a bad option fails fast
+    runs = {getattr(first, "name", first): first}
+    for spec in map(str, cfg.compare):
+        if spec in runs:
+            raise ValueError(f"policy (or method) and compare name {spec!r} twice")
+        runs[spec] = spec
+    for spec in runs.values():  # before any episode runs: a typo in `compare` fails fast
+        if isinstance(spec, str):
+            check_policy_spec(spec)
+    specs = list(runs)
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
     # the env yaml's other keys are env options; num_envs and the sampling fields are ours
     options = {k: v for k, v in env_cfg.items() if k not in {"id", "physics"} | SCHEDULE_OPTIONS}
     options.update(OmegaConf.to_container(cfg.options, resolve=True))
     summaries, records, forces, wall = {}, [], [], {}
-    for spec in specs:
+    for spec, what in runs.items():
         start = time.perf_counter()
         recs, series = evaluate(
-            spec,
+            what,
             env_cfg["physics"],
             episodes,
             num_envs=cfg.num_envs,
@@ -493,6 +548,7 @@ def run(cfg) -> dict[str, Path]:
     meta = {
         "policy": specs[0],
         "compare": specs[1:],
+        "method": method_cfg,
         "physics": env_cfg["physics"]["name"],
         "split": cfg.split,
         "size": cfg.size,

@@ -22,6 +22,7 @@ from fcvp_rl.evaluate import (
     make_policy,
     summarize,
     table_markdown,
+    write_results,
 )
 from fcvp_rl.splits import HELDOUT_BODIES, TRAIN_BODIES, schedule
 
@@ -226,6 +227,20 @@ def test_table_names_the_split_and_puts_policies_side_by_side():
     assert "| random | **all regions** | 1 | 0.100 ± 0.000 | 0.500 ± 0.000 | 0% | 0% |" in lines
     with pytest.raises(ValueError, match="not one summary"):
         table_markdown(a, "heldout")
+
+
+def test_episodes_csv_has_the_keys_of_every_record_and_fcvp_stats_are_summarized(tmp_path):
+    plain = [dict(policy="scripted", episode=0, **_rec(0, 0.9, 0.0))]
+    fcvp = [dict(policy="fcvp", episode=0, **_rec(0, 0.8, 0.1), fcvp_infeasible_ratio=0.25,
+                 fcvp_decision_time_s=0.01)]  # fmt: skip
+    summary = {"scripted": summarize(plain), "fcvp": summarize(fcvp)}
+    assert "fcvp_infeasible_ratio" not in summary["scripted"]["all"]
+    assert summary["fcvp"]["all"]["fcvp_infeasible_ratio"] == 0.25
+    series = {k: [1.0] for k in FORCE_COLUMNS}
+    paths = write_results(tmp_path, plain + fcvp, [series, series], summary, {"split": "heldout"})
+    with open(paths["episodes"]) as f:
+        rows = list(csv.DictReader(f))
+    assert [r["fcvp_infeasible_ratio"] for r in rows] == ["", "0.25"]
 
 
 # --------------------------------------------------------------------------- fcvp-rl eval

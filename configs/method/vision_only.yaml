@@ -9,3 +9,5 @@ policy:                   # fcvp_rl.policies.PolicyConfig
   critic: latent          # SAC critic: latent (action on the cloud latent), pointwise, privileged (sim A only)
   critic_latent: 256
   critic_hidden: [256, 256]
+# Acting (fcvp-rl eval method=vision_only): the trained actor, executed in its mode.
+policy_path: null         # a policy checkpoint: policy.pt of fcvp-rl train (e.g. results/vision_only_cpu/policy.pt)

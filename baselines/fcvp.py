@@ -1,0 +1,112 @@
+"""FCVP (the paper's method): the vision policy behind the force-constrained action filter.
+
+The vision policy ``pi_v`` is ``vision_only``'s (trained in sim A); the force dynamics
+model is learned in sim B from one ``vision_random`` trajectory per body and garment
+(225 per pose region). Acting, the env is wrapped in
+:class:`~fcvp_rl.transforms.FCVPTransform`, which replaces each of ``pi_v``'s actions by
+the most likely one predicted to keep the force under ``tau``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs import EnvBase, TransformedEnv
+
+from fcvp_rl.baselines.registry import Method, Training, register_method
+from fcvp_rl.baselines.vision_only import load_actor
+from fcvp_rl.transforms import FCVPTransform, ForceModel
+
+
+def load_force_model(path: str | Path, device: torch.device) -> ForceModel:
+    """A trained force dynamics model (``fcvp_rl.force_model.load_force_model``).
+
+    Raises:
+        ImportError: when this install has no ``fcvp_rl.force_model`` yet.
+    """
+    try:
+        from fcvp_rl.force_model import load_force_model as load
+    except ModuleNotFoundError as err:
+        if err.name != "fcvp_rl.force_model":
+            raise
+        raise ImportError(
+            "the fcvp method loads its force model with fcvp_rl.force_model.load_force_model, "
+            "which this install does not have"
+        ) from err
+    return load(path, device=device)
+
+
+def env_tau(env: EnvBase) -> float:
+    """The env's own force threshold (``DressingEnv.task_config.tau``).
+
+    Raises:
+        ValueError: for an env without one.
+    """
+    task = getattr(env, "task_config", None)  # a TransformedEnv forwards to its base env
+    if task is None or not hasattr(task, "tau"):
+        raise ValueError(f"{type(env).__name__} has no task_config.tau: set the method's tau")
+    return float(task.tau)
+
+
+@register_method("fcvp")
+@dataclass
+class FCVP(Method):
+    """The vision policy with FCVP's random-shooting filter on its env.
+
+    Args:
+        policy_path: the vision policy checkpoint (``vision_only``'s ``policy.pt``).
+        force_model_path: the force dynamics model checkpoint.
+        tau: the force threshold; ``None`` takes the env's (``task_config.tau``).
+        num_candidates, uniform_prob, margin, kappa, resample_rounds, seed:
+            :class:`~fcvp_rl.transforms.FCVPTransform`'s.
+        force_model_loader: ``(path, device) -> force model``; tests inject stand-ins.
+    """
+
+    training = Training(
+        sims=("sim_a", "sim_b"),
+        data=(
+            "pi_v: the vision_only policy (sim A); force model: one sim-B trajectory per "
+            "body and garment from vision_random (p = 0.1), 225 per region"
+        ),
+        sim_b_trajectories=225,
+        uses=("vision_only", "vision_random"),
+    )
+
+    policy_path: str | None = None
+    force_model_path: str | None = None
+    tau: float | None = None
+    num_candidates: int = 64
+    uniform_prob: float = 0.1
+    margin: float = 0.0
+    kappa: float | None = None
+    resample_rounds: int = 1
+    seed: int = 0
+    force_model_loader: Callable[[str, torch.device], ForceModel] = field(
+        default=load_force_model, repr=False
+    )
+
+    def wrap_env(self, env: EnvBase) -> EnvBase:
+        if self.force_model_path is None:
+            raise ValueError("set force_model_path: the force dynamics model checkpoint")
+        transform = FCVPTransform(
+            self.force_model_loader(self.force_model_path, env.device),
+            tau=env_tau(env) if self.tau is None else self.tau,
+            num_candidates=self.num_candidates,
+            uniform_prob=self.uniform_prob,
+            margin=self.margin,
+            kappa=self.kappa,
+            resample_rounds=self.resample_rounds,
+            seed=self.seed,
+        )
+        return TransformedEnv(env, transform, auto_unwrap=False)
+
+    def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
+        # the filter reads the actor's loc and scale; its own action is only a proposal
+        return load_actor(self.policy_path, env)
+
+
+__all__ = ["FCVP", "env_tau", "load_force_model"]

@@ -1,0 +1,175 @@
+"""The method registry: one ``@register_method("name")`` class per compared method.
+
+A method says how it is trained (:class:`Training`: which simulators, which data, how many
+sim-B trajectories) and how it acts, through two hooks that
+:func:`fcvp_rl.evaluate.evaluate` calls on the env it builds:
+
+- ``wrap_env(env) -> env``: the env the method acts in (FCVP adds its action filter);
+- ``make_policy(env) -> TensorDictModule``: the policy that writes ``action`` there.
+
+A method class is a dataclass whose fields are its acting options: the keys of its
+``configs/method/<name>.yaml`` (paths to checkpoints, thresholds, seeds), less
+``name`` and the keys only its trainer reads (``training_keys``). Adding a baseline is
+one file in ``baselines/`` with a registered class and one yaml; ``tests/test_methods.py``
+runs every registered method.
+
+Examples:
+    >>> from dataclasses import dataclass
+    >>> from fcvp_rl.evaluate import RandomPolicy
+    >>> @register_method("demo_random")
+    ... @dataclass
+    ... class DemoRandom(Method):
+    ...     training = Training(sims=(), data="none", sim_b_trajectories=0)
+    ...     seed: int = 0
+    ...     def make_policy(self, env):
+    ...         return RandomPolicy(self.seed)
+    >>> "demo_random" in list_methods()
+    True
+    >>> make_method({"name": "demo_random", "seed": 3})
+    DemoRandom(seed=3)
+    >>> make_method("demo_random", sed=3)
+    Traceback (most recent call last):
+    ...
+    ValueError: unknown key(s) ['sed'] for method 'demo_random'; known: ['seed']
+    >>> unregister_method("demo_random")
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar, TypeVar
+
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs import EnvBase
+
+
+@dataclass(frozen=True)
+class Training:
+    """How a method is trained (the paper's table reports ``sim_b_trajectories``).
+
+    Args:
+        sims: the simulators it trains in, in order (``("sim_a",)``, ``("sim_a", "sim_b")``).
+        data: what it trains on, in words.
+        sim_b_trajectories: sim-B training trajectories per pose region.
+        uses: methods whose trained parts it reuses (FCVP reuses ``vision_only``'s policy).
+    """
+
+    sims: tuple[str, ...]
+    data: str
+    sim_b_trajectories: int
+    uses: tuple[str, ...] = ()
+
+
+class Method:
+    """Base of a registered method; subclasses are dataclasses of their acting options."""
+
+    name: ClassVar[str] = ""
+    """Set by :func:`register_method`."""
+    training: ClassVar[Training]
+    training_keys: ClassVar[tuple[str, ...]] = ()
+    """Keys of the method's yaml that only its trainer reads (ignored when acting)."""
+
+    @classmethod
+    def from_config(cls, config: Mapping[str, Any] | None = None, **overrides: Any) -> Method:
+        """The method from its yaml block (or any mapping) and keyword overrides.
+
+        Raises:
+            ValueError: for a ``name`` of another method, or keys it does not know.
+        """
+        values = {**(config or {}), **overrides}
+        name = values.pop("name", cls.name)
+        if name != cls.name:
+            raise ValueError(f"config names method {name!r}, not {cls.name!r}")
+        for key in cls.training_keys:
+            values.pop(key, None)
+        known = sorted(f.name for f in dataclasses.fields(cls))
+        unknown = sorted(set(values) - set(known))
+        if unknown:
+            raise ValueError(f"unknown key(s) {unknown} for method {cls.name!r}; known: {known}")
+        return cls(**values)
+
+    def wrap_env(self, env: EnvBase) -> EnvBase:
+        """The env the method acts in; by default ``env`` itself."""
+        return env
+
+    def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
+        """The policy acting in ``env`` (the output of :meth:`wrap_env`)."""
+        raise NotImplementedError(f"method {self.name!r} has no make_policy")
+
+
+METHODS: dict[str, type[Method]] = {}
+"""Registered name -> method class."""
+
+M = TypeVar("M", bound=type[Method])
+
+
+def register_method(name: str) -> Callable[[M], M]:
+    """Class decorator: registers a :class:`Method` subclass under ``name``.
+
+    Raises:
+        ValueError: if ``name`` is taken.
+        TypeError: if the class is not a :class:`Method` dataclass or has no ``training``.
+    """
+
+    def register(cls: M) -> M:
+        if name in METHODS:
+            raise ValueError(f"method {name!r} is already registered ({METHODS[name].__name__})")
+        if not (
+            isinstance(cls, type) and issubclass(cls, Method) and dataclasses.is_dataclass(cls)
+        ):
+            raise TypeError(f"@register_method({name!r}) needs a Method dataclass, got {cls!r}")
+        if not isinstance(getattr(cls, "training", None), Training):
+            raise TypeError(f"method {name!r} must say how it is trained: training = Training(...)")
+        cls.name = name
+        METHODS[name] = cls
+        return cls
+
+    return register
+
+
+def unregister_method(name: str) -> None:
+    """Removes a registered method (for tests and interactive sessions)."""
+    METHODS.pop(name, None)
+
+
+def list_methods() -> list[str]:
+    """The registered method names, sorted."""
+    return sorted(METHODS)
+
+
+def get_method(name: str) -> type[Method]:
+    """The class registered as ``name``.
+
+    Raises:
+        ValueError: for an unknown name, listing the registered ones.
+    """
+    if name not in METHODS:
+        raise ValueError(f"unknown method {name!r}; registered methods: {list_methods()}")
+    return METHODS[name]
+
+
+def make_method(config: str | Mapping[str, Any], **overrides: Any) -> Method:
+    """A method from its name or its yaml block (``name`` plus options), with overrides.
+
+    Args:
+        config: a registered name, or a mapping with ``name`` and the method's options.
+        overrides: more options (for tests: injected loaders).
+    """
+    values = {"name": config} if isinstance(config, str) else dict(config)
+    if "name" not in values:
+        raise ValueError(f"a method config needs a 'name' (one of {list_methods()})")
+    return get_method(values["name"]).from_config(values, **overrides)
+
+
+__all__ = [
+    "METHODS",
+    "Method",
+    "Training",
+    "get_method",
+    "list_methods",
+    "make_method",
+    "register_method",
+    "unregister_method",
+]

@@ -1,0 +1,77 @@
+"""Vision Only (the paper's Sec. V-A; Wang et al., RSS 2023): the vision policy's mode.
+
+The vision policy ``pi_v``, trained in sim A (``fcvp-rl train method=vision_only``:
+DAgger from the scripted teacher, then SAC), acts in sim B as it is: no fine-tuning, no
+force. It executes its most likely action, ``tanh(loc)``, whatever the exploration type.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import ProbabilisticActor
+
+from fcvp_rl.baselines.registry import Method, Training, register_method
+
+
+def load_actor(path: str | Path | None, env: EnvBase) -> ProbabilisticActor:
+    """The vision actor of a policy checkpoint, on ``env``'s device.
+
+    Raises:
+        ValueError: when no path is configured.
+        fcvp_rl.checkpoint.CheckpointError: missing, unreadable or mismatched checkpoint.
+    """
+    if path is None:
+        raise ValueError(
+            "set policy_path: the vision policy checkpoint (fcvp-rl train's policy.pt)"
+        )
+    from fcvp_rl.policies import load_policy  # the PointNet++ stack, only when acting
+
+    return load_policy(path, device=str(env.device))
+
+
+class ModeActor(TensorDictModuleBase):
+    """Runs ``actor`` under ``ExplorationType.DETERMINISTIC``: its action is its mode.
+
+    Args:
+        actor: a ``ProbabilisticActor`` (the vision actor).
+    """
+
+    def __init__(self, actor: ProbabilisticActor) -> None:
+        super().__init__()
+        self.actor = actor
+        self.in_keys, self.out_keys = list(actor.in_keys), list(actor.out_keys)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            return self.actor(tensordict)
+
+
+@register_method("vision_only")
+@dataclass
+class VisionOnly(Method):
+    """The vision policy trained in sim A, executed in its mode.
+
+    Args:
+        policy_path: the policy checkpoint (``policy.pt`` of ``fcvp-rl train``).
+    """
+
+    training = Training(
+        sims=("sim_a",),
+        data="DAgger from the privileged scripted teacher, then SAC, on sim-A training bodies",
+        sim_b_trajectories=0,
+    )
+    training_keys = ("policy",)  # the PolicyConfig block fcvp-rl train builds the actor from
+
+    policy_path: str | None = None
+
+    def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
+        return ModeActor(load_actor(self.policy_path, env))
+
+
+__all__ = ["ModeActor", "VisionOnly", "load_actor"]

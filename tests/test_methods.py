@@ -1,0 +1,250 @@
+"""The method registry: every registered method acts through its hooks, from its yaml.
+
+Checkpoints are stand-ins made here: an untrained vision actor saved as a policy
+checkpoint, and a force model object handed to the fcvp method by an injected loader.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+import torch
+from omegaconf import OmegaConf
+from torchrl.envs.utils import ExplorationType, check_env_specs, set_exploration_type
+
+from fcvp_rl.baselines import (
+    Method,
+    Training,
+    get_method,
+    list_methods,
+    make_method,
+    register_method,
+    unregister_method,
+)
+from fcvp_rl.baselines.vision_random import UniformMix
+from fcvp_rl.checkpoint import save_checkpoint
+from fcvp_rl.envs import DressingEnv
+from fcvp_rl.evaluate import evaluate
+from fcvp_rl.policies import PolicyConfig, make_actor, policy_config_dict
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "method"
+FAST = dict(settle_steps=3, substeps=10)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def one_thread():
+    """Small nets run fastest on one thread, far faster on a busy 2-core machine."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+@pytest.fixture(scope="module")
+def policy_path(tmp_path_factory) -> str:
+    """An untrained vision actor, saved as fcvp-rl train saves its policy."""
+    torch.manual_seed(0)
+    actor = make_actor()
+    path = tmp_path_factory.mktemp("ckpt") / "policy.pt"
+    save_checkpoint(path, kind="policy", config={"policy": policy_config_dict(PolicyConfig())},
+                    state={"actor": actor.state_dict()})  # fmt: skip
+    return str(path)
+
+
+class ConstantForce:
+    """A stand-in force model: the same predicted force for every candidate."""
+
+    in_keys = ["pointcloud", "point_class", "point_mask", "force_history"]
+    config = SimpleNamespace(past_actions=0)
+
+    def __init__(self, force: float) -> None:
+        self.force = force
+
+    def encode(self, pointcloud, point_class, point_mask, geometry=None):
+        return pointcloud.new_zeros(pointcloud.shape[0], 4)
+
+    def predict(self, latent, force_history, actions, past_actions=None):
+        mean = torch.full(actions.shape[:-1], self.force)
+        return mean, torch.zeros_like(mean)
+
+
+def stand_in_loader(force: float = 0.0):
+    def load(path, device):
+        assert path == "stand-in.pt" and device == torch.device("cpu")
+        return ConstantForce(force)
+
+    return load
+
+
+def method_from_yaml(name: str, policy_path: str, **more) -> Method:
+    """The method from its configs/method yaml (the run's seed 0), with stand-in parts for
+    whichever of the options it has."""
+    cfg = OmegaConf.merge({"seed": 0}, {"method": OmegaConf.load(CONFIGS / f"{name}.yaml")})
+    options = OmegaConf.to_container(cfg.method, resolve=True)
+    stand_ins = dict(policy_path=policy_path, force_model_path="stand-in.pt",
+                     force_model_loader=stand_in_loader()) | more  # fmt: skip
+    fields = set(get_method(name).__dataclass_fields__)
+    return make_method(options, **{k: v for k, v in stand_ins.items() if k in fields})
+
+
+def small_env(horizon: int = 5):
+    return DressingEnv(num_envs=2, garments=("gown",), horizon=horizon, **FAST)
+
+
+# ------------------------------------------------------------------------- every method
+
+
+def test_the_registry_holds_the_paper_methods_with_their_yaml():
+    assert {"fcvp", "vision_only", "vision_random"} <= set(list_methods())
+    for name in list_methods():
+        assert (CONFIGS / f"{name}.yaml").is_file(), f"configs/method/{name}.yaml is missing"
+        cls = get_method(name)
+        assert cls.name == name and isinstance(cls.training, Training)
+    assert get_method("fcvp").training.sim_b_trajectories == 225
+    assert get_method("vision_only").training.sim_b_trajectories == 0
+
+
+@pytest.mark.parametrize("name", list_methods())
+def test_every_method_acts_on_the_policy_view(name, policy_path):
+    method = method_from_yaml(name, policy_path)
+    env = method.wrap_env(small_env().policy_view())  # reading a privileged key would fail
+    check_env_specs(env)
+    policy = method.make_policy(env)
+    with torch.no_grad():
+        td = env.rollout(2, policy=policy)
+    assert td["action"].shape == (2, 2, 6) and td["action"].abs().max() <= 1
+    assert torch.isfinite(td["next", "reward"]).all()
+
+
+@pytest.mark.parametrize("name", list_methods())
+def test_every_method_runs_through_evaluate(name, policy_path):
+    method = method_from_yaml(name, policy_path)
+    records, forces = evaluate(method, "sim_b", [(0, 36, "gown")], progress=False,
+                               env_options=dict(FAST, horizon=3))  # fmt: skip
+    assert len(records) == 1 and records[0]["steps"] == 3 and len(forces[0]["force"]) == 3
+    with pytest.raises(ValueError, match="pass no wrap_env"):
+        evaluate(method, "sim_b", [(0, 36, "gown")], wrap_env=lambda env: env, progress=False)
+
+
+@pytest.mark.parametrize("force, ratio", [(0.0, 0.0), (100.0, 1.0)])
+def test_fcvp_records_its_infeasible_ratio_and_decision_time(force, ratio, policy_path):
+    method = method_from_yaml("fcvp", policy_path, force_model_loader=stand_in_loader(force))
+    records, _ = evaluate(method, "sim_b", [(0, 36, "gown"), (1, 36, "gown")], num_envs=2,
+                          env_options=dict(FAST, horizon=3), progress=False)  # fmt: skip
+    for record in records:
+        assert record["fcvp_infeasible_ratio"] == ratio
+        assert 0 < record["fcvp_decision_time_s"] < 1.0
+
+
+def test_the_fcvp_method_takes_the_envs_tau_or_its_own(policy_path):
+    env = small_env().policy_view()
+    assert method_from_yaml("fcvp", policy_path).wrap_env(env).transform.tau == 1.0
+    own = method_from_yaml("fcvp", policy_path, tau=2.5, num_candidates=8, margin=0.5)
+    transform = own.wrap_env(small_env()).transform
+    assert (transform.tau, transform.num_candidates, transform.margin) == (2.5, 8, 0.5)
+
+
+def test_missing_checkpoints_are_clear_errors():
+    env = small_env()
+    with pytest.raises(ValueError, match="set policy_path"):
+        make_method("vision_only").make_policy(env)
+    with pytest.raises(ValueError, match="set force_model_path"):
+        make_method("fcvp").wrap_env(env)
+
+
+def test_vision_only_acts_in_its_mode_and_vision_random_replaces_with_probability_p(
+    policy_path,
+):
+    env = small_env()
+    td = env.reset()
+    with set_exploration_type(ExplorationType.RANDOM):  # the mode even where others sample
+        mode = method_from_yaml("vision_only", policy_path).make_policy(env)(td.clone())
+    assert torch.allclose(mode["action"], mode["loc"].tanh())
+    for p, replaced in ((0.0, False), (1.0, True)):
+        policy = method_from_yaml("vision_random", policy_path, uniform_prob=p).make_policy(env)
+        assert isinstance(policy, UniformMix)
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            action = policy(td.clone())["action"]
+        assert torch.allclose(action, mode["action"]) != replaced
+
+
+# ------------------------------------------------------------------------- the registry
+
+
+def test_an_unknown_method_lists_the_registered_ones():
+    listed = str(list_methods()).replace("[", r"\[").replace("]", r"\]")
+    with pytest.raises(ValueError, match=f"unknown method 'fcpv'; registered methods: {listed}"):
+        make_method("fcpv")
+    with pytest.raises(ValueError, match="unknown method 'nope'"):
+        get_method("nope")
+    with pytest.raises(ValueError, match="needs a 'name'"):
+        make_method({"tau": 1.0})
+    with pytest.raises(ValueError, match=r"unknown key\(s\) \['kapa'\] for method 'fcvp'"):
+        make_method({"name": "fcvp", "kapa": 1.0})
+    with pytest.raises(ValueError, match="names method 'fcvp', not 'vision_only'"):
+        get_method("vision_only").from_config({"name": "fcvp"})
+
+
+def test_registering_checks_the_entry():
+    @dataclass
+    class NoTraining(Method):
+        pass
+
+    class NotADataclass(Method):
+        training = Training(sims=(), data="none", sim_b_trajectories=0)
+
+    with pytest.raises(ValueError, match="'fcvp' is already registered"):
+        register_method("fcvp")(get_method("fcvp"))
+    with pytest.raises(TypeError, match="training = Training"):
+        register_method("no_training")(NoTraining)
+    with pytest.raises(TypeError, match="needs a Method dataclass"):
+        register_method("not_a_dataclass")(NotADataclass)
+    assert "no_training" not in list_methods() and "not_a_dataclass" not in list_methods()
+    unregister_method("never_registered")  # a no-op
+
+
+# ------------------------------------------------------------------------- fcvp-rl eval
+
+
+def fcvp_rl_eval(*args: str, cwd) -> subprocess.CompletedProcess:
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}  # one torch thread, as in this process
+    return subprocess.run([sys.executable, "-m", "fcvp_rl", "eval", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+
+
+def test_cli_eval_runs_a_method_beside_a_policy(tmp_path, policy_path):
+    run = tmp_path / "run"
+    proc = fcvp_rl_eval(
+        "method=vision_random", f"method.policy_path={policy_path}", "compare=[random]",
+        "size=smoke", "num_envs=4", "env.horizon=3", "+options.substeps=10",
+        "+options.settle_steps=3", "progress=false", f"hydra.run.dir={run}", cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "| vision_random | **all regions** | 4 |" in proc.stdout
+    with open(run / "episodes.csv") as f:
+        assert [r["policy"] for r in csv.DictReader(f)] == ["vision_random"] * 4 + ["random"] * 4
+    meta = OmegaConf.load(run / "metrics.json")["meta"]
+    assert meta["policy"] == "vision_random" and meta["method"]["uniform_prob"] == 0.1
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (("method=vision_only", "policy=random"), "give policy= or method=, not both"),
+        (("method=fcvp", "method.kapa=1"), "kapa"),  # hydra's struct mode
+        (("method=fcvp",), "set force_model_path"),
+    ],
+)
+def test_cli_eval_method_errors(tmp_path, overrides, message):
+    proc = fcvp_rl_eval(*overrides, "size=smoke", "env.horizon=2", "+options.substeps=10",
+                        "+options.settle_steps=3", f"hydra.run.dir={tmp_path}/run",
+                        cwd=tmp_path)  # fmt: skip
+    assert proc.returncode != 0
+    assert message in proc.stderr
