@@ -126,9 +126,15 @@ def test_every_method_acts_on_the_policy_view(name, policy_path):
 @pytest.mark.parametrize("name", list_methods())
 def test_every_method_runs_through_evaluate(name, policy_path):
     method = method_from_yaml(name, policy_path)
-    records, forces = evaluate(method, "sim_b", [(0, 36, "gown")], progress=False,
-                               env_options=dict(FAST, horizon=3))  # fmt: skip
+
+    def once():
+        return evaluate(method, "sim_b", [(0, 36, "gown")], progress=False,
+                        env_options=dict(FAST, horizon=3))  # fmt: skip
+
+    (records, forces), (again, _) = once(), once()
     assert len(records) == 1 and records[0]["steps"] == 3 and len(forces[0]["force"]) == 3
+    untimed = [{k: v for k, v in r.items() if k != "fcvp_decision_time_s"} for r in records]
+    assert untimed == [{k: v for k, v in r.items() if k != "fcvp_decision_time_s"} for r in again]
     with pytest.raises(ValueError, match="pass no wrap_env"):
         evaluate(method, "sim_b", [(0, 36, "gown")], wrap_env=lambda env: env, progress=False)
 
