@@ -1,0 +1,5 @@
+- policy=results/vision_only_cpu/policy.pt
+- compare=[scripted,random]
+- env=sim_b
+- size=cpu
+- split=heldout
