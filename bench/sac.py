@@ -198,7 +198,7 @@ def main(argv: list[str] | None = None) -> None:
     factories = {args.factory: load_factory(args.factory)} if args.factory else FACTORIES
     for name, factory in factories.items():
         actor, qvalue, batch = factory(args.batch)
-        loss = make_loss(SACConfig(), actor, qvalue)
+        loss = make_loss(SACConfig(), actor, qvalue, Bounded(-1.0, 1.0, shape=(ACTION_DIM,)))
         rate = updates_per_second(loss, make_optimizers(SACConfig(), loss), batch, args.updates)
         params = sum(p.numel() for p in loss.parameters())
         print(f"SAC {name}: {rate:.1f} updates/s ({1e3 / rate:.0f} ms) at batch {args.batch}, "
