@@ -57,6 +57,11 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         target="fcvp_rl.evaluate:run",
         help="Evaluate a policy on a fixed episode schedule: per-region table and CSV.",
     ),
+    "collect": Subcommand(
+        config_name="collect",
+        target="fcvp_rl.collect:run",
+        help="Collect sim-B transitions (policy + uniform actions) for the force model.",
+    ),
     "render": Subcommand(
         config_name="render",
         target="fcvp_rl.render:run",

@@ -1,0 +1,254 @@
+"""Transition datasets for the force dynamics model: a schema, atomic writes, loading.
+
+A dataset is a folder::
+
+    <path>/meta.json       what was collected, how, and the counts (see fcvp_rl.collect)
+    <path>/transitions/    a TensorDict memmap (TensorDict.memmap_), batch [T]
+
+written by :func:`write_dataset` into a temporary sibling folder that is renamed into
+place, so a folder that exists is complete. Each of the ``T`` rows is one executed step
+``t -> t+1`` with the keys of :data:`SCHEMA` (``Np`` points, ``N`` force-history rows):
+
+- the policy group at ``t`` (:mod:`fcvp_rl.envs.keys`): ``pointcloud (Np, 3)``,
+  ``point_class (Np, 3)`` (one-hot garment / arm / gripper), ``point_mask (Np,)`` bool,
+  ``ee_force (3,)`` (wrist force, N, tared at reset), ``force_history (N, 3)`` (the last
+  ``N`` ``ee_force`` readings, newest last), ``gripper_pos (3,)``, ``gripper_quat (4,)``;
+- ``action (6,)``: the executed action ``a_t`` in ``[-1, 1]``; ``uniform (1,)`` bool:
+  it was the uniform random one (probability ``p``); ``past_actions (5, 6)``:
+  ``a_{t-5} .. a_{t-1}``, newest last, zeros before the trajectory's first step;
+- metrics at ``t``: ``force (1,)`` (the constrained force ``f_t``, N) and
+  ``arm_force (1,)`` (the force on the body, N);
+- ids (long ``(1,)``): ``episode`` (the trajectory's index), ``step`` (``t``, from 0),
+  ``region``, ``body`` (the person), ``garment`` (an index in
+  :data:`~fcvp_rl.envs.config.ALL_GARMENTS`); ``elastic_scale (1,)`` float;
+- ``next``: ``force (1,)`` (``f_{t+1}``, the force model's target), ``arm_force (1,)``,
+  ``ee_force (3,)``, ``done (1,)`` (the trajectory ended after this step) and
+  ``safety_stop (1,)`` (... by the safety stop), bool.
+
+Floats are float32, ids int64.
+
+Rows are ordered by trajectory, then step. ``meta.json`` needs at least ``force_key``
+(which force ``force`` is: ``arm_force`` or ``ee_force``, its norm) and ``history``
+(``N``); :func:`write_dataset` adds ``schema_version``, ``trajectories``, ``steps``
+and the key list. A real robot's logs in this schema (``body`` the participant, the
+metric ``force`` whatever the constrained reading is there) train the same way.
+
+Examples:
+    >>> import tempfile
+    >>> td = example_transitions(4)
+    >>> path = write_dataset(f"{tempfile.mkdtemp()}/data", [td], {"force_key": "arm_force"})
+    >>> data, meta = load_dataset(path)
+    >>> data.batch_size, meta["steps"], meta["trajectories"], data["next", "force"].shape
+    (torch.Size([4]), 4, 2, torch.Size([4, 1]))
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+
+SCHEMA_VERSION = 1
+
+_F, _B, _L = torch.float32, torch.bool, torch.long
+SCHEMA: dict[str | tuple[str, str], tuple[tuple[int | str, ...], torch.dtype]] = {
+    "pointcloud": (("Np", 3), _F),
+    "point_class": (("Np", 3), _F),
+    "point_mask": (("Np",), _B),
+    "ee_force": ((3,), _F),
+    "force_history": (("N", 3), _F),
+    "gripper_pos": ((3,), _F),
+    "gripper_quat": ((4,), _F),
+    "action": ((6,), _F),
+    "uniform": ((1,), _B),
+    "past_actions": ((5, 6), _F),
+    "force": ((1,), _F),
+    "arm_force": ((1,), _F),
+    "episode": ((1,), _L),
+    "step": ((1,), _L),
+    "region": ((1,), _L),
+    "body": ((1,), _L),
+    "garment": ((1,), _L),
+    "elastic_scale": ((1,), _F),
+    ("next", "force"): ((1,), _F),
+    ("next", "arm_force"): ((1,), _F),
+    ("next", "ee_force"): ((3,), _F),
+    ("next", "done"): ((1,), _B),
+    ("next", "safety_stop"): ((1,), _B),
+}
+"""Key -> (per-row shape, dtype); ``"Np"`` and ``"N"`` are the same in every row."""
+
+REQUIRED_META = ("force_key", "history")
+
+
+class DatasetError(ValueError):
+    """A dataset folder that cannot be used: missing, incomplete or off-schema."""
+
+
+def _name(key: str | tuple[str, ...]) -> str:
+    return key if isinstance(key, str) else "/".join(key)
+
+
+def check_transitions(td: TensorDictBase) -> dict[str, int]:
+    """Checks that ``td`` (batch ``[T]``) holds every :data:`SCHEMA` key, shape and dtype.
+
+    Args:
+        td: transitions.
+
+    Returns:
+        The sizes of the free dims, ``{"Np": ..., "N": ...}``.
+
+    Raises:
+        DatasetError: listing every missing or mismatched key.
+    """
+    if td.batch_dims != 1:
+        raise DatasetError(f"transitions need one batch dim [T], got {list(td.batch_size)}")
+    sizes: dict[str, int] = {}
+    problems = []
+    for key, (shape, dtype) in SCHEMA.items():
+        if key not in td.keys(include_nested=True):
+            problems.append(f"{_name(key)}: missing")
+            continue
+        value = td.get(key)
+        got = tuple(value.shape[1:])
+        ok = len(got) == len(shape) and value.dtype == dtype
+        for dim, want in zip(got, shape, strict=False):
+            # a free dim ("Np", "N") takes its size from the first key that has it
+            ok = ok and (
+                sizes.setdefault(want, dim) == dim if isinstance(want, str) else dim == want
+            )
+        if not ok:
+            want_shape = tuple(
+                f"{w}={sizes.get(w, '?')}" if isinstance(w, str) else w for w in shape
+            )
+            problems.append(f"{_name(key)}: {got} {value.dtype}, need {want_shape} {dtype}")
+    if problems:
+        raise DatasetError("transitions do not fit the schema: " + "; ".join(problems))
+    return sizes
+
+
+def write_dataset(
+    path: str | Path, parts: Sequence[TensorDictBase], meta: Mapping[str, Any]
+) -> Path:
+    """Writes transitions (one or more parts, concatenated in order) and ``meta.json``.
+
+    The parts are copied one at a time into a memmap, so they may be larger than memory
+    together (memmaps themselves, e.g. the chunks of a collection). Everything is
+    written into a temporary sibling folder, renamed to ``path`` at the end.
+
+    Args:
+        path: the dataset folder; it must not exist yet.
+        parts: TensorDicts of batch ``[T_i]`` in the :data:`SCHEMA`.
+        meta: JSON-serialisable metadata with at least :data:`REQUIRED_META`
+            (``history`` may be left out: it is read off ``force_history``); counts and
+            the schema are added.
+
+    Returns:
+        ``path``.
+
+    Raises:
+        DatasetError: off-schema parts, parts of different clouds or histories, missing
+            metadata, or an existing ``path``.
+    """
+    path = Path(path)
+    if path.exists():
+        raise DatasetError(f"{path} exists already; datasets are never overwritten")
+    if not parts:
+        raise DatasetError("no transitions to write")
+    sizes = [check_transitions(p) for p in parts]
+    if any(s != sizes[0] for s in sizes):
+        raise DatasetError(f"parts differ in cloud size or history: {sizes}")
+    meta = {"history": sizes[0]["N"], **meta}
+    missing = [k for k in REQUIRED_META if k not in meta]
+    if missing:
+        raise DatasetError(f"meta needs {missing}")
+    if meta["history"] != sizes[0]["N"]:
+        raise DatasetError(f"meta history {meta['history']} but force_history has {sizes[0]['N']}")
+    total = sum(p.batch_size[0] for p in parts)
+    episodes = torch.cat([p["episode"].reshape(-1) for p in parts])
+    tmp = path.with_name(f".{path.name}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    template = parts[0][:1].select(*SCHEMA).expand(total)
+    dest = template.memmap_like(prefix=tmp / "transitions")
+    start = 0
+    for part in parts:
+        stop = start + part.batch_size[0]
+        dest[start:stop] = part.select(*SCHEMA)
+        start = stop
+    full = {
+        "schema_version": SCHEMA_VERSION,
+        **meta,
+        "trajectories": int(episodes.unique().numel()),
+        "steps": int(total),
+        "keys": {_name(k): f"{tuple(s)} {str(d).removeprefix('torch.')}"
+                 for k, (s, d) in SCHEMA.items()},  # fmt: skip
+        "sizes": sizes[0],
+    }
+    (tmp / "meta.json").write_text(json.dumps(full, indent=2) + "\n")
+    os.rename(tmp, path)
+    return path
+
+
+def load_dataset(path: str | Path) -> tuple[TensorDict, dict[str, Any]]:
+    """Opens a dataset folder written by :func:`write_dataset` (memory-mapped, not read).
+
+    Args:
+        path: the dataset folder.
+
+    Returns:
+        ``(transitions, meta)``: a memmap TensorDict of batch ``[T]`` (indexing it reads
+        those rows) and ``meta.json``.
+
+    Raises:
+        DatasetError: a missing folder, an interrupted collection, a newer schema or
+            off-schema transitions.
+    """
+    path = Path(path)
+    if not (path / "meta.json").is_file() or not (path / "transitions").is_dir():
+        partial = path.with_name(path.name + ".partial")
+        hint = (
+            f" (an interrupted collection is at {partial}: resume it)" if partial.exists() else ""
+        )
+        raise DatasetError(f"no dataset at {path}: need meta.json and transitions/{hint}")
+    meta = json.loads((path / "meta.json").read_text())
+    if meta.get("schema_version", 0) > SCHEMA_VERSION:
+        raise DatasetError(f"{path} has schema version {meta['schema_version']}, "
+                           f"this reads {SCHEMA_VERSION}")  # fmt: skip
+    try:
+        data = TensorDict.load_memmap(path / "transitions")
+    except Exception as err:  # noqa: BLE001 - any failure to open means a bad folder
+        raise DatasetError(f"cannot open {path / 'transitions'}: {err}") from err
+    check_transitions(data)
+    return data, meta
+
+
+def example_transitions(T: int = 4, num_points: int = 8, history: int = 5) -> TensorDict:
+    """Zero-filled transitions in the :data:`SCHEMA`, two trajectories, for examples and
+    tests: each cloud is garment points and a gripper point (the last)."""
+    free = {"Np": num_points, "N": history}
+    td = TensorDict(batch_size=[T])
+    for key, (shape, dtype) in SCHEMA.items():
+        td.set(key, torch.zeros(T, *(free.get(s, s) for s in shape), dtype=dtype))
+    td["point_mask"][:] = True
+    td["point_class"][:, :, 0] = 1
+    td["point_class"][:, -1] = torch.tensor([0.0, 0.0, 1.0])
+    td["episode"][:, 0] = torch.arange(T) * 2 // T
+    return td
+
+
+__all__ = [
+    "SCHEMA",
+    "SCHEMA_VERSION",
+    "DatasetError",
+    "check_transitions",
+    "example_transitions",
+    "load_dataset",
+    "write_dataset",
+]
