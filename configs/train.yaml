@@ -1,5 +1,6 @@
 # fcvp-rl train: train a method in a simulator at a scale.
 #   fcvp-rl train method=vision_only env=sim_a scale=cpu
+#   fcvp-rl train method=force_model scale=cpu data=data/sim_b_cpu heldout_data=data/sim_b_cpu_heldout
 # Outputs (checkpoints, logs, train.json) go to hydra's run folder; to resume a run,
 # point hydra at it: fcvp-rl train ... resume=true hydra.run.dir=<that folder>
 defaults:
@@ -11,4 +12,6 @@ seed: 0
 resume: false             # continue from the run folder's last checkpoints
 num_envs: 16              # batched env slots for collection (one process)
 progress: true            # tqdm bars
+data: null                # force_model: the training dataset, a folder written by fcvp-rl collect
+heldout_data: null        # force_model: a dataset of held-out bodies (collect split=heldout), scored at the end only
 publish: null             # a folder to copy policy.pt, train.json and the CSV logs to (e.g. results/vision_only_cpu)

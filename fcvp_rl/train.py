@@ -8,6 +8,12 @@ mode trains the output layer and a critic on the gripper-point feature). Writes
 ``policy.pt`` (the better of the two stages' best actors, to evaluate), ``dagger/`` and
 ``sac/`` (checkpoints, buffers, CSV logs) and ``train.json`` (commit, wall time,
 budgets) to the run folder.
+
+``method=force_model``: the force dynamics model on a dataset written by ``fcvp-rl
+collect`` (``data=<folder>``; sim B, training bodies), validated on the dataset's rows
+of ``method.val_bodies`` (early stopping), optionally scored on a held-out-bodies
+dataset (``heldout_data=<folder>``, reporting only). Writes ``force_model.pt``, the
+trainer's ``force_model/`` folder (``last.pt``, ``best.pt``, CSV log) and ``train.json``.
 """
 
 from __future__ import annotations
@@ -25,11 +31,13 @@ from torchrl.envs import TransformedEnv
 
 from fcvp_rl import splits
 from fcvp_rl.algos.dagger import DAggerConfig, train_dagger
+from fcvp_rl.algos.force_model import ForceTrainConfig, train_force_model
 from fcvp_rl.algos.sac import SACConfig, train_sac
 from fcvp_rl.algos.teacher import TeacherLabel
 from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.envs import ScriptedController, make_env_from_config
 from fcvp_rl.evaluate import evaluate, summarize
+from fcvp_rl.force_model import ForceModelConfig
 from fcvp_rl.policies import (
     PolicyConfig,
     check_policy_inputs,
@@ -101,7 +109,7 @@ def train_vision_only(cfg: DictConfig, out: Path) -> dict[str, Any]:
         if summary["sac"]["best_score"] > result["best_score"]:
             best = Path(summary["sac"]["paths"]["best"])
     shutil.copyfile(best, out / "policy.pt")
-    summary["policy"] = str(out / "policy.pt")
+    summary["policy"] = summary["artifact"] = str(out / "policy.pt")
     summary["policy_from"] = str(best)
     return summary
 
@@ -131,7 +139,31 @@ def fine_tune(cfg, sac: dict, policy: PolicyConfig, start: Path, make_env, teach
     return train_sac(sac_cfg, make_sac_env, actor, make_critic(policy), out / "sac", **common)
 
 
-TRAINERS = {"vision_only": train_vision_only}
+def train_force_model_method(cfg: DictConfig, out: Path) -> dict[str, Any]:
+    """The force dynamics model on ``cfg.data``; returns the trainer's summary."""
+    if cfg.data is None:
+        raise ValueError("method=force_model needs data=<a dataset folder from fcvp-rl collect>")
+    budget = OmegaConf.to_container(cfg.scale.force_model, resolve=True)
+    train_cfg = _dataclass(ForceTrainConfig, {**budget, "seed": int(cfg.seed)}, "force_model")
+    model = ForceModelConfig.from_dict(OmegaConf.to_container(cfg.method.model, resolve=True))
+    summary = train_force_model(
+        train_cfg,
+        model,
+        Path(cfg.data),
+        out / "force_model",
+        val_bodies=list(cfg.method.val_bodies),
+        heldout_path=None if cfg.heldout_data is None else Path(cfg.heldout_data),
+        resume=bool(cfg.resume),
+        progress=bool(cfg.progress),
+    )
+    shutil.copyfile(summary["force_model"], out / "force_model.pt")
+    summary["artifact"] = str(out / "force_model.pt")
+    l1 = ", ".join(f"{k} {v:.4f}" for k, v in summary["l1"].items())
+    print(f"force model L1 error (N): {l1}")
+    return summary
+
+
+TRAINERS = {"vision_only": train_vision_only, "force_model": train_force_model_method}
 """Method name -> trainer(cfg, out_dir) -> summary."""
 
 
@@ -155,16 +187,17 @@ def run(cfg: DictConfig) -> None:
         "result": summary,
     }
     (out / "train.json").write_text(json.dumps(card, indent=2, default=str))
-    print(f"trained {name} in {card['wall_s']:.0f} s: {summary['policy']}")
+    print(f"trained {name} in {card['wall_s']:.0f} s: {summary['artifact']}")
     if cfg.publish:
-        publish(out, Path(cfg.publish))
+        publish(out, Path(cfg.publish), Path(summary["artifact"]))
 
 
-def publish(run: Path, folder: Path) -> None:
-    """Copies what a results card needs from a run folder: the policy, ``train.json`` and
-    the CSV logs (not the replay buffers)."""
+def publish(run: Path, folder: Path, artifact: Path) -> None:
+    """Copies what a results card needs from a run folder: the trained model (``artifact``:
+    ``policy.pt``, ``force_model.pt``), ``train.json`` and the CSV logs (not the replay
+    buffers)."""
     folder.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(run / "policy.pt", folder / "policy.pt")
+    shutil.copyfile(artifact, folder / artifact.name)
     shutil.copyfile(run / "train.json", folder / "train.json")
     for log in run.rglob("*.csv"):
         target = folder / "logs" / log.relative_to(run)

@@ -19,3 +19,13 @@ vision_only:
     horizon: 150
   sac:                    # SAC fine-tuning after DAgger; total_frames 0 skips it
     total_frames: 0
+force_model:              # fcvp_rl.algos.force_model.ForceTrainConfig; data: fcvp-rl collect size=cpu (180 trajectories)
+  epochs: 30              # passes over the ~21k training rows (140 trajectories x 150 steps)
+  batch_size: 64
+  lr: 3.0e-4
+  grad_clip: 1.0
+  patience: 5             # epochs without a better validation L1 (bodies 30, 35) before stopping
+  updates_per_epoch: 0    # one pass
+  eval_batch_size: 256
+  cache_geometry: true    # encoder sampling/neighbours once per row (~6 kB a row)
+  logger: csv

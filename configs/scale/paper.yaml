@@ -19,3 +19,13 @@ vision_only:
     horizon: 150
   sac:
     total_frames: 0
+force_model:              # fcvp_rl.algos.force_model.ForceTrainConfig; data: fcvp-rl collect size=paper (720 trajectories)
+  epochs: 200
+  batch_size: 256
+  lr: 3.0e-4
+  grad_clip: 1.0
+  patience: 20
+  updates_per_epoch: 0
+  eval_batch_size: 512
+  cache_geometry: true
+  logger: csv

@@ -29,3 +29,13 @@ vision_only:
     eval_every: 20
     checkpoint_every: 20
     logger: csv
+force_model:              # fcvp_rl.algos.force_model.ForceTrainConfig
+  epochs: 2
+  batch_size: 8
+  lr: 1.0e-3
+  grad_clip: 1.0
+  patience: 2
+  updates_per_epoch: 2
+  eval_batch_size: 16
+  cache_geometry: true
+  logger: csv

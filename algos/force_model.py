@@ -1,0 +1,347 @@
+"""Supervised training of the force dynamics model on a collected dataset (paper, IV-A).
+
+The loss is the paper's: the squared error of the predicted next force,
+``||d(o_t, F_t, a_t) - f_{t+1}||^2`` (each ensemble head on its own prediction, in
+units of the training target's spread), minimised with Adam on minibatches drawn from
+the memory-mapped dataset (:mod:`fcvp_rl.dataset`, written by ``fcvp-rl collect``).
+
+Rows split by **body**, never by step, so validation measures new people: the rows
+of ``val_bodies`` (training bodies 30-35 by default) validate, the rest train. The
+held-out bodies 36-44 stay out of training and model selection altogether: a dataset
+collected on them (``split=heldout``) is only scored at the end.
+
+Each epoch is one pass over the training rows (or ``updates_per_epoch`` minibatches);
+after it the validation L1 error (N) decides ``best.pt``, and ``patience`` epochs
+without improvement stop the run. Checkpoints are atomic: ``last.pt`` (with the
+optimiser and generator, which ``resume=True`` continues from) and ``best.pt``;
+at the end ``force_model.pt`` holds the best weights and the final L1 errors on the
+train, validation and (if given) held-out rows, with two reference errors: predicting
+``f_t`` itself (persistence; it reads the unsensed ``force``, so it is a yardstick, not
+a model) and predicting the training mean.
+
+The encoder's sampling and neighbour indices depend only on the clouds, so with
+``cache_geometry`` they are computed once for every row before training (int16, about
+6 kB a row with the ``cpu`` preset) and no update recomputes them.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.record.loggers import get_logger
+from tqdm import tqdm
+
+from fcvp_rl.checkpoint import git_commit, load_checkpoint, load_state, save_checkpoint
+from fcvp_rl.dataset import DatasetError, load_dataset
+from fcvp_rl.force_model import PAST_ACTIONS_KEY, ForceDynamicsModel, ForceModelConfig
+from fcvp_rl.policies import CLOUD_KEYS
+
+VAL_BODIES: tuple[int, ...] = tuple(range(30, 36))
+"""Training bodies whose rows validate (early stopping), never train."""
+
+_TARGET = ("next", "force")
+_READ = (*CLOUD_KEYS, "force_history", "action", PAST_ACTIONS_KEY, _TARGET)
+
+
+@dataclass(frozen=True)
+class ForceTrainConfig:
+    """Budgets and rates of :func:`train_force_model`.
+
+    Args:
+        epochs: most passes over the training rows.
+        batch_size: rows per minibatch.
+        lr: Adam learning rate.
+        grad_clip: gradient norm clip.
+        patience: epochs without a better validation L1 before stopping.
+        updates_per_epoch: minibatches per epoch; 0 is one pass over the training rows.
+        eval_batch_size: rows per forward pass when scoring.
+        cache_geometry: compute the encoder's geometry once per row before training.
+        logger: TorchRL logger backend (``csv``, ``tensorboard``, ``wandb``) or ``""``.
+        seed: seed of the model's initialisation and the minibatch order.
+
+    Examples:
+        >>> ForceTrainConfig(epochs=3).patience
+        5
+    """
+
+    epochs: int = 50
+    batch_size: int = 64
+    lr: float = 3e-4
+    grad_clip: float = 1.0
+    patience: int = 5
+    updates_per_epoch: int = 0
+    eval_batch_size: int = 256
+    cache_geometry: bool = True
+    logger: str = "csv"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("epochs", "batch_size", "patience", "eval_batch_size"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+
+
+def split_rows(
+    data: TensorDictBase, val_bodies: Sequence[int]
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Row indices of the training and validation bodies.
+
+    Args:
+        data: transitions with a ``body`` column.
+        val_bodies: bodies whose rows validate.
+
+    Returns:
+        ``(train_rows, val_rows)``, long, ascending.
+
+    Raises:
+        DatasetError: when either side is empty.
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> td = TensorDict({"body": torch.tensor([[0], [30], [1], [31]])}, batch_size=[4])
+        >>> split_rows(td, [30, 31])
+        (tensor([0, 2]), tensor([1, 3]))
+    """
+    body = data["body"].reshape(-1)
+    is_val = torch.isin(body, torch.tensor(list(val_bodies), dtype=body.dtype))
+    train, val = torch.nonzero(~is_val).flatten(), torch.nonzero(is_val).flatten()
+    if not len(train) or not len(val):
+        raise DatasetError(
+            f"need rows of training and of validation bodies: the dataset has bodies "
+            f"{body.unique().tolist()}, val_bodies are {list(val_bodies)}"
+        )
+    return train, val
+
+
+def _rows(data: TensorDictBase, index: torch.Tensor) -> TensorDictBase:
+    """The columns a model reads, for ``index`` (reads only those rows of a memmap)."""
+    return data.select(*_READ, strict=False)[index]
+
+
+def row_geometry(model: ForceDynamicsModel, data: TensorDictBase, batch_size: int) -> TensorDict:
+    """The encoder geometry of every row, batch ``[T]``, indices as int16."""
+    parts = []
+    for start in range(0, data.batch_size[0], batch_size):
+        rows = data[start : start + batch_size]
+        geo = model.geometry(rows["pointcloud"], rows["point_class"], rows["point_mask"])
+        parts.append(geo.apply(lambda x: x if x.dtype == torch.bool else x.to(torch.int16)))
+    return torch.cat(parts)
+
+
+def _members(model, rows: TensorDictBase, geometry: TensorDictBase | None) -> torch.Tensor:
+    """Every head's prediction for each row's executed action: ``(E, B)``."""
+    latent = model.encode(rows["pointcloud"], rows["point_class"], rows["point_mask"], geometry)
+    past = rows.get(PAST_ACTIONS_KEY) if model.config.past_actions else None
+    action = rows["action"].unsqueeze(1)
+    return model.members(latent, rows["force_history"], action, past).squeeze(-1)
+
+
+@torch.no_grad()
+def l1_error(
+    model: ForceDynamicsModel,
+    data: TensorDictBase,
+    index: torch.Tensor,
+    batch_size: int = 256,
+    geometry: TensorDictBase | None = None,
+) -> float:
+    """Mean ``|predicted - f_{t+1}|`` over the rows ``index`` (the ensemble mean), N.
+
+    Args:
+        model: the model (put in eval mode here).
+        data: transitions.
+        index: rows to score.
+        batch_size: rows per forward pass.
+        geometry: :func:`row_geometry` of ``data``, or None to compute it per batch.
+    """
+    model.eval()
+    total = 0.0
+    for start in range(0, len(index), batch_size):
+        idx = index[start : start + batch_size]
+        rows = _rows(data, idx)
+        pred = _members(model, rows, None if geometry is None else geometry[idx]).mean(0)
+        total += float((pred - rows[_TARGET].reshape(-1)).abs().sum())
+    return total / len(index)
+
+
+def reference_l1(data: TensorDictBase, index: torch.Tensor, mean: float) -> dict[str, float]:
+    """L1 errors of two yardsticks: ``f_t`` itself (persistence) and a constant ``mean``."""
+    target = data[_TARGET][index].reshape(-1)
+    return {
+        "persistence": float((data["force"][index].reshape(-1) - target).abs().mean()),
+        "train_mean": float((target - mean).abs().mean()),
+    }
+
+
+def _normalization(model: ForceDynamicsModel, data: TensorDictBase, rows: torch.Tensor):
+    """The force-history scale and the regression target's offset and scale, train rows."""
+    history = data["force_history"][rows]
+    target = data[_TARGET][rows].reshape(-1)
+    if model.config.target == "delta":
+        target = target - history[:, -1].norm(dim=-1)
+    return (max(float(history.std()), 1e-3), float(target.mean()),
+            max(float(target.std()), 1e-3))  # fmt: skip
+
+
+def train_force_model(
+    cfg: ForceTrainConfig,
+    model_config: ForceModelConfig,
+    data_path: str | Path,
+    out_dir: str | Path,
+    *,
+    val_bodies: Sequence[int] = VAL_BODIES,
+    heldout_path: str | Path | None = None,
+    resume: bool = False,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Fits a :class:`~fcvp_rl.force_model.ForceDynamicsModel` (see the module docstring).
+
+    Args:
+        cfg: budgets and rates.
+        model_config: the model to build; its ``history`` and ``force_key`` must match
+            the dataset's.
+        data_path: a dataset folder (``fcvp-rl collect``) of training bodies.
+        out_dir: where ``last.pt``, ``best.pt``, ``force_model.pt`` and the logs go.
+        val_bodies: bodies of the dataset whose rows validate.
+        heldout_path: a dataset of held-out bodies, scored at the end only.
+        resume: continue from ``out_dir/last.pt``.
+        progress: show a tqdm bar.
+
+    Returns:
+        ``epochs`` (run), ``updates``, ``stopped_early``, ``best_epoch``, ``l1`` (N:
+        ``train``, ``val``, ``heldout`` when given), ``reference_l1`` (the yardsticks
+        per split), ``rows`` per split, ``wall_s`` and the checkpoint paths.
+
+    Raises:
+        fcvp_rl.dataset.DatasetError: a bad dataset, or one that does not fit the model.
+        fcvp_rl.checkpoint.CheckpointError: ``resume`` without a usable ``last.pt``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    data, meta = load_dataset(data_path)
+    for key in ("history", "force_key"):
+        if meta[key] != getattr(model_config, key):
+            raise DatasetError(f"the model's {key} is {getattr(model_config, key)!r} but the "
+                               f"dataset {data_path} has {meta[key]!r}")  # fmt: skip
+    train_rows, val_rows = split_rows(data, val_bodies)
+    torch.manual_seed(cfg.seed)
+    model = ForceDynamicsModel(model_config)
+    model.set_normalization(*_normalization(model, data, train_rows))
+    optim = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    config = {
+        "model": model_config.to_dict(),
+        "train": asdict(cfg),
+        "data": str(data_path),
+        "val_bodies": list(val_bodies),
+        "data_meta": {k: meta.get(k) for k in ("policy", "policy_sha256", "p", "sample",
+                                               "trajectories", "steps", "force_key", "history")},
+    }  # fmt: skip
+    config["data_meta"]["physics"] = meta.get("physics", {}).get("name")
+    state = {"epoch": 0, "updates": 0, "best_val_l1": math.inf, "best_epoch": 0,
+             "bad_epochs": 0, "wall_s": 0.0, "history": []}  # fmt: skip
+    if resume:
+        ckpt = load_checkpoint(out / "last.pt", "force_model")
+        load_state(model, ckpt["state"]["model"], out / "last.pt")
+        optim.load_state_dict(ckpt["state"]["optim"])
+        gen.set_state(ckpt["state"]["generator"])
+        state = {k: ckpt["meta"][k] for k in state}
+    geometry = row_geometry(model, data, cfg.eval_batch_size) if cfg.cache_geometry else None
+    logger = None
+    if cfg.logger:
+        logger = get_logger(cfg.logger, logger_name=str(out), experiment_name="force_model")
+    clock, commit = time.perf_counter(), git_commit()  # the code that runs, not a later HEAD
+
+    def checkpoint(name: str, **extra) -> Path:
+        meta_out = {**state, "commit": commit, "wall_s": state["wall_s"] + time.perf_counter()
+                    - clock, **extra}  # fmt: skip
+        tensors = {"model": model.state_dict()}
+        if name == "last":
+            tensors.update(optim=optim.state_dict(), generator=gen.get_state())
+        return save_checkpoint(out / f"{name}.pt", "force_model", config, tensors, meta_out)
+
+    per_epoch = cfg.updates_per_epoch or math.ceil(len(train_rows) / cfg.batch_size)
+    bar = tqdm(range(state["epoch"], cfg.epochs), desc="force model", disable=not progress,
+               initial=state["epoch"], total=cfg.epochs)  # fmt: skip
+    for epoch in bar:
+        if state["bad_epochs"] >= cfg.patience:
+            break
+        model.train()
+        # enough shuffled passes over the training rows for this epoch's minibatches
+        passes = math.ceil(per_epoch * cfg.batch_size / len(train_rows))
+        order = torch.cat([train_rows[torch.randperm(len(train_rows), generator=gen)]
+                           for _ in range(passes)])  # fmt: skip
+        losses = []
+        for u in range(per_epoch):
+            idx = order[u * cfg.batch_size : (u + 1) * cfg.batch_size]
+            if not len(idx):  # a last pass shorter than a minibatch
+                break
+            rows = _rows(data, idx)
+            pred = _members(model, rows, None if geometry is None else geometry[idx])
+            error = (pred - rows[_TARGET].reshape(1, -1)) / model.target_scale
+            loss = error.square().mean()
+            if not torch.isfinite(loss):
+                raise FloatingPointError(f"force model loss is {loss.item()} at epoch {epoch}")
+            optim.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            optim.step()
+            losses.append(loss.item())
+            state["updates"] += 1
+        val_l1 = l1_error(model, data, val_rows, cfg.eval_batch_size, geometry)
+        state["epoch"] = epoch + 1
+        logs = {"loss": sum(losses) / len(losses), "val_l1": val_l1}
+        state["history"].append({"epoch": epoch + 1, **logs})
+        if val_l1 < state["best_val_l1"]:
+            state.update(best_val_l1=val_l1, best_epoch=epoch + 1, bad_epochs=0)
+            checkpoint("best")
+        else:
+            state["bad_epochs"] += 1
+        if logger is not None:
+            for name, value in logs.items():
+                logger.log_scalar(name, value, step=epoch + 1)
+        bar.set_postfix(loss=f"{logs['loss']:.3f}", val_l1=f"{val_l1:.3f}")
+        checkpoint("last")
+    bar.close()
+    best = load_checkpoint(out / "best.pt", "force_model")
+    load_state(model, best["state"]["model"], out / "best.pt")
+    mean = float(data[_TARGET][train_rows].mean())
+    splits = {"train": (data, train_rows, geometry), "val": (data, val_rows, geometry)}
+    if heldout_path is not None:
+        held, _ = load_dataset(heldout_path)
+        splits["heldout"] = (held, torch.arange(held.batch_size[0]), None)
+    l1 = {k: l1_error(model, d, i, cfg.eval_batch_size, g) for k, (d, i, g) in splits.items()}
+    reference = {k: reference_l1(d, i, mean) for k, (d, i, _) in splits.items()}
+    rows = {k: len(i) for k, (_, i, _) in splits.items()}
+    final = checkpoint("force_model", l1=l1, reference_l1=reference, rows=rows,
+                       stopped_early=state["bad_epochs"] >= cfg.patience)  # fmt: skip
+    return {
+        "epochs": state["epoch"],
+        "updates": state["updates"],
+        "stopped_early": state["bad_epochs"] >= cfg.patience,
+        "best_epoch": state["best_epoch"],
+        "l1": l1,
+        "reference_l1": reference,
+        "rows": rows,
+        "wall_s": state["wall_s"] + time.perf_counter() - clock,
+        "last": str(out / "last.pt"),
+        "best": str(out / "best.pt"),
+        "force_model": str(final),
+    }
+
+
+__all__ = [
+    "VAL_BODIES",
+    "ForceTrainConfig",
+    "l1_error",
+    "reference_l1",
+    "row_geometry",
+    "split_rows",
+    "train_force_model",
+]
