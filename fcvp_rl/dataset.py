@@ -187,8 +187,7 @@ def write_dataset(
         **meta,
         "trajectories": int(episodes.unique().numel()),
         "steps": int(total),
-        "keys": {_name(k): f"{tuple(s)} {str(d).removeprefix('torch.')}"
-                 for k, (s, d) in SCHEMA.items()},  # fmt: skip
+        "keys": {_name(k): f"{tuple(s)} {str(d)[6:]}" for k, (s, d) in SCHEMA.items()},  # float32
         "sizes": sizes[0],
     }
     (tmp / "meta.json").write_text(json.dumps(full, indent=2) + "\n")
