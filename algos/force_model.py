@@ -189,6 +189,14 @@ def _normalization(model: ForceDynamicsModel, data: TensorDictBase, rows: torch.
             max(float(target.std()), 1e-3))  # fmt: skip
 
 
+def _check_fit(config: ForceModelConfig, meta: dict[str, Any], path: str | Path) -> None:
+    """Raises unless a dataset has the model's history length and constrained force."""
+    for key in ("history", "force_key"):
+        if meta[key] != getattr(config, key):
+            raise DatasetError(f"the model's {key} is {getattr(config, key)!r} but the "
+                               f"dataset {path} has {meta[key]!r}")  # fmt: skip
+
+
 def train_force_model(
     cfg: ForceTrainConfig,
     model_config: ForceModelConfig,
@@ -225,10 +233,7 @@ def train_force_model(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     data, meta = load_dataset(data_path)
-    for key in ("history", "force_key"):
-        if meta[key] != getattr(model_config, key):
-            raise DatasetError(f"the model's {key} is {getattr(model_config, key)!r} but the "
-                               f"dataset {data_path} has {meta[key]!r}")  # fmt: skip
+    _check_fit(model_config, meta, data_path)
     train_rows, val_rows = split_rows(data, val_bodies)
     torch.manual_seed(cfg.seed)
     model = ForceDynamicsModel(model_config)
@@ -314,7 +319,8 @@ def train_force_model(
     mean = float(data[_TARGET][train_rows].mean())
     splits = {"train": (data, train_rows, geometry), "val": (data, val_rows, geometry)}
     if heldout_path is not None:
-        held, _ = load_dataset(heldout_path)
+        held, held_meta = load_dataset(heldout_path)
+        _check_fit(model_config, held_meta, heldout_path)
         splits["heldout"] = (held, torch.arange(held.batch_size[0]), None)
     l1 = {k: l1_error(model, d, i, cfg.eval_batch_size, g) for k, (d, i, g) in splits.items()}
     reference = {k: reference_l1(d, i, mean) for k, (d, i, _) in splits.items()}

@@ -113,9 +113,9 @@ def collect_schedule(
     """
     allowed = split_bodies(split)
     full = schedule(split, "paper", regions, garments)  # validates regions and garments
+    if size not in ("smoke", "cpu", "paper"):
+        raise ValueError(f"unknown size {size!r}; known: ['smoke', 'cpu', 'paper']")
     if bodies is None:
-        if size not in ("smoke", "cpu", "paper"):
-            raise ValueError(f"unknown size {size!r}; known: ['smoke', 'cpu', 'paper']")
         bodies = allowed if size == "paper" else COLLECT_BODIES[split][size]
     bodies = sorted({int(b) for b in bodies})
     outside = sorted(set(bodies) - set(allowed))
@@ -248,6 +248,8 @@ def collect(
         raise FileExistsError(f"{out} exists; collect into a new folder")
     if not 0 <= p <= 1:
         raise ValueError(f"p must lie in [0, 1], got {p}")
+    if num_envs < 1:
+        raise ValueError(f"num_envs must be >= 1, got {num_envs}")
     episodes = [Episode.parse(e) for e in episodes]
     if not episodes:
         raise ValueError("the schedule has no episodes")
