@@ -48,6 +48,9 @@ VAL_BODIES: tuple[int, ...] = tuple(range(30, 36))
 
 _TARGET = ("next", "force")
 _READ = (*CLOUD_KEYS, "force_history", "action", PAST_ACTIONS_KEY, _TARGET)
+_DATA_META = ("policy", "policy_sha256", "p", "sample", "trajectories", "steps", "force_key",
+              "history")  # fmt: skip
+"""What a checkpoint records of its training data's ``meta.json`` (and the physics name)."""
 
 
 @dataclass(frozen=True)
@@ -245,9 +248,8 @@ def train_force_model(
         "train": asdict(cfg),
         "data": str(data_path),
         "val_bodies": list(val_bodies),
-        "data_meta": {k: meta.get(k) for k in ("policy", "policy_sha256", "p", "sample",
-                                               "trajectories", "steps", "force_key", "history")},
-    }  # fmt: skip
+        "data_meta": {k: meta.get(k) for k in _DATA_META},
+    }
     config["data_meta"]["physics"] = meta.get("physics", {}).get("name")
     state = {"epoch": 0, "updates": 0, "best_val_l1": math.inf, "best_epoch": 0,
              "bad_epochs": 0, "wall_s": 0.0, "history": []}  # fmt: skip
@@ -285,8 +287,6 @@ def train_force_model(
         losses = []
         for u in range(per_epoch):
             idx = order[u * cfg.batch_size : (u + 1) * cfg.batch_size]
-            if not len(idx):  # a last pass shorter than a minibatch
-                break
             rows = _rows(data, idx)
             pred = _members(model, rows, None if geometry is None else geometry[idx])
             error = (pred - rows[_TARGET].reshape(1, -1)) / model.target_scale
