@@ -57,9 +57,9 @@ from fcvp_rl.nets import PRESETS, PointNet2Encoder
 from fcvp_rl.policies import ACTION_DIM, CLOUD_KEYS, GRIPPER_CLASS, gripper_centred
 
 PAST_ACTIONS_KEY = "past_actions"
-"""The key of the last executed actions ``(*B, >= M, 6)``, newest last (not an env key:
-collected datasets store the last :data:`MAX_PAST_ACTIONS`, zeros before an episode's
-first step; an action filter keeps them itself)."""
+"""The dataset column of the last executed actions ``(*B, >= M, 6)``, newest last (not an
+env key: a collected dataset stores the last :data:`MAX_PAST_ACTIONS`, zeros before an
+episode's first step; ``FCVPTransform`` keeps its own)."""
 
 MAX_PAST_ACTIONS = 5
 """Past actions a collected dataset stores per transition: enough for every ablation."""
@@ -193,13 +193,17 @@ class ForceDynamicsModel(nn.Module):
         config: a :class:`ForceModelConfig` or its fields as a mapping.
 
     Attributes:
-        in_keys: the env keys :meth:`forward` reads besides ``action``: the cloud keys
-            and ``force_history`` (plus ``past_actions`` when ``past_actions > 0``);
-            policy-group keys only.
+        in_keys: the env keys it reads, in argument order (:meth:`encode`'s cloud, its
+            classes and mask, then :meth:`predict`'s ``force_history``): policy-group
+            keys only, what ``fcvp_rl.transforms.FCVPTransform`` selects for it.
+        past_actions_key: where :meth:`forward` reads the last ``M`` executed actions
+            when ``past_actions > 0`` (not an env key: a dataset's column; an action
+            filter passes them to :meth:`predict` itself).
         out_keys: what :meth:`forward` writes: ``predicted_force``, ``predicted_force_std``.
     """
 
     out_keys = [PREDICTION_KEY, STD_KEY]
+    past_actions_key = PAST_ACTIONS_KEY
 
     def __init__(self, config: ForceModelConfig | Mapping | None = None) -> None:
         super().__init__()
@@ -207,8 +211,6 @@ class ForceDynamicsModel(nn.Module):
             config = ForceModelConfig.from_dict(config)
         self.config = config
         self.in_keys = [*CLOUD_KEYS, "force_history"]
-        if config.past_actions:
-            self.in_keys.append(PAST_ACTIONS_KEY)
         E, widths = config.ensemble, config.hidden
         self.encoder = PointNet2Encoder(3, config.latent, preset=config.preset)
         context = config.latent + 3 * config.history + ACTION_DIM * config.past_actions
@@ -381,7 +383,8 @@ class ForceDynamicsModel(nn.Module):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         """Writes the predicted next force of ``tensordict["action"]``, TensorDictModule-style.
 
-        Reads :attr:`in_keys` and ``action``: ``(*B, 6)`` (one action per observation:
+        Reads :attr:`in_keys`, ``action`` and (``past_actions > 0``)
+        :attr:`past_actions_key`. ``action``: ``(*B, 6)`` (one action per observation:
         writes ``predicted_force`` and ``predicted_force_std`` ``(*B, 1)``) or
         ``(*B, K, 6)`` (``K`` candidates: ``(*B, K)``).
 
@@ -397,7 +400,7 @@ class ForceDynamicsModel(nn.Module):
         if action.dim() == 2:  # one action per observation
             action = action.unsqueeze(1)
         latent = self.encode(flat["pointcloud"], flat["point_class"], flat["point_mask"])
-        past = flat.get(PAST_ACTIONS_KEY) if self.config.past_actions else None
+        past = flat.get(self.past_actions_key) if self.config.past_actions else None
         mean, std = self.predict(latent, flat["force_history"], action, past)
         tensordict.set(PREDICTION_KEY, mean.reshape(*batch, -1))
         tensordict.set(STD_KEY, std.reshape(*batch, -1))

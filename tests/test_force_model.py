@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -11,6 +12,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 from tensordict import MemoryMappedTensor, TensorDict
+from torchrl.envs import TransformedEnv
 
 from fcvp_rl import collect as collect_module
 from fcvp_rl.algos.force_model import ForceTrainConfig, train_force_model
@@ -23,13 +25,24 @@ from fcvp_rl.dataset import (
     load_dataset,
     write_dataset,
 )
-from fcvp_rl.envs import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS
+from fcvp_rl.envs import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, DressingEnv
 from fcvp_rl.force_model import ForceDynamicsModel, ForceModelConfig, load_force_model
 from fcvp_rl.policies import PolicyConfig, check_policy_inputs, make_actor, policy_config_dict
 from fcvp_rl.train import train_force_model_method
+from fcvp_rl.transforms import FCVPTransform
 
 SMALL = ForceModelConfig(latent=16, hidden=(32, 32))
 FAST_ENV = {"substeps": 10, "settle_steps": 3, "horizon": 3}
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """One torch thread: these small nets gain little from two, and on a shared 2-core
+    machine a second thread that waits for a busy core makes each update 3-10x slower."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
 
 
 def _clouds(B: int, Np: int = 32, seed: int = 0) -> dict[str, torch.Tensor]:
@@ -75,9 +88,8 @@ def test_the_model_reads_no_privileged_or_metric_key(past_actions):
     model = ForceDynamicsModel(ForceModelConfig(past_actions=past_actions))
     keys = set(model.in_keys)
     assert not keys & (set(PRIVILEGED_KEYS) | set(METRIC_KEYS))
-    assert "force" not in keys and keys - set(POLICY_KEYS) <= {"past_actions"}
-    if not past_actions:
-        check_policy_inputs(model)
+    assert "force" not in keys and keys <= set(POLICY_KEYS)
+    check_policy_inputs(model)
 
 
 def test_candidates_share_one_encoding_and_predict_is_batched(monkeypatch):
@@ -116,7 +128,7 @@ def test_ensemble_std_is_zero_for_one_head_and_positive_for_more():
 def test_past_actions_are_read_newest_last():
     model = ForceDynamicsModel(ForceModelConfig(latent=16, hidden=(32,), past_actions=1))
     obs = _obs(2)
-    assert model.in_keys[-1] == "past_actions"
+    assert model.past_actions_key == "past_actions" and len(model.in_keys) == 4
     past = torch.rand(2, 5, 6)
     latest = model(obs.clone().set("past_actions", past))["predicted_force"]
     only_last = model(obs.clone().set("past_actions", past[:, -1:]))["predicted_force"]
@@ -156,6 +168,19 @@ def test_delta_target_adds_the_wrist_force_back():
     out = model(obs)["predicted_force"]
     torch.testing.assert_close(out, obs["force_history"][:, -1].norm(dim=-1, keepdim=True)
                                .expand(2, 3))  # fmt: skip
+
+
+@pytest.mark.parametrize("past_actions", [0, 3])
+def test_the_fcvp_action_filter_runs_on_the_model(past_actions):
+    env = DressingEnv(num_envs=2, garments=("gown",), regions=(0,), **FAST_ENV)
+    config = ForceModelConfig(latent=16, hidden=(16,), past_actions=past_actions)
+    env = TransformedEnv(env, FCVPTransform(ForceDynamicsModel(config), tau=1.0,
+                                            num_candidates=8))  # fmt: skip
+    actor = make_actor()
+    with torch.no_grad():
+        td = env.rollout(2, actor, break_when_any_done=False)
+    assert td["next", "fcvp_action"].shape == (2, 2, 6)
+    assert torch.isfinite(td["next", "fcvp_predicted_force"]).all()
 
 
 # ---------------------------------------------------------------------------- datasets
@@ -340,7 +365,8 @@ def test_collect_schedules():
 
 
 def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "fcvp_rl", *args], cwd=cwd,
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}  # as the one_thread fixture
+    return subprocess.run([sys.executable, "-m", "fcvp_rl", *args], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=300)  # fmt: skip
 
 
