@@ -407,7 +407,7 @@ class ForceDynamicsModel(nn.Module):
         return tensordict
 
 
-def load_force_model(path: str | Path, device: str = "cpu") -> ForceDynamicsModel:
+def load_force_model(path: str | Path, device: str | torch.device = "cpu") -> ForceDynamicsModel:
     """The force dynamics model stored in a ``force_model`` checkpoint, in eval mode.
 
     Args:
