@@ -19,11 +19,10 @@ B = 1, K = 256 within 20 ms per step, and K = 1024 within 2x K = 64.
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 from types import SimpleNamespace
 
 import torch
+from timing import median_ms
 from torch import nn
 
 from fcvp_rl.envs import DressingEnv
@@ -77,17 +76,6 @@ def observations(num_envs: int) -> dict[str, torch.Tensor]:
     td["loc"] = 0.5 * torch.randn(num_envs, 6, generator=g)
     td["scale"] = torch.full((num_envs, 6), 0.3)
     return td
-
-
-def median_ms(fn, repeat: int) -> float:
-    for _ in range(2):
-        fn()
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(times)
 
 
 def main() -> None:

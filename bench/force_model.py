@@ -17,28 +17,15 @@ the dressing env's reset clouds (16 envs, sim B). Medians over ``--repeat`` runs
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
-from collections.abc import Callable
 from functools import partial
 
 import torch
+from timing import median_ms
 
 from fcvp_rl.envs import DressingEnv
 from fcvp_rl.force_model import ForceDynamicsModel, ForceModelConfig
 
 KS = (16, 64, 256, 1024)
-
-
-def median_ms(fn: Callable[[], object], repeat: int) -> float:
-    """Median wall time of ``fn`` in ms, after one warm-up call."""
-    fn()
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(times)
 
 
 def main() -> None:

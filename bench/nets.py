@@ -23,15 +23,13 @@ from __future__ import annotations
 import argparse
 import math
 import resource
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import torch
+from timing import median_ms
 
 GRIPPER_OUT = 12  # the actor's head: TanhNormal loc and scale for a 6-D action
 LATENT = 64
@@ -60,21 +58,6 @@ def synthetic_cloud(num_envs: int = 16, seed: int = 0) -> dict[str, torch.Tensor
     xyz = torch.cat([sheet, arm, gripper], 1) * mask[..., None]
     point_class = torch.eye(3)[labels].expand(num_envs, 385, 3) * mask[..., None]
     return {"pointcloud": xyz, "point_class": point_class, "point_mask": mask}
-
-
-def median_ms(fn: Callable[[], object], repeat: int, max_seconds: float = math.inf) -> float:
-    """Median wall time of ``fn`` after one warm-up call, or that call's if it is slow."""
-    start = time.perf_counter()
-    fn()
-    first = time.perf_counter() - start
-    if first > max_seconds:
-        return first * 1e3
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times) * 1e3
 
 
 def params(net: torch.nn.Module) -> int:

@@ -61,6 +61,7 @@ from fcvp_rl.evaluate import (
     SCHEDULE_OPTIONS,
     Policy,
     check_policy_spec,
+    checked_schedule,
     make_policy,
 )
 from fcvp_rl.force_model import MAX_PAST_ACTIONS
@@ -250,13 +251,7 @@ def collect(
         raise ValueError(f"p must lie in [0, 1], got {p}")
     if num_envs < 1:
         raise ValueError(f"num_envs must be >= 1, got {num_envs}")
-    episodes = [Episode.parse(e) for e in episodes]
-    if not episodes:
-        raise ValueError("the schedule has no episodes")
-    options = dict(env_options or {})
-    clash = sorted(SCHEDULE_OPTIONS & set(options))
-    if clash:
-        raise ValueError(f"env_options may not set {clash}: collect() sets them itself")
+    episodes, options = checked_schedule(episodes, env_options, "collect()")
     check_policy_spec(policy)
     settings = {
         "policy": policy,

@@ -151,6 +151,23 @@ def make_policy(spec: str, env: DressingEnv, seed: int = 0) -> Policy:
     return load_policy(spec, device=str(env.device))
 
 
+def checked_schedule(episodes, env_options, caller: str) -> tuple[list[Episode], dict]:
+    """The schedule as :class:`Episode` entries and a copy of ``env_options``.
+
+    Raises:
+        ValueError: for an empty schedule, or ``env_options`` setting what ``caller``
+            sets itself (:data:`SCHEDULE_OPTIONS`).
+    """
+    episodes = [Episode.parse(e) for e in episodes]
+    if not episodes:
+        raise ValueError("the schedule has no episodes")
+    options = dict(env_options or {})
+    clash = sorted(SCHEDULE_OPTIONS & set(options))
+    if clash:
+        raise ValueError(f"env_options may not set {clash}: {caller} sets them itself")
+    return episodes, options
+
+
 def evaluate(
     policy: str | Policy | ActsInEnv,
     physics: str | Mapping,
@@ -211,13 +228,7 @@ def evaluate(
         ValueError: for an empty schedule, a keyword of :data:`SCHEDULE_OPTIONS`
             in ``env_options``, or ``wrap_env`` with a method.
     """
-    episodes = [Episode.parse(e) for e in episodes]
-    if not episodes:
-        raise ValueError("the schedule has no episodes")
-    options = dict(env_options or {})
-    clash = sorted(SCHEDULE_OPTIONS & set(options))
-    if clash:
-        raise ValueError(f"env_options may not set {clash}: evaluate() sets them itself")
+    episodes, options = checked_schedule(episodes, env_options, "evaluate()")
     method = policy if hasattr(policy, "make_policy") else None
     if method is not None:
         if wrap_env is not None:
