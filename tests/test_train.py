@@ -47,3 +47,26 @@ def test_a_bad_config_key_and_an_unknown_method_are_clear_errors(tmp_path: Path)
     assert done.returncode != 0 and "iteratons" in done.stderr
     done = _train(*TINY, "method=nope", cwd=tmp_path)
     assert done.returncode != 0 and "nope" in done.stderr
+
+
+@pytest.mark.parametrize("scale", ["smoke", "cpu", "paper"])
+def test_every_scale_maps_onto_the_trainers_configs(scale: str) -> None:
+    """Each budget block of every scale builds its dataclass (a misspelt key would fail
+    only hours into a cpu or paper run otherwise)."""
+    from omegaconf import OmegaConf
+
+    from fcvp_rl.algos.dagger import DAggerConfig
+    from fcvp_rl.algos.force_model import ForceTrainConfig
+    from fcvp_rl.algos.sac import SACConfig
+    from fcvp_rl.train import TRAINERS, _dataclass
+
+    cfg = OmegaConf.to_container(
+        OmegaConf.load(Path(__file__).parents[1] / "configs" / "scale" / f"{scale}.yaml")
+    )
+    assert set(TRAINERS) <= set(cfg) | {"name"}
+    vision = cfg["vision_only"]
+    _dataclass(DAggerConfig, vision["dagger"], "dagger")
+    sac = {k: v for k, v in vision["sac"].items() if k != "frozen_encoder"}
+    if sac.get("total_frames", 0):
+        _dataclass(SACConfig, sac, "sac")
+    _dataclass(ForceTrainConfig, cfg["force_model"], "force_model")
