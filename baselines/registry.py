@@ -173,3 +173,21 @@ __all__ = [
     "register_method",
     "unregister_method",
 ]
+
+
+def methods_table() -> str:
+    """The registered methods as a markdown table: how each trains and what it reuses."""
+    rows = ["| method | trains in | on | sim-B trajectories per region | reuses |",
+            "|---|---|---|---|---|"]  # fmt: skip
+    for name in list_methods():
+        t = get_method(name).training
+        uses = ", ".join(t.uses) or "-"
+        rows.append(
+            f"| {name} | {', '.join(t.sims)} | {t.data} | {t.sim_b_trajectories} | {uses} |"
+        )
+    return "\n".join(rows)
+
+
+def run(cfg) -> None:
+    """``fcvp-rl methods``: prints :func:`methods_table`."""
+    print(methods_table())

@@ -62,6 +62,11 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         target="fcvp_rl.collect:run",
         help="Collect sim-B transitions (policy + uniform actions) for the force model.",
     ),
+    "methods": Subcommand(
+        config_name="methods",
+        target="fcvp_rl.baselines.registry:run",
+        help="List the registered methods and how each is trained.",
+    ),
     "render": Subcommand(
         config_name="render",
         target="fcvp_rl.render:run",

@@ -254,3 +254,11 @@ def test_cli_eval_method_errors(tmp_path, overrides, message):
                         cwd=tmp_path)  # fmt: skip
     assert proc.returncode != 0
     assert message in proc.stderr
+
+
+def test_the_methods_table_lists_every_registered_method() -> None:
+    from fcvp_rl.baselines.registry import methods_table
+
+    table = methods_table()
+    for name in list_methods():
+        assert f"| {name} |" in table

@@ -1,0 +1,2 @@
+# fcvp-rl methods: list the registered methods (fcvp_rl.baselines) and how each trains.
+{}
