@@ -17,6 +17,13 @@ garments: [gown, cardigan_1, cardigan_2, cardigan_3, cardigan_4]
 regions: [0, 1, 2, 3]
 horizon: 150            # every episode runs this long; only the safety stop ends one sooner
 force_key: arm_force
-tau: 1.0                 # N; provisional, to be calibrated on measured sim-B forces (bench/forces.py)
+# tau, N: the force constraint. Rule (after the paper, which took it from successful,
+# safe trials): the 90th percentile of per-step `force` in sim-B episodes that did not
+# hit the safety stop, on training bodies. Measured on `fcvp-rl collect size=cpu` (the
+# vision policy sampling, p = 0.1 uniform; 180 trajectories, 66 without a stop, 9900
+# steps): median 1.85, p75 3.22, p90 5.48, p95 7.32 N. (The paper: 5.4 N on people.)
+# One override: env.tau=... (the DressingEnv default is 1 N, the shipped vision
+# policy's card used 1 N).
+tau: 5.5
 safety_limit: 15.0       # N, the hard safety stop (the paper's human study stopped at 15 N)
 history: 5               # force_history: the last N ee_force readings
