@@ -1,0 +1,59 @@
+env:
+  id: Dressing-v0
+  physics:
+    name: sim_b
+    stiffness_scale: 1.8
+    density_scale: 1.5
+    damping: 1.5
+    friction_static: 0.8
+    friction_dynamic: 0.65
+    grip_stiffness: 300.0
+    grip_damping: 12.0
+  num_envs: 1
+  garments:
+  - gown
+  - cardigan_1
+  - cardigan_2
+  - cardigan_3
+  - cardigan_4
+  regions:
+  - 0
+  - 1
+  - 2
+  - 3
+  horizon: 150
+  force_key: arm_force
+  tau: 5.5
+  safety_limit: 15.0
+  history: 5
+method:
+  name: fcvp
+  policy_path: results/vision_only_cpu/policy.pt
+  force_model_path: /work/runs/force_model_cpu/force_model.pt
+  tau: null
+  num_candidates: 64
+  uniform_prob: 0.1
+  margin: 0.0
+  kappa: null
+  resample_rounds: 1
+  seed: ${seed}
+policy: scripted
+compare: []
+split: heldout
+size: cpu
+regions:
+- 0
+- 1
+- 2
+- 3
+garments:
+- gown
+- cardigan_1
+- cardigan_2
+- cardigan_3
+- cardigan_4
+num_envs: 16
+seed: 0
+deterministic: true
+progress: true
+options: {}

@@ -1,0 +1,6 @@
+- method=fcvp
+- method.policy_path=results/vision_only_cpu/policy.pt
+- method.force_model_path=/work/runs/force_model_cpu/force_model.pt
+- env=sim_b
+- size=cpu
+- split=heldout

@@ -1,0 +1,6 @@
+- method=vision_only
+- method.policy_path=results/vision_only_cpu/policy.pt
+- env=sim_b
+- env.tau=5.5
+- size=cpu
+- split=heldout
