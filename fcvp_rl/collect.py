@@ -270,6 +270,7 @@ def collect(
     rounds = math.ceil(len(episodes) / B)
     chunk_dir = partial / "chunks"
     bar = tqdm(total=rounds, desc="collect", disable=not progress)
+    commit = git_commit()  # the code that runs, not a later HEAD
     for r in range(rounds):
         chunk = chunk_dir / f"{r:05d}"
         if (chunk / "meta.json").is_file():
@@ -290,7 +291,7 @@ def collect(
             rows = _run_round(env, actor, r * B, p, generator)
         write_dataset(chunk, [rows], {
             "force_key": env.task_config.force_key, "horizon": env.task_config.horizon,
-            "round": r, "commit": git_commit(), "wall_s": time.perf_counter() - start,
+            "round": r, "commit": commit, "wall_s": time.perf_counter() - start,
         })  # fmt: skip
         env.close()
         bar.update()
