@@ -53,6 +53,7 @@ from tensordict import TensorDict, TensorDictBase
 from torch import Tensor, nn
 
 from fcvp_rl.checkpoint import load_checkpoint, load_state
+from fcvp_rl.envs.config import as_dataclass
 from fcvp_rl.nets import PRESETS, PointNet2Encoder
 from fcvp_rl.policies import ACTION_DIM, CLOUD_KEYS, GRIPPER_CLASS, gripper_centred
 
@@ -133,12 +134,7 @@ class ForceModelConfig:
     @classmethod
     def from_dict(cls, values: Mapping[str, Any] | None) -> ForceModelConfig:
         """From a mapping (a yaml block or a checkpoint's config), rejecting unknown keys."""
-        values = dict(values or {})
-        unknown = sorted(set(values) - set(cls.__dataclass_fields__))
-        if unknown:
-            raise ValueError(f"unknown force model key(s) {unknown}; "
-                             f"known: {sorted(cls.__dataclass_fields__)}")  # fmt: skip
-        return cls(**values)
+        return as_dataclass(cls, values, "force model")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data for a checkpoint or a yaml block."""

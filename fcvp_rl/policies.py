@@ -27,6 +27,7 @@ from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 
 from fcvp_rl.checkpoint import load_checkpoint, load_state
+from fcvp_rl.envs.config import as_dataclass
 from fcvp_rl.envs.keys import POLICY_KEYS
 from fcvp_rl.nets import PointNet2Encoder, PointNet2Seg
 
@@ -66,12 +67,7 @@ class PolicyConfig:
     @classmethod
     def from_dict(cls, values: Mapping[str, Any] | None) -> PolicyConfig:
         """From a mapping (a yaml block), rejecting unknown keys."""
-        values = dict(values or {})
-        known = set(cls.__dataclass_fields__)
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(f"unknown policy key(s) {unknown}; known: {sorted(known)}")
-        return cls(**values)
+        return as_dataclass(cls, values, "policy")
 
 
 def _flat(x: torch.Tensor, tail: int) -> tuple[torch.Tensor, torch.Size]:

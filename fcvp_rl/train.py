@@ -36,6 +36,7 @@ from fcvp_rl.algos.sac import SACConfig, train_sac
 from fcvp_rl.algos.teacher import TeacherLabel
 from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.envs import ScriptedController, make_env_from_config
+from fcvp_rl.envs.config import as_dataclass
 from fcvp_rl.evaluate import evaluate, summarize
 from fcvp_rl.force_model import ForceModelConfig
 from fcvp_rl.policies import (
@@ -49,19 +50,11 @@ from fcvp_rl.policies import (
 )
 
 
-def _dataclass(cls, values: dict[str, Any], what: str):
-    known = set(cls.__dataclass_fields__)
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise ValueError(f"unknown {what} key(s) {unknown}; known: {sorted(known)}")
-    return cls(**values)
-
-
 def train_vision_only(cfg: DictConfig, out: Path) -> dict[str, Any]:
     """DAgger (then optional SAC) for the vision policy; returns a summary."""
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
     budget = OmegaConf.to_container(cfg.scale.vision_only, resolve=True)
-    dagger = _dataclass(DAggerConfig, {**budget["dagger"], "seed": int(cfg.seed)}, "dagger")
+    dagger = as_dataclass(DAggerConfig, {**budget["dagger"], "seed": int(cfg.seed)}, "dagger")
     policy = PolicyConfig.from_dict(OmegaConf.to_container(cfg.method.policy, resolve=True))
     torch.manual_seed(int(cfg.seed))
 
@@ -122,7 +115,7 @@ def fine_tune(cfg, sac: dict, policy: PolicyConfig, start: Path, make_env, teach
     and run once per collected transition.
     """
     frozen = bool(sac.pop("frozen_encoder", False))
-    sac_cfg = _dataclass(SACConfig, {**sac, "seed": int(cfg.seed)}, "sac")
+    sac_cfg = as_dataclass(SACConfig, {**sac, "seed": int(cfg.seed)}, "sac")
     actor = load_policy(start).train()
 
     def make_sac_env():
@@ -144,7 +137,7 @@ def train_force_model_method(cfg: DictConfig, out: Path) -> dict[str, Any]:
     if cfg.data is None:
         raise ValueError("method=force_model needs data=<a dataset folder from fcvp-rl collect>")
     budget = OmegaConf.to_container(cfg.scale.force_model, resolve=True)
-    train_cfg = _dataclass(ForceTrainConfig, {**budget, "seed": int(cfg.seed)}, "force_model")
+    train_cfg = as_dataclass(ForceTrainConfig, {**budget, "seed": int(cfg.seed)}, "force_model")
     model = ForceModelConfig.from_dict(OmegaConf.to_container(cfg.method.model, resolve=True))
     summary = train_force_model(
         train_cfg,

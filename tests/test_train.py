@@ -58,15 +58,16 @@ def test_every_scale_maps_onto_the_trainers_configs(scale: str) -> None:
     from fcvp_rl.algos.dagger import DAggerConfig
     from fcvp_rl.algos.force_model import ForceTrainConfig
     from fcvp_rl.algos.sac import SACConfig
-    from fcvp_rl.train import TRAINERS, _dataclass
+    from fcvp_rl.envs.config import as_dataclass
+    from fcvp_rl.train import TRAINERS
 
     cfg = OmegaConf.to_container(
         OmegaConf.load(Path(__file__).parents[1] / "configs" / "scale" / f"{scale}.yaml")
     )
     assert set(TRAINERS) <= set(cfg) | {"name"}
     vision = cfg["vision_only"]
-    _dataclass(DAggerConfig, vision["dagger"], "dagger")
+    as_dataclass(DAggerConfig, vision["dagger"], "dagger")
     sac = {k: v for k, v in vision["sac"].items() if k != "frozen_encoder"}
     if sac.get("total_frames", 0):
-        _dataclass(SACConfig, sac, "sac")
-    _dataclass(ForceTrainConfig, cfg["force_model"], "force_model")
+        as_dataclass(SACConfig, sac, "sac")
+    as_dataclass(ForceTrainConfig, cfg["force_model"], "force_model")
