@@ -57,6 +57,9 @@ class SACConfig:
         batch_size: transitions per gradient update.
         updates_per_batch: gradient updates after each collected batch (the
             update-to-data ratio is ``updates_per_batch / frames_per_batch``).
+        critic_warmup: updates that train only the critics (and cost critics) before
+            the actor and the temperature join: fine-tuning a pretrained actor on a fresh
+            critic's gradients would first undo the pretraining.
         buffer_size: replay buffer capacity in transitions.
         storage: ``"memory"`` (``LazyTensorStorage``) or ``"memmap"``
             (``LazyMemmapStorage`` under ``out_dir/replay``, for buffers larger than RAM).
@@ -71,12 +74,20 @@ class SACConfig:
         bc_weight: weight of ``-log pi(teacher_action | s)`` added to the actor loss
             when a sampled batch holds ``"teacher_action"``; 0 turns it off.
         eval_every: frames between calls of ``evaluate`` (and once at the end); 0: never.
+        patience: evaluations without a better score before training stops early
+            (the budget is then the frames collected so far); 0: train to ``total_frames``.
         checkpoint_every: frames between ``last.pt`` checkpoints (and one at the end);
             0: only at the end.
         logger: a TorchRL logger type (``"csv"``, ``"tensorboard"``, ``"wandb"``,
             ``"mlflow"``) or ``""`` for none.
         seed: seed of torch and of the env (offset by the frame count on resume).
         device: where the losses, optimisers and replay storage live.
+        cost_limit: SAC-Lagrangian only (a ``cost_critic`` given): the per-step cost
+            budget ``d``; the multiplier compares the cost critic's discounted cost-to-go
+            with ``d / (1 - gamma)``.
+        lagrange_init: SAC-Lagrangian's initial multiplier.
+        lr_lagrange: Adam learning rate of the log-multiplier.
+        lr_cost_critic: Adam learning rate of the cost critics.
 
     Examples:
         >>> cfg = SACConfig(total_frames=2_000, frames_per_batch=100, init_random_frames=200)
@@ -89,6 +100,7 @@ class SACConfig:
     init_random_frames: int = 5_000
     batch_size: int = 64
     updates_per_batch: int = 100
+    critic_warmup: int = 0
     buffer_size: int = 100_000
     storage: str = "memory"
     gamma: float = 0.99
@@ -101,16 +113,27 @@ class SACConfig:
     target_entropy: float | str = "auto"
     bc_weight: float = 0.0
     eval_every: int = 10_000
+    patience: int = 0
     checkpoint_every: int = 10_000
     logger: str = "csv"
     seed: int = 0
     device: str = "cpu"
+    cost_limit: float = 0.0
+    lagrange_init: float = 1.0
+    lr_lagrange: float = 1e-3
+    lr_cost_critic: float = 3e-4
 
 
 def make_loss(
-    cfg: SACConfig, actor: ProbabilisticActor, qvalue: TensorDictModule, action_spec=None
+    cfg: SACConfig,
+    actor: ProbabilisticActor,
+    qvalue: TensorDictModule,
+    action_spec=None,
+    cost_critic: TensorDictModule | None = None,
 ) -> SACLoss:
-    """The SAC loss with two Q nets (and their target copies) and a TD(0) value estimator.
+    """The SAC loss with two Q nets (and their target copies) and a TD(0) value estimator;
+    with a ``cost_critic``, SAC-Lagrangian
+    (:class:`~fcvp_rl.algos.sac_lagrangian.SACLagrangianLoss`).
 
     Args:
         cfg: the hyperparameters.
@@ -119,13 +142,12 @@ def make_loss(
             ``"state_action_value"``; ``SACLoss`` makes two freshly initialised copies.
         action_spec: the unbatched action spec (for ``target_entropy="auto"``); by
             default the actor's.
+        cost_critic: a Q-network on ``cost`` writing ``state_action_cost_value``.
 
     Returns:
         The loss module, on ``cfg.device``.
     """
-    loss = SACLoss(
-        actor,
-        qvalue,
+    common = dict(
         num_qvalue_nets=2,
         loss_function="l2",  # the SAC paper's squared Bellman error
         alpha_init=cfg.alpha_init,
@@ -133,18 +155,33 @@ def make_loss(
         target_entropy=cfg.target_entropy,
         action_spec=action_spec,
     )
+    if cost_critic is None:
+        loss = SACLoss(actor, qvalue, **common)
+    else:
+        from fcvp_rl.algos.sac_lagrangian import SACLagrangianLoss, discounted_cost_limit
+
+        limit = discounted_cost_limit(cfg.cost_limit, cfg.gamma)
+        loss = SACLagrangianLoss(actor, qvalue, cost_critic, cost_limit=limit,
+                                 lagrange_init=cfg.lagrange_init, gamma=cfg.gamma,
+                                 **common)  # fmt: skip
     loss.make_value_estimator(gamma=cfg.gamma)
     return loss.to(cfg.device)
 
 
 def make_optimizers(cfg: SACConfig, loss: SACLoss) -> dict[str, torch.optim.Adam]:
-    """One Adam per part: ``actor``, ``critic`` and (unless ``fixed_alpha``) ``alpha``."""
+    """One Adam per part: ``actor``, ``critic``, (unless ``fixed_alpha``) ``alpha`` and,
+    for SAC-Lagrangian, ``cost_critic`` and ``lagrange``."""
     optimizers = {
         "actor": torch.optim.Adam(loss.actor_network_params.values(True, True), cfg.lr_actor),
         "critic": torch.optim.Adam(loss.qvalue_network_params.values(True, True), cfg.lr_critic),
     }
     if not cfg.fixed_alpha:
         optimizers["alpha"] = torch.optim.Adam([loss.log_alpha], cfg.lr_alpha)
+    if hasattr(loss, "log_lagrange"):
+        optimizers["cost_critic"] = torch.optim.Adam(
+            loss.cost_network_params.values(True, True), cfg.lr_cost_critic
+        )
+        optimizers["lagrange"] = torch.optim.Adam([loss.log_lagrange], cfg.lr_lagrange)
     return optimizers
 
 
@@ -156,6 +193,7 @@ def sac_update(
     *,
     bc_weight: float = 0.0,
     update: int = 0,
+    train_actor: bool = True,
 ) -> dict[str, float]:
     """One gradient step of every part of SAC on ``batch``, then the target nets' step.
 
@@ -170,6 +208,8 @@ def sac_update(
         bc_weight: weight of :func:`~fcvp_rl.algos.teacher.teacher_nll`, applied when
             ``batch`` has ``"teacher_action"``.
         update: the update's number, for the error message.
+        train_actor: ``False`` leaves the actor, the temperature and the multiplier
+            as they are (critic warm-up): only the critics' losses are stepped.
 
     Returns:
         The losses, ``alpha`` and ``entropy`` as floats (``loss_bc`` with the BC term).
@@ -178,32 +218,42 @@ def sac_update(
         FloatingPointError: a loss is NaN/inf; no parameter has been changed.
     """
     out = loss_module(batch)
-    losses = {k: out[k] for k in ("loss_actor", "loss_qvalue", "loss_alpha")}
-    actor_loss = losses["loss_actor"]
-    if bc_weight > 0 and TEACHER_KEY in batch:
+    losses = {k: out[k] for k in out.keys() if k.startswith("loss_")}  # SAC-Lagrangian's too
+    critics = ("loss_qvalue", "loss_cost_qvalue")
+    total = sum(v for k, v in losses.items() if train_actor or k in critics)
+    if bc_weight > 0 and TEACHER_KEY in batch and train_actor:
         losses["loss_bc"] = teacher_nll(loss_module.actor_network, batch)
-        actor_loss = actor_loss + bc_weight * losses["loss_bc"]
+        total = total + bc_weight * losses["loss_bc"]
     bad = [k for k, v in losses.items() if not torch.isfinite(v).all()]
     if bad:
         values = {k: v.item() for k, v in losses.items()}
         raise FloatingPointError(f"SAC update {update}: non-finite {bad} in {values}")
+    stepped = optimizers if train_actor else {
+        k: v for k, v in optimizers.items() if k in ("critic", "cost_critic")
+    }  # fmt: skip
     for opt in optimizers.values():
         opt.zero_grad(set_to_none=True)
-    (actor_loss + losses["loss_qvalue"] + losses["loss_alpha"]).backward()
-    for opt in optimizers.values():
+    total.backward()
+    for opt in stepped.values():
         opt.step()
     if target_updater is not None:
         target_updater.step()
     logs = {k: v.item() for k, v in losses.items()}
-    logs.update(alpha=float(out["alpha"]), entropy=float(out["entropy"]))
+    logs.update({k: float(out[k]) for k in ("alpha", "entropy", "lagrange", "cost_value")
+                 if k in out.keys()})  # fmt: skip
     return logs
 
 
-def stored_keys(actor: TensorDictModule, qvalue: TensorDictModule) -> list:
+def stored_keys(
+    actor: TensorDictModule, qvalue: TensorDictModule, cost_critic: TensorDictModule | None = None
+) -> list:
     """What the loss reads from a transition: the heads' inputs now and next, the
-    action, reward and done flags, and ``teacher_action`` (kept when present)."""
-    obs = list(dict.fromkeys(k for k in (*actor.in_keys, *qvalue.in_keys) if k != "action"))
-    flags = [("next", k) for k in ("reward", "done", "terminated")]
+    action, reward (and ``cost``) and done flags, and ``teacher_action`` (kept when
+    present)."""
+    heads = [actor, qvalue] + ([] if cost_critic is None else [cost_critic])
+    obs = list(dict.fromkeys(k for h in heads for k in h.in_keys if k != "action"))
+    signals = ("reward", "done", "terminated") + (() if cost_critic is None else ("cost",))
+    flags = [("next", k) for k in signals]
     return ["action", "teacher_action", *obs, *[("next", k) for k in obs], *flags]
 
 
@@ -217,6 +267,7 @@ def train_sac(
     policy_config: dict,
     collect_policy: TensorDictModule | None = None,
     encoder: TensorDictModule | None = None,
+    cost_critic: TensorDictModule | None = None,
     evaluate: Callable[[TensorDictModule], dict] | None = None,
     resume: bool = False,
     progress: bool = True,
@@ -238,6 +289,9 @@ def train_sac(
             the encoder followed by the actor (sharing the actor's parameters).
         encoder: a frozen module applied (``torch.no_grad()``, eval mode) to every
             collected batch and its ``"next"``; the buffer keeps its outputs for the heads.
+        cost_critic: makes it SAC-Lagrangian: a cost Q-network template (writing
+            ``state_action_cost_value``) on the env's ``("next", "cost")``, with
+            ``cfg.cost_limit``, ``lagrange_init`` and ``lr_lagrange``.
         evaluate: scores a policy, returns floats with a ``"score"`` key; the best
             score's ``collect_policy`` weights go to ``best.pt``.
         resume: continue from ``out_dir/last.pt`` and its replay buffer (modules,
@@ -247,8 +301,10 @@ def train_sac(
         progress: show a tqdm bar over frames.
 
     Returns:
-        ``frames``, ``updates``, ``best_score`` (``None`` without ``evaluate``), ``wall_s``
-        (all sessions of the run) and ``paths`` (``last``, ``best``, ``logs``).
+        ``frames``, ``updates``, ``episodes`` (episodes begun in the training env: the
+        trajectories it used), ``best_score`` (``None`` without ``evaluate``),
+        ``stopped_early`` (``patience`` ran out), ``wall_s`` (all sessions of the run)
+        and ``paths`` (``last``, ``best``, ``logs``).
 
     Raises:
         CheckpointError: ``resume`` without a usable ``out_dir/last.pt`` (missing,
@@ -265,24 +321,28 @@ def train_sac(
     collect_policy = (actor if collect_policy is None else collect_policy).to(cfg.device)
     if encoder is not None:  # frozen: eval mode too, so no normalisation statistic moves
         encoder.requires_grad_(False).eval()
-    loss_module = make_loss(cfg, actor, qvalue, env.action_spec_unbatched)
+    loss_module = make_loss(cfg, actor, qvalue, env.action_spec_unbatched, cost_critic)
     target_updater = SoftUpdate(loss_module, tau=cfg.target_update)
     optimizers = make_optimizers(cfg, loss_module)
     replay_buffer = _make_replay_buffer(cfg, out_dir)
-    keys = stored_keys(actor, qvalue)
+    keys = stored_keys(actor, qvalue, cost_critic)
 
-    frames, updates, best_score, past_wall = 0, 0, None, 0.0
+    frames, updates, best_score, past_wall, stale = 0, 0, None, 0.0, 0
+    episodes = int(env.batch_size.numel())  # the episodes the env begins with
     if resume:
         meta = _restore(out_dir, collect_policy, loss_module, optimizers, replay_buffer)
         frames, updates, best_score, past_wall = (
             meta["frames"], meta["updates"], meta["best_score"], meta["wall_s"]
         )  # fmt: skip
+        episodes += meta.get("episodes", 0)  # the resumed env begins its episodes anew
+        stale = meta.get("stale_evaluations", 0)
     evaluated_at, saved_at = frames, frames
 
     def checkpoint(path: Path, state: dict[str, Any]) -> None:
         wall_s = past_wall + time.perf_counter() - started
         meta = {"frames": frames, "updates": updates, "best_score": best_score,
-                "commit": commit, "wall_s": wall_s}  # fmt: skip
+                "commit": commit, "wall_s": wall_s, "episodes": episodes,
+                "stale_evaluations": stale}  # fmt: skip
         save_checkpoint(path, "sac", {"policy": policy_config, "sac": asdict(cfg)}, state, meta)
 
     def save_last() -> None:
@@ -310,15 +370,17 @@ def train_sac(
                 logger.log_scalar(name, value, step=frames)
 
     def run_evaluation() -> None:
-        nonlocal best_score, evaluated_at
+        nonlocal best_score, evaluated_at, stale
         evaluated_at = frames
         scores = {k: float(v) for k, v in evaluate(collect_policy).items()}
         if "score" not in scores:
             raise KeyError(f"evaluate must return a 'score', got {sorted(scores)}")
         log({f"eval/{k}": v for k, v in scores.items()})
         if best_score is None or scores["score"] > best_score:
-            best_score = scores["score"]
+            best_score, stale = scores["score"], 0
             checkpoint(out_dir / "best.pt", {"actor": collect_policy.state_dict()})
+        else:
+            stale += 1
 
     if frames < cfg.total_frames:
         collector = Collector(
@@ -342,13 +404,15 @@ def train_sac(
             _check_keys(data, keys)
             replay_buffer.extend(data.select(*keys, strict=False))
             before, frames = frames, frames + data.numel()
+            episodes += int(data["next", "done"].sum())  # each end begins the next
 
             stats: dict[str, list[float]] = {}
             if frames >= cfg.init_random_frames:
                 for _ in range(cfg.updates_per_batch):
                     batch = replay_buffer.sample().to(cfg.device)
                     out = sac_update(loss_module, optimizers, batch, target_updater,
-                                     bc_weight=cfg.bc_weight, update=updates)  # fmt: skip
+                                     bc_weight=cfg.bc_weight, update=updates,
+                                     train_actor=updates >= cfg.critic_warmup)  # fmt: skip
                     updates += 1
                     for k, v in out.items():
                         stats.setdefault(k, []).append(v)
@@ -363,6 +427,8 @@ def train_sac(
                 run_evaluation()
             if _crossed(before, frames, cfg.checkpoint_every):
                 save_last()
+            if cfg.patience and stale >= cfg.patience:
+                break  # the evaluation stopped improving: the budget is what ran
         bar.close()
         collector.shutdown()
     if evaluate is not None and evaluated_at != frames:
@@ -375,7 +441,9 @@ def train_sac(
     return {
         "frames": frames,
         "updates": updates,
+        "episodes": episodes,
         "best_score": best_score,
+        "stopped_early": bool(cfg.patience and stale >= cfg.patience),
         "wall_s": wall_s,
         "paths": {
             "last": out_dir / "last.pt",

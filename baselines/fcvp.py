@@ -40,6 +40,17 @@ def load_force_model(path: str | Path, device: torch.device) -> ForceModel:
     return load(path, device=device)
 
 
+def force_model_trajectories(path: str | Path | None) -> int | None:
+    """The sim-B trajectories a force model checkpoint was trained on (its data's
+    ``meta.json``, recorded in the checkpoint); ``None`` without a path or a record."""
+    if path is None:
+        return None
+    from fcvp_rl.checkpoint import load_checkpoint
+
+    meta = load_checkpoint(path, "force_model")["config"].get("data_meta", {})
+    return None if meta.get("trajectories") is None else int(meta["trajectories"])
+
+
 def env_tau(env: EnvBase) -> float:
     """The env's own force threshold (``DressingEnv.task_config.tau``).
 
@@ -104,9 +115,12 @@ class FCVP(Method):
         )
         return TransformedEnv(env, transform, auto_unwrap=False)
 
+    def used_sim_b_trajectories(self) -> int | None:
+        return force_model_trajectories(self.force_model_path)
+
     def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
         # the filter reads the actor's loc and scale; its own action is only a proposal
         return load_actor(self.policy_path, env)
 
 
-__all__ = ["FCVP", "env_tau", "load_force_model"]
+__all__ = ["FCVP", "env_tau", "force_model_trajectories", "load_force_model"]

@@ -52,7 +52,8 @@ class Training:
     Args:
         sims: the simulators it trains in, in order (``("sim_a",)``, ``("sim_a", "sim_b")``).
         data: what it trains on, in words.
-        sim_b_trajectories: sim-B training trajectories per pose region.
+        sim_b_trajectories: sim-B training trajectories per pose region at the paper's
+            budget (what a run of ours used: :meth:`Method.used_sim_b_trajectories`).
         uses: methods whose trained parts it reuses (FCVP reuses ``vision_only``'s policy).
     """
 
@@ -97,6 +98,15 @@ class Method:
     def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
         """The policy acting in ``env`` (the output of :meth:`wrap_env`)."""
         raise NotImplementedError(f"method {self.name!r} has no make_policy")
+
+    def used_sim_b_trajectories(self) -> int | None:
+        """The sim-B trajectories (all regions) that this configuration's trained parts
+        were trained on, read from their checkpoints; ``None`` when unknown.
+
+        By default ``0`` for a method that trains nothing in sim B, else ``None``;
+        methods with sim-B checkpoints read the count from them.
+        """
+        return 0 if self.training.sim_b_trajectories == 0 else None
 
 
 METHODS: dict[str, type[Method]] = {}

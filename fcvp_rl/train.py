@@ -14,6 +14,11 @@ collect`` (``data=<folder>``; sim B, training bodies), validated on the dataset'
 of ``method.val_bodies`` (early stopping), optionally scored on a held-out-bodies
 dataset (``heldout_data=<folder>``, reporting only). Writes ``force_model.pt``, the
 trainer's ``force_model/`` folder (``last.pt``, ``best.pt``, CSV log) and ``train.json``.
+
+``method=multimodal | force_residual | multimodal_safe_rl`` (``env=sim_b``): heads over
+the frozen vision policy trained with SAC or SAC-Lagrangian from sim-B interaction
+(:mod:`fcvp_rl.finetune`). Writes ``policy.pt`` (the head), ``pretrain/``,
+``finetune/`` and ``train.json``.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.envs import ScriptedController, make_env_from_config
 from fcvp_rl.envs.config import as_dataclass
 from fcvp_rl.evaluate import evaluate, summarize
+from fcvp_rl.finetune import SETUPS, train_sim_b_baseline
 from fcvp_rl.force_model import ForceModelConfig
 from fcvp_rl.policies import (
     PolicyConfig,
@@ -156,7 +162,11 @@ def train_force_model_method(cfg: DictConfig, out: Path) -> dict[str, Any]:
     return summary
 
 
-TRAINERS = {"vision_only": train_vision_only, "force_model": train_force_model_method}
+TRAINERS = {
+    "vision_only": train_vision_only,
+    "force_model": train_force_model_method,
+    **dict.fromkeys(SETUPS, train_sim_b_baseline),
+}
 """Method name -> trainer(cfg, out_dir) -> summary."""
 
 

@@ -39,3 +39,32 @@ force_model:              # fcvp_rl.algos.force_model.ForceTrainConfig
   eval_batch_size: 16
   cache_geometry: true
   logger: csv
+# The sim-B RL baselines (fcvp_rl.finetune): per stage a horizon, a validation schedule of
+# training bodies (every region x bodies x garments) and fcvp_rl.algos.sac.SACConfig fields.
+multimodal:
+  pretrain: &smoke_stage   # sim A; sac.total_frames 0 skips it
+    horizon: 10
+    validation: {bodies: [30], garments: [gown], horizon: 5}
+    sac: &smoke_sac
+      total_frames: 20
+      frames_per_batch: 10
+      init_random_frames: 10
+      batch_size: 8
+      updates_per_batch: 2
+      critic_warmup: 1
+      buffer_size: 100
+      alpha_init: 0.01
+      eval_every: 20
+      checkpoint_every: 20
+      logger: csv
+  finetune: *smoke_stage   # sim B
+force_residual:
+  finetune: *smoke_stage
+multimodal_safe_rl:
+  pretrain: &smoke_safe
+    horizon: 10
+    validation: {bodies: [30], garments: [gown], horizon: 5}
+    sac:
+      <<: *smoke_sac
+      cost_limit: 0.25     # N of violation per step the multiplier holds the policy under
+  finetune: *smoke_safe

@@ -1,0 +1,38 @@
+"""Force Residual Policy (the paper's Sec. V-A): a residual SAC policy on vision and force,
+trained in sim B on top of the frozen vision policy.
+
+The env executes ``clip(pi_v's mode + residual_scale * delta, -1, 1)``
+(:class:`~fcvp_rl.transforms.vision.ResidualAction`), where ``delta`` is the head's
+action (:mod:`fcvp_rl.heads`, ``"residual"``: the feature, the force history and
+``pi_v``'s action in, a zero residual to start). ``fcvp-rl train method=force_residual
+env=sim_b`` trains it (:mod:`fcvp_rl.finetune`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from fcvp_rl.baselines.multimodal import HeadMethod
+from fcvp_rl.baselines.registry import Training, register_method
+
+
+@register_method("force_residual")
+@dataclass
+class ForceResidual(HeadMethod):
+    """A residual on ``pi_v``'s action from vision and force, learned in sim B.
+
+    Args:
+        residual_scale: the residual's reach per action component.
+    """
+
+    training = Training(
+        sims=("sim_b",),
+        data="residual SAC on top of the frozen pi_v, sim-B interaction",
+        sim_b_trajectories=8190,  # the paper's table
+        uses=("vision_only",),
+    )
+
+    residual_scale: float = 0.5
+
+
+__all__ = ["ForceResidual"]

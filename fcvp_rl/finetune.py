@@ -1,0 +1,148 @@
+"""``fcvp-rl train`` for the RL baselines that learn from sim-B interaction.
+
+``multimodal``, ``force_residual`` and ``multimodal_safe_rl`` start from the shipped
+vision policy ``pi_v`` and train a head (:mod:`fcvp_rl.heads`) over its frozen
+gripper-point feature and the wrist force history, with SAC
+(:func:`fcvp_rl.algos.sac.train_sac`) or SAC-Lagrangian (a cost critic on the env's
+``cost``). The PointNet++ runs once per env step inside the env
+(:class:`~fcvp_rl.transforms.vision.VisionFeatures`), so the replay buffer holds
+features: the frozen-encoder mode that makes RL affordable on a CPU.
+
+Stages, each a budget block of ``configs/scale/<scale>.yaml`` under the method's name:
+
+1. ``pretrain`` (multimodal, safe RL): SAC in sim A, training bodies;
+   ``total_frames: 0`` skips it (the head then starts as ``pi_v`` itself).
+2. ``finetune``: SAC in sim B (``env=sim_b``), training bodies, until the validation
+   score stops improving (``patience``) or the frames run out. Its episodes are the
+   method's sim-B trajectories.
+
+Validation (best checkpoint, early stopping) runs a small fixed schedule of training
+bodies in the stage's sim; its score is ``dressed ratio - violation / tau``: a
+violation of ``tau`` newtons per step costs as much as a whole dressed arm.
+Writes ``policy.pt`` (the fine-tuning's best head), ``pretrain/`` and ``finetune/``
+(checkpoints, buffers, CSV logs) to the run folder.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+from torchrl.envs import Compose, EnvBase, TransformedEnv
+
+from fcvp_rl import splits
+from fcvp_rl.algos.sac import SACConfig, train_sac
+from fcvp_rl.checkpoint import load_checkpoint, load_state
+from fcvp_rl.envs import Episode, load_env_config, make_env_from_config
+from fcvp_rl.envs.config import as_dataclass
+from fcvp_rl.evaluate import evaluate, summarize
+from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic, vision_net
+from fcvp_rl.policies import load_policy
+from fcvp_rl.transforms.vision import ResidualAction, VisionFeatures
+
+COST_VALUE_KEY = "state_action_cost_value"
+
+SETUPS = {
+    # method: (head kind, pretrained in sim A, constrained)
+    "multimodal": ("multimodal", True, False),
+    "force_residual": ("residual", False, False),
+    "multimodal_safe_rl": ("multimodal", True, True),
+}
+
+
+def vision_transforms(actor, residual_scale: float | None = None) -> Compose:
+    """The env transforms a head acts behind: ``pi_v``'s features (and the residual's sum)."""
+    parts = [VisionFeatures(actor)]
+    if residual_scale is not None:
+        parts.append(ResidualAction(residual_scale))
+    return Compose(*parts)
+
+
+def train_sim_b_baseline(cfg: DictConfig, out: Path) -> dict[str, Any]:
+    """Trains ``cfg.method`` (a key of :data:`SETUPS`); returns a summary."""
+    name = cfg.method.name
+    kind, pretrained, constrained = SETUPS[name]
+    if cfg.env.physics.name != "sim_b":
+        raise ValueError(f"{name} fine-tunes in sim B: pass env=sim_b (got {cfg.env.physics.name})")
+    if cfg.method.policy_path is None:
+        raise ValueError(f"{name} starts from the vision policy: set method.policy_path=...")
+    budget = OmegaConf.to_container(cfg.scale[name], resolve=True)
+    method = OmegaConf.to_container(cfg.method, resolve=True)
+    pi_v = load_policy(method["policy_path"])
+    net = vision_net(pi_v)
+    shape = {"kind": kind, "feature_dim": net.net.feature_dim, "history": int(cfg.env.history)}
+    if kind == "multimodal":  # pi_v's scale offset, so the head starts as pi_v exactly
+        shape |= {"init_scale": net.config.init_scale, "min_scale": net.config.min_scale}
+    head_cfg = HeadConfig.from_dict({**method.get("head", {}), **shape})
+    residual_scale = float(method["residual_scale"]) if kind == "residual" else None
+    actor = make_head_actor(head_cfg, net if kind == "multimodal" else None)
+    policy_config = {"head": head_cfg.to_dict(), "vision_policy": str(method["policy_path"])}
+    reward = {"force_weight": float(method["force_weight"])} if "force_weight" in method else {}
+    torch.manual_seed(int(cfg.seed))
+
+    def stage(sim: dict, block: dict, folder: str) -> dict[str, Any]:
+        block = dict(block)
+        frames_cfg = as_dataclass(SACConfig, {**block.pop("sac"), "seed": int(cfg.seed)}, "sac")
+        validation = block.pop("validation")
+        horizon = int(block.pop("horizon", sim.get("horizon", 150)))
+        if block:
+            raise ValueError(f"unknown key(s) {sorted(block)} in scale.{name}.{folder}")
+
+        def make_env() -> EnvBase:
+            env = make_env_from_config(sim, num_envs=int(cfg.num_envs), horizon=horizon,
+                                       body_indices=splits.TRAIN_BODIES, seed=int(cfg.seed),
+                                       reward=reward)  # fmt: skip
+            keep = ("cost",) if constrained else ()
+            view = env.policy_view(keep=keep)
+            view.append_transform(vision_transforms(pi_v, residual_scale))
+            return view
+
+        episodes = [Episode(r, b, g) for r in range(4) for b in validation["bodies"]
+                    for g in validation["garments"]]  # fmt: skip
+        options = {"horizon": int(validation.get("horizon", horizon)), "reward": reward}
+
+        def validate(policy) -> dict[str, float]:
+            records, _ = evaluate(policy, sim["physics"], episodes, num_envs=int(cfg.num_envs),
+                                  seed=int(cfg.seed), env_options=options, progress=False,
+                                  wrap_env=lambda env: TransformedEnv(
+                                      env, vision_transforms(pi_v, residual_scale)))  # fmt: skip
+            s = summarize(records)["all"]
+            tau = float(sim.get("tau", 1.0))
+            return {
+                "score": s["dressed_ratio_mean"] - s["force_violation_mean"] / tau,
+                "dressed_ratio": s["dressed_ratio_mean"],
+                "force_violation": s["force_violation_mean"],
+                "stop_rate": s["stop_rate"],
+            }
+
+        critic = make_head_critic(head_cfg)
+        cost = make_head_critic(head_cfg, COST_VALUE_KEY) if constrained else None
+        resume = bool(cfg.resume) and (out / folder / "last.pt").exists()
+        return train_sac(frames_cfg, make_env, actor, critic, out / folder,
+                         policy_config=policy_config, cost_critic=cost, evaluate=validate,
+                         resume=resume, progress=bool(cfg.progress))  # fmt: skip
+
+    summary: dict[str, Any] = {}
+    sim_b = OmegaConf.to_container(cfg.env, resolve=True)
+    if pretrained and int(budget["pretrain"]["sac"].get("total_frames", 0)) > 0:
+        sim_a = {**load_env_config("sim_a"), "tau": sim_b["tau"]}  # the same constraint
+        summary["pretrain"] = stage(sim_a, budget["pretrain"], "pretrain")
+        _load_best(actor, summary["pretrain"])
+    summary["finetune"] = stage(sim_b, budget["finetune"], "finetune")
+    best = summary["finetune"]["paths"]["best"] or summary["finetune"]["paths"]["last"]
+    (out / "policy.pt").write_bytes(Path(best).read_bytes())
+    summary["sim_b_trajectories"] = summary["finetune"]["episodes"]
+    summary["artifact"] = str(out / "policy.pt")
+    return summary
+
+
+def _load_best(actor, result: dict[str, Any]) -> None:
+    """Puts a stage's best (else last) actor weights into ``actor``."""
+    path = result["paths"]["best"] or result["paths"]["last"]
+    state = load_checkpoint(path, ("sac",))["state"]["actor"]
+    load_state(actor, state, path)
+
+
+__all__ = ["SETUPS", "train_sim_b_baseline", "vision_transforms"]
