@@ -5,7 +5,9 @@
 record per episode plus its per-step forces; :func:`summarize` averages the records
 per region and then across regions; :func:`table_markdown` renders summaries side by
 side; :func:`write_results` writes ``episodes.csv``, ``forces.csv``, ``metrics.json``
-and ``table.md``. :func:`run` is the ``fcvp-rl eval`` command (``configs/eval.yaml``).
+and ``table.md`` (the CSVs by :func:`write_episodes_csv` and :func:`write_forces_csv`, which
+:mod:`fcvp_rl.report` shares). :func:`run` is the ``fcvp-rl eval`` command
+(``configs/eval.yaml``).
 
 The metrics are the paper's: the dressed ratio at the episode's end (at the stop for
 an episode ended by the safety stop) and the average force violation
@@ -440,6 +442,37 @@ def table_markdown(summaries: Mapping[str, dict], split: str, physics: str = "")
 # ---------------------------------------------------------------------------- files
 
 
+def write_episodes_csv(path: str | Path, records: Sequence[dict]) -> None:
+    """Writes ``episodes.csv``: one row per record, the keys of all records as columns.
+
+    ``policy`` comes first when the records carry it first; a record without a key
+    leaves it empty.
+    """
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in records for k in r)))
+        writer.writeheader()
+        writer.writerows(records)
+
+
+def write_forces_csv(
+    path: str | Path, records: Sequence[dict], forces: Sequence[Mapping[str, Sequence[float]]]
+) -> None:
+    """Writes ``forces.csv``: one row per executed step of each record's series.
+
+    Columns: ``policy`` (if the records carry it), ``episode``, ``step`` (1-based) and
+    the :data:`FORCE_COLUMNS`, N (6 significant digits).
+    """
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        tagged = bool(records) and "policy" in records[0]
+        writer.writerow([*(["policy"] if tagged else []), "episode", "step", *FORCE_COLUMNS])
+        for record, series in zip(records, forces, strict=True):
+            tag = [record["policy"]] if tagged else []
+            columns = [series[k] for k in FORCE_COLUMNS]
+            for step, values in enumerate(zip(*columns, strict=True), start=1):
+                writer.writerow([*tag, record["episode"], step, *(f"{v:.6g}" for v in values)])
+
+
 def write_results(
     out_dir: str | Path,
     records: Sequence[dict],
@@ -473,19 +506,8 @@ def write_results(
     names = {"episodes": "episodes.csv", "forces": "forces.csv", "metrics": "metrics.json",
              "table": "table.md"}  # fmt: skip
     paths = {k: out / n for k, n in names.items()}
-    with open(paths["episodes"], "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in records for k in r)))
-        writer.writeheader()
-        writer.writerows(records)
-    with open(paths["forces"], "w", newline="") as f:
-        writer = csv.writer(f)
-        tagged = bool(records) and "policy" in records[0]
-        writer.writerow([*(["policy"] if tagged else []), "episode", "step", *FORCE_COLUMNS])
-        for record, series in zip(records, forces, strict=True):
-            tag = [record["policy"]] if tagged else []
-            columns = [series[k] for k in FORCE_COLUMNS]
-            for step, values in enumerate(zip(*columns, strict=True), start=1):
-                writer.writerow([*tag, record["episode"], step, *(f"{v:.6g}" for v in values)])
+    write_episodes_csv(paths["episodes"], records)
+    write_forces_csv(paths["forces"], records, forces)
     paths["metrics"].write_text(json.dumps({"meta": meta, "summary": summary}, indent=2) + "\n")
     paths["table"].write_text(table_markdown(summary, meta["split"], meta.get("physics", "")))
     return paths
@@ -591,5 +613,7 @@ __all__ = [
     "run",
     "summarize",
     "table_markdown",
+    "write_episodes_csv",
+    "write_forces_csv",
     "write_results",
 ]
