@@ -16,7 +16,14 @@ Examples:
 """
 
 # each module registers its method on import
-from fcvp_rl.baselines import fcvp, force_residual, multimodal, multimodal_safe_rl, vision_only, vision_random  # noqa: F401, I001
+from fcvp_rl.baselines import (  # noqa: F401, I001
+    fcvp,
+    force_residual,
+    multimodal,
+    multimodal_safe_rl,
+    vision_only,
+    vision_random,
+)
 from fcvp_rl.baselines.registry import (
     METHODS,
     Method,

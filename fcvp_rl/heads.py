@@ -22,7 +22,6 @@ critic of SAC-Lagrangian is one writing ``state_action_cost_value``.
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -133,7 +132,9 @@ class ForceHead(nn.Module):
         return loc, nn.functional.softplus(raw + self.bias) + self.config.min_scale
 
 
-def make_head_actor(config: HeadConfig, vision: GripperPointNet | None = None) -> ProbabilisticActor:
+def make_head_actor(
+    config: HeadConfig, vision: GripperPointNet | None = None
+) -> ProbabilisticActor:
     """A ``TanhNormal`` actor over ``[-1, 1]^6`` on the head's inputs."""
     module = TensorDictModule(ForceHead(config, vision), in_keys=config.in_keys,
                               out_keys=["loc", "scale"])  # fmt: skip

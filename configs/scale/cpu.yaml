@@ -29,3 +29,49 @@ force_model:              # fcvp_rl.algos.force_model.ForceTrainConfig; data: fc
   eval_batch_size: 256
   cache_geometry: true    # encoder sampling/neighbours once per row (~6 kB a row)
   logger: csv
+# The sim-B RL baselines (fcvp_rl.finetune), from the shipped vision policy's weights in
+# the frozen-encoder mode (the PointNet++ runs in the env, the heads learn): per stage a
+# horizon, a validation schedule of training bodies (4 regions x bodies x garments = 16
+# episodes, one round) and fcvp_rl.algos.sac.SACConfig fields. The fine-tuning stops
+# when 3 validations in a row (every 5000 frames) do not beat the best, or at 30000
+# frames: 200 sim-B episodes of 150 steps (the paper's RL baselines used ~8000 per region).
+multimodal:
+  pretrain: &cpu_pretrain  # sim A, training bodies
+    horizon: 150
+    validation: &cpu_validation {bodies: [30, 35], garments: [gown, cardigan_2], horizon: 150}
+    sac: &cpu_sac
+      total_frames: 10000
+      frames_per_batch: 800      # 50 steps x 16 envs
+      init_random_frames: 0      # the head starts as pi_v: no uniform warm-up data
+      batch_size: 256
+      updates_per_batch: 200     # update-to-data ratio 0.25
+      critic_warmup: 400         # the fresh critics learn before the pretrained actor moves
+      buffer_size: 100000
+      alpha_init: 0.01           # the rewards are ~0.1-0.5 per step
+      lr_actor: 1.0e-4
+      eval_every: 5000
+      patience: 3
+      checkpoint_every: 5000
+      logger: csv
+  finetune: &cpu_finetune  # sim B, training bodies
+    horizon: 150
+    validation: *cpu_validation
+    sac:
+      <<: *cpu_sac
+      total_frames: 30000
+force_residual:
+  finetune: *cpu_finetune
+multimodal_safe_rl:
+  pretrain:
+    horizon: 150
+    validation: *cpu_validation
+    sac:
+      <<: *cpu_sac
+      cost_limit: 0.25           # N of force violation per step (FCVP's held-out mean: 0.5)
+  finetune:
+    horizon: 150
+    validation: *cpu_validation
+    sac:
+      <<: *cpu_sac
+      total_frames: 30000
+      cost_limit: 0.25

@@ -96,7 +96,8 @@ class ResidualAction(Transform):
     Examples:
         >>> from tensordict import TensorDict
         >>> t = ResidualAction(scale=0.5)
-        >>> td = TensorDict({"action": torch.ones(1, 6), "vision_action": torch.full((1, 6), 0.8)}, [1])
+        >>> td = TensorDict(action=torch.ones(1, 6), vision_action=torch.full((1, 6), 0.8),
+        ...                 batch_size=[1])
         >>> t.inv(td)["action"][0, 0].item(), td["action"][0, 0].item()
         (1.0, 1.0)
     """
