@@ -218,7 +218,7 @@ def sac_update(
         FloatingPointError: a loss is NaN/inf; no parameter has been changed.
     """
     out = loss_module(batch)
-    losses = {k: out[k] for k in out if k.startswith("loss_")}  # SAC-Lagrangian's too
+    losses = {k: out[k] for k in out.keys() if k.startswith("loss_")}  # noqa: SIM118 (a TensorDict)
     critics = ("loss_qvalue", "loss_cost_qvalue")
     total = sum(v for k, v in losses.items() if train_actor or k in critics)
     if bc_weight > 0 and TEACHER_KEY in batch and train_actor:
@@ -240,7 +240,7 @@ def sac_update(
         target_updater.step()
     logs = {k: v.item() for k, v in losses.items()}
     logs.update({k: float(out[k]) for k in ("alpha", "entropy", "lagrange", "cost_value")
-                 if k in out})  # fmt: skip
+                 if k in out.keys()})  # noqa: SIM118  # fmt: skip
     return logs
 
 
