@@ -62,6 +62,11 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         target="fcvp_rl.collect:run",
         help="Collect sim-B transitions (policy + uniform actions) for the force model.",
     ),
+    "figure": Subcommand(
+        config_name="figure",
+        target="fcvp_rl.figure:run",
+        help="The sim2sim comparison: every method evaluated in sim B, table and plots.",
+    ),
     "methods": Subcommand(
         config_name="methods",
         target="fcvp_rl.baselines.registry:run",

@@ -16,6 +16,11 @@ Stages, each a budget block of ``configs/scale/<scale>.yaml`` under the method's
    score stops improving (``patience``) or the frames run out. Its episodes are the
    method's sim-B trajectories.
 
+With ``sac.bc_weight > 0`` the actor's loss gains ``bc_weight`` times the negative
+log-likelihood of ``pi_v``'s action (multimodal heads) or of a zero residual
+(:class:`~fcvp_rl.transforms.vision.AnchorAction`): an anchor to the pretrained policy
+that small fine-tuning budgets need (plain SAC on a fresh critic first undoes it).
+
 Validation (best checkpoint, early stopping) runs a small fixed schedule of training
 bodies in the stage's sim; its score is ``dressed ratio - violation / tau``: a
 violation of ``tau`` newtons per step costs as much as a whole dressed arm.
@@ -40,7 +45,12 @@ from fcvp_rl.envs.config import as_dataclass
 from fcvp_rl.evaluate import evaluate, summarize
 from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic, vision_net
 from fcvp_rl.policies import load_policy
-from fcvp_rl.transforms.vision import ResidualAction, VisionFeatures
+from fcvp_rl.transforms.vision import (
+    VISION_ACTION_KEY,
+    AnchorAction,
+    ResidualAction,
+    VisionFeatures,
+)
 
 COST_VALUE_KEY = "state_action_cost_value"
 
@@ -52,9 +62,12 @@ SETUPS = {
 }
 
 
-def vision_transforms(actor, residual_scale: float | None = None) -> Compose:
-    """The env transforms a head acts behind: ``pi_v``'s features (and the residual's sum)."""
+def vision_transforms(actor, residual_scale: float | None = None, anchor: bool = False) -> Compose:
+    """The env transforms a head acts behind: ``pi_v``'s features (and the residual's sum);
+    with ``anchor``, the action its behaviour-cloning term pulls it toward."""
     parts = [VisionFeatures(actor)]
+    if anchor:
+        parts.append(AnchorAction(None if residual_scale is not None else VISION_ACTION_KEY))
     if residual_scale is not None:
         parts.append(ResidualAction(residual_scale))
     return Compose(*parts)
@@ -96,7 +109,8 @@ def train_sim_b_baseline(cfg: DictConfig, out: Path) -> dict[str, Any]:
                                        reward=reward)  # fmt: skip
             keep = ("cost",) if constrained else ()
             view = env.policy_view(keep=keep)
-            view.append_transform(vision_transforms(pi_v, residual_scale))
+            view.append_transform(vision_transforms(pi_v, residual_scale,
+                                                    anchor=frames_cfg.bc_weight > 0))  # fmt: skip
             return view
 
         episodes = [Episode(r, b, g) for r in range(4) for b in validation["bodies"]

@@ -44,17 +44,17 @@ FILES = {
 """File kind -> its name in the output folder (the keys :func:`write_figure` returns)."""
 
 PAPER_SIM2SIM: dict[str, dict[str, float]] = {
-    "fcvp": {"dressed_ratio": 0.74, "dressed_ratio_std": 0.29, "force_violation": 2.65},
-    "vision_only": {"dressed_ratio": 0.77, "dressed_ratio_std": 0.33, "force_violation": 45.45},
-    "force_only": {"dressed_ratio": 0.51, "dressed_ratio_std": 0.28, "force_violation": 36.10},
-    "multimodal": {"dressed_ratio": 0.58, "dressed_ratio_std": 0.42, "force_violation": 7.51},
-    "force_residual": {"dressed_ratio": 0.77, "dressed_ratio_std": 0.25, "force_violation": 24.60},
-    "multimodal_safe_rl": {
-        "dressed_ratio": 0.52,
-        "dressed_ratio_std": 0.40,
-        "force_violation": 4.83,
-    },
-}
+    name: dict(zip(("dressed_ratio", "dressed_ratio_std", "force_violation",
+                    "sim_b_trajectories"), values, strict=True))
+    for name, values in {
+        "fcvp": (0.74, 0.29, 2.65, 225),
+        "vision_only": (0.77, 0.33, 45.45, 0),
+        "force_only": (0.51, 0.28, 36.10, 225),
+        "multimodal": (0.58, 0.42, 7.51, 7987),
+        "force_residual": (0.77, 0.25, 24.60, 8190),
+        "multimodal_safe_rl": (0.52, 0.40, 4.83, 8278),
+    }.items()
+}  # fmt: skip
 """The paper's Fig. 4 table (FleX sim B, its own force units), by method name: the
 ``paper`` argument of :func:`write_figure`. A name no result has is left out."""
 
@@ -67,14 +67,14 @@ class MethodResult:
         records: one dict per episode.
         forces: per-step series of each record (:data:`~fcvp_rl.evaluate.FORCE_COLUMNS`),
             in the same order.
-        sim_b_trajectories: sim-B trajectories the method used to train (0 for one
-            trained in sim A only).
+        sim_b_trajectories: sim-B trajectories (all regions) the method used to train
+            (0 for one trained in sim A only; ``None``: unknown).
         label: the name shown in the table and the plots (default: the method's name).
     """
 
     records: list[dict]
     forces: list[dict[str, list[float]]]
-    sim_b_trajectories: int
+    sim_b_trajectories: int | None
     label: str | None = None
 
 
@@ -141,7 +141,8 @@ def comparison_rows(
         }
         if paper is not None:
             theirs = paper.get(name, {})
-            for key in ("dressed_ratio", "dressed_ratio_std", "force_violation"):
+            for key in ("dressed_ratio", "dressed_ratio_std", "force_violation",
+                        "sim_b_trajectories"):  # fmt: skip
                 row[f"paper_{key}"] = theirs.get(key)
         rows.append(row)
     return rows
@@ -156,6 +157,13 @@ def _title(meta: Mapping[str, Any], rows: list[dict]) -> str:
     return f"Methods compared in {where} ({tau}{episodes} episodes per method)"
 
 
+def _trajectories(total: int | None) -> str:
+    """All regions' count and its per-region share (the paper counts per region)."""
+    if total is None:
+        return "?"
+    return f"{total} ({total / len(REGIONS):.0f})" if total else "0"
+
+
 def _table(rows: list[dict], meta: Mapping[str, Any], per_region: str) -> str:
     def pm(mean: float, std: float | None, digits: int = 3) -> str:
         return f"{mean:.{digits}f}" + ("" if std is None else f" ± {std:.{digits}f}")
@@ -167,11 +175,12 @@ def _table(rows: list[dict], meta: Mapping[str, Any], per_region: str) -> str:
         "avg force violation (N)",
         "safety stop",
         "success",
-        "sim-B trajectories",
+        "sim-B trajectories (per region)",
         "infeasible steps",
     ]
     if paper:
-        head += ["paper: dressed ratio", "paper: avg force violation"]
+        head += ["paper: dressed ratio", "paper: avg force violation",
+                 "paper: sim-B trajectories per region"]  # fmt: skip
     lines = [
         f"### {_title(meta, rows)}",
         "",
@@ -195,13 +204,15 @@ def _table(rows: list[dict], meta: Mapping[str, Any], per_region: str) -> str:
             pm(row["force_violation_mean"], row["force_violation_std"]),
             f"{row['stop_rate']:.1%}",
             f"{row['success_rate']:.1%}",
-            str(row["sim_b_trajectories"]),
+            _trajectories(row["sim_b_trajectories"]),
             "-" if infeasible is None else f"{infeasible:.1%}",
         ]
         if paper:
             ratio, violation = row["paper_dressed_ratio"], row["paper_force_violation"]
             cells.append("-" if ratio is None else pm(ratio, row["paper_dressed_ratio_std"], 2))
             cells.append("-" if violation is None else f"{violation:.2f}")
+            theirs = row["paper_sim_b_trajectories"]
+            cells.append("-" if theirs is None else str(theirs))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n\n" + per_region
 

@@ -45,7 +45,8 @@ multimodal:
       init_random_frames: 0      # the head starts as pi_v: no uniform warm-up data
       batch_size: 256
       updates_per_batch: 200     # update-to-data ratio 0.25
-      critic_warmup: 400         # the fresh critics learn before the pretrained actor moves
+      critic_warmup: 1600        # 8 batches: the fresh critics learn before the pretrained actor moves
+      bc_weight: 2.0             # anchor: -log-likelihood of pi_v's action (a zero residual), fcvp_rl.finetune
       buffer_size: 100000
       alpha_init: 0.01           # the rewards are ~0.1-0.5 per step
       lr_actor: 1.0e-4
@@ -75,3 +76,6 @@ multimodal_safe_rl:
       <<: *cpu_sac
       total_frames: 30000
       cost_limit: 0.25
+# fcvp-rl figure at this scale: train every part first (true), or use the committed checkpoints
+figure:
+  train: false

@@ -29,3 +29,6 @@ force_model:              # fcvp_rl.algos.force_model.ForceTrainConfig; data: fc
   eval_batch_size: 512
   cache_geometry: true
   logger: csv
+# fcvp-rl figure at this scale: train every part first (true), or use the committed checkpoints
+figure:
+  train: true

@@ -52,6 +52,7 @@ multimodal:
       batch_size: 8
       updates_per_batch: 2
       critic_warmup: 1
+      bc_weight: 1.0
       buffer_size: 100
       alpha_init: 0.01
       eval_every: 20
@@ -68,3 +69,6 @@ multimodal_safe_rl:
       <<: *smoke_sac
       cost_limit: 0.25     # N of violation per step the multiplier holds the policy under
   finetune: *smoke_safe
+# fcvp-rl figure at this scale: train every part first (true), or use the committed checkpoints
+figure:
+  train: true

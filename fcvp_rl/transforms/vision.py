@@ -9,6 +9,8 @@
   policy's action is a residual on top of ``pi_v``'s (the Force Residual baseline). The
   rollout keeps the residual as ``action`` (what SAC learns), and records the executed
   action as ``executed_action``.
+- :class:`AnchorAction` writes what a fine-tuned head's behaviour-cloning term pulls
+  it toward: ``pi_v``'s action, or a zero residual.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import Transform
 from torchrl.modules import ProbabilisticActor
 
+from fcvp_rl.algos.teacher import TEACHER_KEY
 from fcvp_rl.policies import CLOUD_KEYS, frozen_heads
 
 FEATURE_KEY = "actor_feature"
@@ -135,4 +138,45 @@ class ResidualAction(Transform):
         return observation_spec
 
 
-__all__ = ["EXECUTED_KEY", "FEATURE_KEY", "VISION_ACTION_KEY", "ResidualAction", "VisionFeatures"]
+class AnchorAction(Transform):
+    """Writes the action a fine-tuned head is anchored to as ``teacher_action``, the key
+    of :func:`fcvp_rl.algos.sac.train_sac`'s behaviour-cloning term: ``pi_v``'s action
+    (a head that replaces it) or zero (a residual on top of it).
+
+    Args:
+        source_key: the key to copy (``vision_action``), or ``None`` for zeros.
+    """
+
+    def __init__(self, source_key: str | None = VISION_ACTION_KEY) -> None:
+        super().__init__(in_keys=[] if source_key is None else [source_key],
+                         out_keys=[TEACHER_KEY])  # fmt: skip
+        self.source_key = source_key
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        if self.source_key is None:
+            anchor = torch.zeros(*next_tensordict.batch_size, 6, device=next_tensordict.device)
+        else:
+            anchor = next_tensordict.get(self.source_key).clone()
+        return next_tensordict.set(TEACHER_KEY, anchor)
+
+    def _reset(
+        self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
+    ) -> TensorDictBase:
+        return self._call(tensordict_reset)
+
+    forward = _call
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        shape, device = observation_spec.shape, observation_spec.device
+        observation_spec[TEACHER_KEY] = Bounded(-1, 1, shape=(*shape, 6), device=device)
+        return observation_spec
+
+
+__all__ = [
+    "AnchorAction",
+    "EXECUTED_KEY",
+    "FEATURE_KEY",
+    "VISION_ACTION_KEY",
+    "ResidualAction",
+    "VisionFeatures",
+]

@@ -1,0 +1,27 @@
+# fcvp-rl figure: the sim2sim comparison (the paper's Fig. 4): every method evaluated in
+# sim B on the held-out bodies of every region, averaged across regions; writes table.md,
+# tradeoff.png, force_density.png, force_box.png, episodes.csv, forces.csv, metrics.json
+# and config.yaml to hydra's run folder.
+#   fcvp-rl figure                              # cpu: the committed checkpoints, evaluation only
+#   fcvp-rl figure scale=smoke                  # CI-sized: trains every part tiny, then evaluates
+#   fcvp-rl figure scale=cpu train=true         # retrains every part at cpu budgets (hours)
+defaults:
+  - env: sim_b            # where every method is tested (configs/env/): its physics and env options
+  - scale: cpu            # budgets for train=true, and the schedule's size: smoke | cpu | paper
+  - _self_
+methods: [fcvp, vision_only, vision_random, force_only, multimodal, force_residual, multimodal_safe_rl]
+train: ${scale.figure.train}   # true: train every part first (into <run>/train/); false: use `checkpoints`
+checkpoints:              # train=false: the trained parts (paths relative to the working folder or the repository)
+  vision_policy: results/vision_only_cpu/policy.pt               # pi_v: policy_path of every method that has one
+  force_model: results/fcvp_cpu/force_model/force_model.pt       # force_model_path (fcvp, force_only)
+  multimodal: results/multimodal_cpu/policy.pt                   # checkpoint_path of that method
+  force_residual: results/force_residual_cpu/policy.pt
+  multimodal_safe_rl: results/multimodal_safe_rl_cpu/policy.pt
+method_options: {}        # per-method options over their yaml: {fcvp: {num_candidates: 256}}
+stage_overrides: []       # train=true: overrides for every training stage, e.g. [env.horizon=20]
+split: heldout            # heldout (reported) | train (bodies 0-35, for tuning)
+size: null                # the schedule's size; null: the scale's (smoke: 4 episodes, cpu: 60, paper: 180)
+num_envs: 16              # episodes stepped together
+seed: 0                   # env, policy and training seed
+paper: true               # draw the paper's numbers beside ours (hollow markers, own axis)
+progress: true
