@@ -1,39 +1,38 @@
 """The compared methods, installed as ``fcvp_rl.baselines``.
 
 One file per method, each a ``@register_method`` entry that says how the method is
-trained and how it acts (:mod:`fcvp_rl.baselines.registry`): ``vision_only``
-(:mod:`~fcvp_rl.baselines.vision_only`), ``vision_random``
-(:mod:`~fcvp_rl.baselines.vision_random`) and ``fcvp`` (:mod:`~fcvp_rl.baselines.fcvp`);
-``force_only``, ``multimodal``, ``force_residual`` and ``multimodal_safe_rl`` are to
-come. See DESIGN.md, section 6.
+trained and how it acts (:mod:`fcvp_rl.baselines.registry`). Every module of this
+package is imported here, so a new file registers its method with no other edit; a
+method outside the package comes in through :func:`load_plugins` (the ``plugins=``
+option of ``fcvp-rl eval`` and ``fcvp-rl figure``). See DESIGN.md, section 6.
 
 Examples:
     >>> from fcvp_rl.baselines import list_methods, make_method
-    >>> list_methods()
-    ['fcvp', 'vision_only', 'vision_random']
+    >>> list_methods()  # doctest: +NORMALIZE_WHITESPACE
+    ['fcvp', 'force_only', 'force_residual', 'multimodal', 'multimodal_safe_rl',
+     'vision_only', 'vision_random']
     >>> make_method("fcvp", num_candidates=256).training.sim_b_trajectories
     225
 """
 
-# each module registers its method on import
-from fcvp_rl.baselines import (  # noqa: F401, I001
-    fcvp,
-    force_residual,
-    multimodal,
-    multimodal_safe_rl,
-    vision_only,
-    vision_random,
-)
+import importlib
+import pkgutil
+
 from fcvp_rl.baselines.registry import (
     METHODS,
     Method,
     Training,
     get_method,
     list_methods,
+    load_plugins,
     make_method,
     register_method,
     unregister_method,
 )
+
+# each module registers its method on import
+for _module in sorted(m.name for m in pkgutil.iter_modules(__path__)):
+    importlib.import_module(f"{__name__}.{_module}")
 
 __all__ = [
     "METHODS",
@@ -41,6 +40,7 @@ __all__ = [
     "Training",
     "get_method",
     "list_methods",
+    "load_plugins",
     "make_method",
     "register_method",
     "unregister_method",

@@ -37,8 +37,12 @@ Examples:
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+import importlib
+import importlib.util
+import sys
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
 from tensordict.nn import TensorDictModuleBase
@@ -160,6 +164,37 @@ def get_method(name: str) -> type[Method]:
     return METHODS[name]
 
 
+def load_plugins(plugins: Sequence[str | Path]) -> None:
+    """Imports modules that register methods from outside this package.
+
+    Args:
+        plugins: python files (``path/to/my_method.py``) or importable module names
+            (``my_lab.baselines``); each is imported once.
+
+    Raises:
+        FileNotFoundError: a ``.py`` path that does not exist.
+        ImportError: a module that cannot be imported.
+    """
+    for plugin in map(str, plugins):
+        if not plugin.endswith(".py"):
+            importlib.import_module(plugin)
+            continue
+        path = Path(plugin).resolve()
+        if not path.is_file():
+            raise FileNotFoundError(f"plugin {plugin} does not exist")
+        name = f"fcvp_rl_plugin_{path.stem}_{abs(hash(str(path))):x}"
+        if name in sys.modules:
+            continue
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            del sys.modules[name]
+            raise
+
+
 def make_method(config: str | Mapping[str, Any], **overrides: Any) -> Method:
     """A method from its name or its yaml block (``name`` plus options), with overrides.
 
@@ -179,6 +214,7 @@ __all__ = [
     "Training",
     "get_method",
     "list_methods",
+    "load_plugins",
     "make_method",
     "register_method",
     "unregister_method",

@@ -15,4 +15,5 @@ num_envs: 16             # episodes stepped together
 seed: 0                  # env seed (point cloud noise) and policy seed (random actions, sampling)
 deterministic: true      # act in the policy's mode (ExplorationType.DETERMINISTIC)
 progress: true           # progress bar per policy
+plugins: []             # python files or modules that register more methods (README: Add a baseline)
 options: {}              # more DressingEnv keywords, over env's; new keys take a plus: +options.substeps=20

@@ -17,6 +17,7 @@ checkpoints:              # train=false: the trained parts (paths relative to th
   multimodal: results/multimodal_cpu/policy.pt                   # checkpoint_path of that method
   force_residual: results/force_residual_cpu/policy.pt
   multimodal_safe_rl: results/multimodal_safe_rl_cpu/policy.pt
+plugins: []               # python files or modules that register more methods (README: Add a baseline)
 method_options: {}        # per-method options over their yaml: {fcvp: {num_candidates: 256}}
 stage_overrides: []       # train=true: overrides for every training stage, e.g. [env.horizon=20]
 split: heldout            # heldout (reported) | train (bodies 0-35, for tuning)

@@ -542,7 +542,9 @@ def run(cfg) -> dict[str, Path]:
     first: Any = str(cfg.policy)  # what evaluate() runs, by its label
     method_cfg = OmegaConf.to_container(cfg.method, resolve=True) if cfg.get("method") else None
     if method_cfg is not None:
-        from fcvp_rl.baselines import make_method  # the methods' stack, only when asked
+        from fcvp_rl.baselines import load_plugins, make_method  # only when asked
+
+        load_plugins(list(cfg.plugins))
 
         if first != "scripted":
             raise ValueError(f"give policy= or method=, not both (policy={first!r})")

@@ -59,8 +59,9 @@ def build_methods(cfg: DictConfig, parts: dict[str, str | None]) -> dict[str, An
     Raises:
         ValueError: an unknown method or option (before anything is evaluated).
     """
-    from fcvp_rl.baselines import get_method, make_method
+    from fcvp_rl.baselines import get_method, load_plugins, make_method
 
+    load_plugins(list(cfg.plugins))
     overrides = OmegaConf.to_container(cfg.method_options, resolve=True)
     unknown = sorted(set(overrides) - set(cfg.methods))
     if unknown:

@@ -1,7 +1,8 @@
 """The method registry: every registered method acts through its hooks, from its yaml.
 
 Checkpoints are stand-ins made here: an untrained vision actor saved as a policy
-checkpoint, and a force model object handed to the fcvp method by an injected loader.
+checkpoint, untrained heads saved as the sim-B baselines' checkpoints, and a force model
+object handed to the methods that read one by an injected loader.
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ from fcvp_rl.baselines.vision_random import UniformMix
 from fcvp_rl.checkpoint import save_checkpoint
 from fcvp_rl.envs import DressingEnv
 from fcvp_rl.evaluate import evaluate
+from fcvp_rl.finetune import SETUPS
+from fcvp_rl.heads import HeadConfig, make_head_actor, vision_net
 from fcvp_rl.policies import PolicyConfig, make_actor, policy_config_dict
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "method"
@@ -56,6 +59,21 @@ def policy_path(tmp_path_factory) -> str:
     save_checkpoint(path, kind="policy", config={"policy": policy_config_dict(PolicyConfig())},
                     state={"actor": actor.state_dict()})  # fmt: skip
     return str(path)
+
+
+@pytest.fixture(scope="module")
+def head_paths(tmp_path_factory) -> dict[str, str]:
+    """Untrained heads of either kind, saved as fcvp-rl train saves a sim-B baseline's."""
+    torch.manual_seed(0)
+    net = vision_net(make_actor())
+    paths = {}
+    for kind in ("multimodal", "residual"):
+        config = HeadConfig(kind=kind, feature_dim=net.net.feature_dim)
+        head = make_head_actor(config, net if kind == "multimodal" else None)
+        paths[kind] = str(tmp_path_factory.mktemp("ckpt") / f"{kind}.pt")
+        save_checkpoint(paths[kind], kind="sac", config={"policy": {"head": config.to_dict()}},
+                        state={"actor": head.state_dict()}, meta={"episodes": 12})  # fmt: skip
+    return paths
 
 
 class ConstantForce:
@@ -83,13 +101,15 @@ def stand_in_loader(force: float = 0.0):
     return load
 
 
-def method_from_yaml(name: str, policy_path: str, **more) -> Method:
+def method_from_yaml(name: str, policy_path: str, head_paths=None, **more) -> Method:
     """The method from its configs/method yaml (the run's seed 0), with stand-in parts for
     whichever of the options it has."""
     cfg = OmegaConf.merge({"seed": 0}, {"method": OmegaConf.load(CONFIGS / f"{name}.yaml")})
     options = OmegaConf.to_container(cfg.method, resolve=True)
     stand_ins = dict(policy_path=policy_path, force_model_path="stand-in.pt",
                      force_model_loader=stand_in_loader()) | more  # fmt: skip
+    if name in SETUPS and head_paths is not None:
+        stand_ins.setdefault("checkpoint_path", head_paths[SETUPS[name][0]])
     fields = set(get_method(name).__dataclass_fields__)
     return make_method(options, **{k: v for k, v in stand_ins.items() if k in fields})
 
@@ -112,8 +132,8 @@ def test_the_registry_holds_the_paper_methods_with_their_yaml():
 
 
 @pytest.mark.parametrize("name", list_methods())
-def test_every_method_acts_on_the_policy_view(name, policy_path):
-    method = method_from_yaml(name, policy_path)
+def test_every_method_acts_on_the_policy_view(name, policy_path, head_paths):
+    method = method_from_yaml(name, policy_path, head_paths)
     env = method.wrap_env(small_env().policy_view())  # reading a privileged key would fail
     check_env_specs(env)
     policy = method.make_policy(env)
@@ -124,8 +144,8 @@ def test_every_method_acts_on_the_policy_view(name, policy_path):
 
 
 @pytest.mark.parametrize("name", list_methods())
-def test_every_method_runs_through_evaluate(name, policy_path):
-    method = method_from_yaml(name, policy_path)
+def test_every_method_runs_through_evaluate(name, policy_path, head_paths):
+    method = method_from_yaml(name, policy_path, head_paths)
 
     def once():
         return evaluate(method, "sim_b", [(0, 36, "gown")], progress=False,
@@ -163,6 +183,16 @@ def test_missing_checkpoints_are_clear_errors():
         make_method("vision_only").make_policy(env)
     with pytest.raises(ValueError, match="set force_model_path"):
         make_method("fcvp").wrap_env(env)
+    for name in SETUPS:
+        with pytest.raises(ValueError, match="set checkpoint_path"):
+            make_method(name).make_policy(env)
+
+
+def test_the_sim_b_baselines_report_the_trajectories_they_trained_on(head_paths):
+    assert make_method("multimodal").used_sim_b_trajectories() is None
+    method = make_method("force_residual", checkpoint_path=head_paths["residual"])
+    assert method.used_sim_b_trajectories() == 12
+    assert make_method("vision_only").used_sim_b_trajectories() == 0
 
 
 def test_vision_only_acts_in_its_mode_and_vision_random_replaces_with_probability_p(
@@ -238,6 +268,57 @@ def test_cli_eval_runs_a_method_beside_a_policy(tmp_path, policy_path):
         assert [r["policy"] for r in csv.DictReader(f)] == ["vision_random"] * 4 + ["random"] * 4
     meta = OmegaConf.load(run / "metrics.json")["meta"]
     assert meta["policy"] == "vision_random" and meta["method"]["uniform_prob"] == 0.1
+
+
+TOY_METHOD = """
+from dataclasses import dataclass
+
+import torch
+from tensordict.nn import TensorDictModuleBase
+
+from fcvp_rl.baselines import Method, Training, register_method
+
+
+class Constant(TensorDictModuleBase):
+    in_keys, out_keys = ["pointcloud"], ["action"]
+
+    def __init__(self, value):
+        super().__init__()
+        self.value = value
+
+    def forward(self, td):
+        return td.set("action", torch.full((*td.batch_size, 6), self.value))
+
+
+@register_method("toy")
+@dataclass
+class Toy(Method):
+    training = Training(sims=(), data="none", sim_b_trajectories=0)
+    value: float = 0.0
+
+    def make_policy(self, env):
+        return Constant(self.value)
+"""
+
+
+def test_a_toy_method_from_a_temporary_file_runs_through_cli_eval(tmp_path):
+    """README, Add a baseline: a method file and its yaml outside the package."""
+    (tmp_path / "toy.py").write_text(TOY_METHOD)
+    (tmp_path / "configs" / "method").mkdir(parents=True)
+    (tmp_path / "configs" / "method" / "toy.yaml").write_text("name: toy\nvalue: 0.25\n")
+    run = tmp_path / "run"
+    proc = fcvp_rl_eval(
+        "method=toy", f"plugins=[{tmp_path / 'toy.py'}]",
+        f"hydra.searchpath=[file://{tmp_path / 'configs'}]", "size=smoke", "num_envs=4",
+        "env.horizon=3", "+options.substeps=10", "+options.settle_steps=3", "progress=false",
+        f"hydra.run.dir={run}", cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "| toy | **all regions** | 4 |" in proc.stdout
+    assert OmegaConf.load(run / "metrics.json")["meta"]["method"] == {"name": "toy", "value": 0.25}
+    with open(run / "episodes.csv") as f:
+        assert [r["policy"] for r in csv.DictReader(f)] == ["toy"] * 4
+    assert "toy" not in list_methods()  # it lived in the subprocess only
 
 
 @pytest.mark.parametrize(
