@@ -162,7 +162,7 @@ def make_loss(
 
         limit = discounted_cost_limit(cfg.cost_limit, cfg.gamma)
         loss = SACLagrangianLoss(actor, qvalue, cost_critic, cost_limit=limit,
-                                 lagrange_init=cfg.lagrange_init, gamma=cfg.gamma,
+                                 lagrange_init=cfg.lagrange_init,
                                  **common)  # fmt: skip
     loss.make_value_estimator(gamma=cfg.gamma)
     return loss.to(cfg.device)
