@@ -59,7 +59,7 @@ from tensordict.nn import TensorDictModuleBase
 from torch import Tensor
 from torchrl.envs import EnvBase
 
-from fcvp_rl.baselines.fcvp import load_force_model
+from fcvp_rl.baselines.fcvp import force_model_trajectories, load_force_model
 from fcvp_rl.baselines.registry import Method, Training, register_method
 from fcvp_rl.transforms import ForceModel
 
@@ -515,6 +515,9 @@ class ForceOnly(Method):
     force_model_loader: Callable[[str, torch.device], ForceModel] = field(
         default=load_force_model, repr=False
     )
+
+    def used_sim_b_trajectories(self) -> int | None:
+        return force_model_trajectories(self.force_model_path)
 
     def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
         if self.force_model_path is None:

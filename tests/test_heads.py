@@ -138,11 +138,17 @@ def test_critic_warmup_moves_the_critics_only(vision):
     critic_before = [p.clone() for p in loss.qvalue_network_params.values(True, True)]
     alpha_before = loss.log_alpha.clone()
     sac_update(loss, optimizers, batch, train_actor=False)
-    assert all(torch.equal(a, b) for a, b in
-               zip(actor_before, loss.actor_network_params.values(True, True), strict=True))
+    assert all(
+        torch.equal(a, b)
+        for a, b in zip(actor_before, loss.actor_network_params.values(True, True), strict=True)
+    )
     assert torch.equal(alpha_before, loss.log_alpha)
-    assert any(not torch.equal(a, b) for a, b in
-               zip(critic_before, loss.qvalue_network_params.values(True, True), strict=True))
+    assert any(
+        not torch.equal(a, b)
+        for a, b in zip(critic_before, loss.qvalue_network_params.values(True, True), strict=True)
+    )
     sac_update(loss, optimizers, batch, train_actor=True)
-    assert any(not torch.equal(a, b) for a, b in
-               zip(actor_before, loss.actor_network_params.values(True, True), strict=True))
+    assert any(
+        not torch.equal(a, b)
+        for a, b in zip(actor_before, loss.actor_network_params.values(True, True), strict=True)
+    )
