@@ -18,7 +18,7 @@ checkpoints:              # train=false: the trained parts (paths relative to th
   force_residual: results/force_residual_cpu/policy.pt
   multimodal_safe_rl: results/multimodal_safe_rl_cpu/policy.pt
 plugins: []               # python files or modules that register more methods (README: Add a baseline)
-method_options: {}        # per-method options over their yaml: {fcvp: {num_candidates: 256}}
+method_options: {}        # per-method options over their yaml: +method_options.fcvp.num_candidates=256
 stage_overrides: []       # train=true: overrides for every training stage, e.g. [env.horizon=20]
 split: heldout            # heldout (reported) | train (bodies 0-35, for tuning)
 size: null                # the schedule's size; null: the scale's (smoke: 4 episodes, cpu: 60, paper: 180)

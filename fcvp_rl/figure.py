@@ -110,7 +110,8 @@ def train_parts(cfg: DictConfig, out: Path) -> tuple[dict[str, str], list[str]]:
     common = [scale, seed, "progress=false", *extra]
     fields = {n: {f.name for f in dataclasses.fields(get_method(n))} for n in cfg.methods}
     needs_force = any("force_model_path" in f for f in fields.values())
-    own = [n for n in cfg.methods if n in TRAINERS]
+    shared = ("vision_only", "force_model")  # trained first, for every method that needs them
+    own = [n for n in cfg.methods if n in TRAINERS and n not in shared]
     needs_vision = needs_force or own or any("policy_path" in f for f in fields.values())
     stages: list[tuple[str, list[str]]] = []
     parts: dict[str, str] = {}
