@@ -20,8 +20,14 @@ from fcvp_rl.report import (
 )
 
 META = {"split": "heldout", "physics": "sim_b", "tau": 5.5, "safety_limit": 15.0}
-PAPER = {"fcvp": {"dressed_ratio": 0.74, "dressed_ratio_std": 0.29, "force_violation": 2.65},
+PAPER = {"fcvp": {"dressed_ratio": 0.74, "dressed_ratio_std": 0.29, "force_violation": 2.65,
+                  "sim_b_trajectories": 225},
          "vision_only": {"dressed_ratio": 0.77, "force_violation": 45.45}}  # fmt: skip
+
+
+def per_region(total: int) -> str:
+    """The table's trajectory cell: the total over the 4 regions and its share of each."""
+    return f"{total} ({total / 4:.0f})" if total else "0"
 
 
 def _method(ratios, violations, fcvp: bool = False, seed: int = 0) -> MethodResult:
@@ -95,7 +101,7 @@ def test_table_has_each_methods_across_region_numbers(written):
         assert row[1] == f"{s['dressed_ratio_mean']:.3f} ± {s['dressed_ratio_std']:.3f}"
         assert row[2] == f"{s['force_violation_mean']:.3f} ± {s['force_violation_std']:.3f}"
         assert row[3:6] == [f"{s['stop_rate']:.1%}", f"{s['success_rate']:.1%}",
-                            str(result.sim_b_trajectories)]  # fmt: skip
+                            per_region(result.sim_b_trajectories)]  # fmt: skip
     # by hand: vision_only's violation is the mean of its region means, (0.2 + 3 * 1) / 4
     assert cells["vision_only"][2].startswith("0.800 ± ")
     assert cells["vision_only"][3] == "75.0%"  # 3 of 4 regions stop every episode
@@ -111,10 +117,11 @@ def test_table_has_each_methods_across_region_numbers(written):
 def test_paper_columns_only_when_paper_is_given(written, tmp_path):
     _, results, paths = written
     cells = _table_rows(paths["table"])
-    assert cells["method"][-2:] == ["paper: dressed ratio", "paper: avg force violation"]
-    assert cells["FCVP (ours)"][-2:] == ["0.74 ± 0.29", "2.65"]
-    assert cells["vision_only"][-2:] == ["0.77", "45.45"]
-    assert cells["random"][-2:] == ["-", "-"]
+    assert cells["method"][-3:] == ["paper: dressed ratio", "paper: avg force violation",
+                                    "paper: sim-B trajectories per region"]  # fmt: skip
+    assert cells["FCVP (ours)"][-3:] == ["0.74 ± 0.29", "2.65", "225"]
+    assert cells["vision_only"][-3:] == ["0.77", "45.45", "-"]
+    assert cells["random"][-3:] == ["-", "-", "-"]
     plain = write_figure(tmp_path, results, {"split": "train"})
     cells = _table_rows(plain["table"])
     assert len(cells["method"]) == 7 and "paper" not in plain["table"].read_text()
