@@ -3,13 +3,15 @@
 The modules come from a factory, ``factory(batch_size) -> (actor, qvalue, batch)``, so
 any actor and critic can be measured. By default: SAC-paper-sized stand-in MLPs, the
 vision actor (cpu preset) with the latent critic and with the pointwise critic end to
-end on the env's clouds, the frozen-encoder heads on stored features, and DAgger's
-maximum-likelihood update of the vision actor.
+end on the env's clouds, the frozen-encoder heads on stored features, the sim-B
+baselines' heads (SAC and SAC-Lagrangian) and DAgger's maximum-likelihood update of the
+vision actor.
 
 Usage::
 
     python bench/sac.py                                  # every factory, batch 64, 2 threads
-    python bench/sac.py --factory mypkg.mod:modules      # your (actor, qvalue, batch)
+    python bench/sac.py --factory mypkg.mod:modules      # your (actor, qvalue, batch[, cost])
+    python bench/sac.py --factory "multimodal head" --batch 256
     python bench/sac.py --threads 1
 """
 
@@ -150,6 +152,30 @@ def vision_frozen(batch_size: int) -> tuple:
     return head, critic, batch.exclude("pointcloud", "point_class", "point_mask")
 
 
+def head(batch_size: int, kind: str = "multimodal", constrained: bool = False) -> tuple:
+    """A sim-B baseline's head (``fcvp_rl.heads``) on stored vision features and force
+    history; with ``constrained``, SAC-Lagrangian's cost critic too."""
+    from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic, vision_net
+    from fcvp_rl.policies import make_actor
+
+    net = vision_net(make_actor())
+    config = HeadConfig(kind=kind, feature_dim=net.net.feature_dim)
+    B = batch_size
+
+    def obs() -> dict:
+        keys = {"actor_feature": torch.randn(B, config.feature_dim),
+                "force_history": 5 * torch.rand(B, config.history, 3)}  # fmt: skip
+        return keys | ({"vision_action": torch.rand(B, 6) * 2 - 1} if kind == "residual" else {})
+
+    flags = {k: torch.zeros(B, 1, dtype=torch.bool) for k in ("done", "terminated")}
+    batch = TensorDict({**obs(), "action": torch.rand(B, ACTION_DIM) * 2 - 1,
+                        "next": {**obs(), **flags, "reward": torch.randn(B, 1),
+                                 "cost": torch.rand(B, 1)}}, batch_size=[B])  # fmt: skip
+    actor = make_head_actor(config, net if kind == "multimodal" else None)
+    cost = make_head_critic(config, "state_action_cost_value") if constrained else None
+    return actor, make_head_critic(config), batch, cost
+
+
 def dagger_updates_per_second(batch_size: int, n: int) -> float:
     """DAgger's maximum-likelihood updates per second on the vision actor."""
     from fcvp_rl.algos.teacher import teacher_nll
@@ -176,11 +202,16 @@ FACTORIES = {
     "vision, latent critic": vision,
     "vision, pointwise critic": vision_pointwise,
     "vision, frozen encoder": vision_frozen,
+    "multimodal head": head,
+    "residual head": lambda batch_size: head(batch_size, "residual"),
+    "safe RL head (SAC-Lagrangian)": lambda batch_size: head(batch_size, constrained=True),
 }
 
 
 def load_factory(spec: str) -> Callable[[int], tuple]:
-    """``"package.module:function"`` -> the function."""
+    """A name of :data:`FACTORIES`, or ``"package.module:function"`` -> the function."""
+    if spec in FACTORIES:
+        return FACTORIES[spec]
     module, _, name = spec.partition(":")
     return getattr(importlib.import_module(module), name)
 
@@ -188,7 +219,8 @@ def load_factory(spec: str) -> Callable[[int], tuple]:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--factory", default=None,
-                        help="module:function returning (actor, qvalue, batch)")  # fmt: skip
+                        help="a factory's name, or module:function returning (actor, qvalue, "
+                             "batch[, cost critic])")  # fmt: skip
     parser.add_argument("--batch", type=int, default=64)
     parser.add_argument("--updates", type=int, default=20)
     parser.add_argument("--threads", type=int, default=2)
@@ -197,8 +229,9 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(args.threads)
     factories = {args.factory: load_factory(args.factory)} if args.factory else FACTORIES
     for name, factory in factories.items():
-        actor, qvalue, batch = factory(args.batch)
-        loss = make_loss(SACConfig(), actor, qvalue, Bounded(-1.0, 1.0, shape=(ACTION_DIM,)))
+        actor, qvalue, batch, *cost = factory(args.batch)  # a 4th item: a cost critic
+        spec = Bounded(-1.0, 1.0, shape=(ACTION_DIM,))
+        loss = make_loss(SACConfig(), actor, qvalue, spec, cost[0] if cost else None)
         rate = updates_per_second(loss, make_optimizers(SACConfig(), loss), batch, args.updates)
         params = sum(p.numel() for p in loss.parameters())
         print(f"SAC {name}: {rate:.1f} updates/s ({1e3 / rate:.0f} ms) at batch {args.batch}, "
