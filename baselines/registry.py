@@ -223,7 +223,7 @@ __all__ = [
 
 def methods_table() -> str:
     """The registered methods as a markdown table: how each trains and what it reuses."""
-    rows = ["| method | trains in | on | sim-B trajectories per region | reuses |",
+    rows = ["| method | trains in | on | sim-B trajectories per region (the paper's) | reuses |",
             "|---|---|---|---|---|"]  # fmt: skip
     for name in list_methods():
         t = get_method(name).training
