@@ -12,7 +12,8 @@ scatter, force density and box plots, per-episode CSV) beside the resolved confi
   subprocess, into ``<run>/train/``: the vision policy in sim A, sim-B data from it
   (``collect``, p = 0.1 uniform), the force model, then every selected method that has
   a trainer (``fcvp-rl train method=<name> env=sim_b``). ``stage_overrides`` go to
-  every stage (``env.horizon=...``).
+  every stage (``env.horizon=...``). ``resume=true`` (same ``hydra.run.dir``) skips the
+  finished stages and continues an interrupted one from its checkpoints.
 
 A trained part a method needs is passed to it by option name: ``policy_path`` (the
 vision policy), ``force_model_path`` (the force model) and ``checkpoint_path`` (the
@@ -98,6 +99,13 @@ def _stage(args: list[str], log_path: Path) -> None:
         raise RuntimeError(f"stage {' '.join(args[:2])} failed (log {log_path}):\n{tail}")
 
 
+def _interrupted(root: Path, name: str) -> bool:
+    """Whether stage ``name`` left checkpoints to resume from."""
+    if name == "collect":
+        return (root / "data_sim_b.partial" / "collect.json").is_file()
+    return any((root / name).rglob("last.pt"))
+
+
 def train_parts(cfg: DictConfig, out: Path) -> tuple[dict[str, str], list[str]]:
     """Trains what the selected methods need, each stage a subprocess; returns the parts
     (``vision_policy``, ``force_model``, ``<method>``) and the commands run."""
@@ -113,7 +121,7 @@ def train_parts(cfg: DictConfig, out: Path) -> tuple[dict[str, str], list[str]]:
     shared = ("vision_only", "force_model")  # trained first, for every method that needs them
     own = [n for n in cfg.methods if n in TRAINERS and n not in shared]
     needs_vision = needs_force or own or any("policy_path" in f for f in fields.values())
-    stages: list[tuple[str, list[str]]] = []
+    stages: list[tuple[str, list[str]]] = []  # (name, args); its run folder holds its output
     parts: dict[str, str] = {}
     if needs_vision:
         parts["vision_policy"] = str(root / "vision_only" / "policy.pt")
@@ -135,6 +143,12 @@ def train_parts(cfg: DictConfig, out: Path) -> tuple[dict[str, str], list[str]]:
     commands = []
     for name, args in tqdm(stages, desc="train", disable=not cfg.progress):
         args = [*args, *(common if args[0] == "train" else [seed, "progress=false", *extra])]
+        done = root / ("data_sim_b/meta.json" if name == "collect" else f"{name}/train.json")
+        if cfg.resume and done.is_file():
+            log.info("resume: %s is done (%s)", name, done)
+            continue
+        if cfg.resume and _interrupted(root, name):  # continues from its checkpoints
+            args.append("resume=true")
         commands.append("fcvp-rl " + " ".join(args))
         _stage(args, root / f"{name}.log")
     return parts, commands

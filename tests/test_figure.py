@@ -55,6 +55,15 @@ def test_figure_smoke_trains_every_part_and_writes_every_artefact(tmp_path):
     trajectories = {k: m["sim_b_trajectories"] for k, m in metrics["methods"].items()}
     assert trajectories["vision_only"] == 0 and trajectories["fcvp"] == 8  # collect size=smoke
     assert trajectories["multimodal"] > 0 and trajectories["force_only"] == trajectories["fcvp"]
+    # resume=true on the same folder: every stage is done, so only the evaluation runs
+    proc = fcvp_rl_figure("scale=smoke", f"stage_overrides={stages}", *TINY, "resume=true",
+                          "methods=[fcvp,multimodal]", f"hydra.run.dir={run}",
+                          cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    again = check_artefacts(run, ["fcvp", "multimodal"])["meta"]
+    assert again["stages"] == []
+    for part in ("vision_policy", "force_model", "multimodal"):
+        assert again["parts"][part] == meta["parts"][part]
 
 
 def test_figure_from_committed_checkpoints_evaluates_only(tmp_path):
