@@ -68,14 +68,16 @@ multimodal_safe_rl:
     validation: *cpu_validation
     sac:
       <<: *cpu_sac
-      cost_limit: 0.25           # N of force violation per step (FCVP's held-out mean: 0.5)
+      cost_limit: 0.02           # N of violation per step: discounted, 2. (At 0.25, i.e. 25, the cost
+                                 # critic's estimate, 1-10 on training bodies, never exceeded it: the
+                                 # multiplier decayed to 0.07 and the constraint never acted.)
   finetune:
     horizon: 150
     validation: *cpu_validation
     sac:
       <<: *cpu_sac
       total_frames: 30000
-      cost_limit: 0.25
+      cost_limit: 0.02
 # fcvp-rl figure at this scale: train every part first (true), or use the committed checkpoints
 figure:
   train: false
