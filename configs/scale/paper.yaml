@@ -66,14 +66,14 @@ multimodal_safe_rl:
     validation: *paper_validation
     sac:
       <<: *paper_sac
-      cost_limit: 0.25
+      cost_limit: 0.02           # N per step, as at cpu scale
   finetune:
     horizon: 150
     validation: *paper_validation
     sac:
       <<: *paper_sac
       total_frames: 4800000
-      cost_limit: 0.25
+      cost_limit: 0.02           # N per step, as at cpu scale
 # fcvp-rl figure at this scale: train every part first (true), or use the committed checkpoints
 figure:
   train: true
