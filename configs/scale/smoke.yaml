@@ -67,7 +67,7 @@ multimodal_safe_rl:
     validation: {bodies: [30], garments: [gown], horizon: 5}
     sac:
       <<: *smoke_sac
-      cost_limit: 0.25     # N of violation per step the multiplier holds the policy under
+      cost_limit: 0.02     # N of violation per step the multiplier holds the policy under
   finetune: *smoke_safe
 # fcvp-rl figure at this scale: train every part first (true), or use the committed checkpoints
 figure:
