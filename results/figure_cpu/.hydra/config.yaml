@@ -160,7 +160,7 @@ scale:
         patience: 3
         checkpoint_every: 5000
         logger: csv
-        cost_limit: 0.25
+        cost_limit: 0.02
     finetune:
       horizon: 150
       validation:
@@ -186,7 +186,7 @@ scale:
         patience: 3
         checkpoint_every: 5000
         logger: csv
-        cost_limit: 0.25
+        cost_limit: 0.02
   figure:
     train: false
 methods:
@@ -207,6 +207,7 @@ checkpoints:
 plugins: []
 method_options: {}
 stage_overrides: []
+resume: false
 split: heldout
 size: null
 num_envs: 16
