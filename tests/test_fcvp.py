@@ -30,13 +30,7 @@ W = torch.tensor([2.0, -1.0, 0.5, 0.0, 0.0, 1.0])  # force = offset + W . a
 KEYS = ["pointcloud", "point_class", "point_mask", "force_history"]
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Small tensors run fastest on one thread, far faster on a busy 2-core machine."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 class LinearForce:

@@ -35,14 +35,7 @@ SMALL = ForceModelConfig(latent=16, hidden=(32, 32))
 FAST_ENV = {"substeps": 10, "settle_steps": 3, "horizon": 3}
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """One torch thread: these small nets gain little from two, and on a shared 2-core
-    machine a second thread that waits for a busy core makes each update 3-10x slower."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def _clouds(B: int, Np: int = 32, seed: int = 0) -> dict[str, torch.Tensor]:

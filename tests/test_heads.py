@@ -26,12 +26,7 @@ from fcvp_rl.transforms.vision import EXECUTED_KEY, ResidualAction
 FAST = dict(settle_steps=3, substeps=10, garments=("gown",))
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 @pytest.fixture(scope="module")

@@ -41,13 +41,7 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "method"
 FAST = dict(settle_steps=3, substeps=10)
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Small nets run fastest on one thread, far faster on a busy 2-core machine."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 @pytest.fixture(scope="module")

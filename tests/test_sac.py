@@ -32,13 +32,7 @@ TINY = dict(total_frames=40, frames_per_batch=20, init_random_frames=20, updates
             progress=False)  # fmt: skip
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Tiny modules run fastest on one thread, and far faster on a busy 2-core machine."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def make_env() -> DressingEnv:

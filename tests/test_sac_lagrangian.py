@@ -21,14 +21,7 @@ SPEC = Bounded(-torch.ones(N_ACT), torch.ones(N_ACT), (N_ACT,))
 LOSS_KEYS = ("loss_actor", "loss_qvalue", "loss_alpha", "loss_cost_qvalue", "loss_lagrange")
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    """Tiny nets gain nothing from intra-op threads, and on a busy machine the threads'
-    contention makes the training loops many times slower."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def make_actor() -> ProbabilisticActor:
