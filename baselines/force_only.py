@@ -61,6 +61,7 @@ from torchrl.envs import EnvBase
 
 from fcvp_rl.baselines.fcvp import force_model_trajectories, load_force_model
 from fcvp_rl.baselines.registry import Method, Training, register_method
+from fcvp_rl.rng import LazyGenerator
 from fcvp_rl.transforms import ForceModel
 
 ACTION_DIM = 6
@@ -362,17 +363,12 @@ class ForceOnlyPolicy(TensorDictModuleBase):
     def set_seed(self, seed: int) -> None:
         """Restarts the candidate generator from ``seed``."""
         self.seed = int(seed)
-        self._generator: torch.Generator | None = None
-
-    def _generator_on(self, device: torch.device) -> torch.Generator:
-        if self._generator is None or self._generator.device != device:
-            self._generator = torch.Generator(device).manual_seed(self.seed)
-        return self._generator
+        self._generator = LazyGenerator(seed)
 
     def sample(self, axis: Tensor) -> Tensor:
         """``(B, K, 6)`` candidates in the cone around each ``axis`` ``(B, 3)`` (unit)."""
         B, K = axis.shape[0], self.num_candidates
-        kw = dict(generator=self._generator_on(axis.device), device=axis.device, dtype=axis.dtype)
+        kw = dict(generator=self._generator.on(axis.device), device=axis.device, dtype=axis.dtype)
         u = torch.rand(B, K, 4, **kw)
         rotation = self.rotation_scale * (2 * torch.rand(B, K, 3, **kw) - 1)
         # uniform on the cap: cos(theta) uniform in [cos(angle), 1], the azimuth uniform

@@ -19,6 +19,7 @@ from torchrl.envs import EnvBase
 
 from fcvp_rl.baselines.registry import Method, Training, register_method
 from fcvp_rl.baselines.vision_only import load_actor
+from fcvp_rl.rng import LazyGenerator
 
 
 class UniformMix(TensorDictModuleBase):
@@ -48,14 +49,13 @@ class UniformMix(TensorDictModuleBase):
         self.in_keys, self.out_keys = list(actor.in_keys), list(actor.out_keys)
         self.uniform_prob = float(uniform_prob)
         self.seed = int(seed)
-        self._generator: torch.Generator | None = None
+        self._generator = LazyGenerator(seed)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         tensordict = self.actor(tensordict)
         action = tensordict.get("action")
-        if self._generator is None or self._generator.device != action.device:
-            self._generator = torch.Generator(action.device).manual_seed(self.seed)
-        kw = dict(generator=self._generator, device=action.device, dtype=action.dtype)
+        kw = dict(generator=self._generator.on(action.device), device=action.device,
+                  dtype=action.dtype)  # fmt: skip
         uniform = 2 * torch.rand(action.shape, **kw) - 1
         replace = torch.rand(*action.shape[:-1], 1, **kw) < self.uniform_prob
         return tensordict.set("action", torch.where(replace, uniform, action))

@@ -33,6 +33,8 @@ from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase, Transform
 from torchrl.modules import TanhNormal
 
+from fcvp_rl.rng import LazyGenerator
+
 ACTION_DIM = 6
 EDGE = 1e-6
 """Candidates are kept this far inside the box: the ``TanhNormal`` log-prob needs it."""
@@ -234,19 +236,13 @@ class FCVPTransform(Transform):
     def set_seed(self, seed: int) -> None:
         """Restarts the candidate generator from ``seed``."""
         self.seed = int(seed)
-        self._generator: torch.Generator | None = None
-
-    def _generator_on(self, device: torch.device) -> torch.Generator:
-        # made lazily on the data's device: torch samples only from a generator on its own
-        if self._generator is None or self._generator.device != device:
-            self._generator = torch.Generator(device).manual_seed(self.seed)
-        return self._generator
+        self._generator = LazyGenerator(seed)
 
     # ------------------------------------------------------------------ the filter
 
     def _sample(self, loc: Tensor, scale: Tensor, with_mode: bool) -> Tensor:
         """``(n, K, 6)`` candidates from the mixture, clamped inside the box."""
-        g = self._generator_on(loc.device)
+        g = self._generator.on(loc.device)
         shape = (loc.shape[0], self.num_candidates, loc.shape[-1])
         kw = dict(generator=g, device=loc.device, dtype=loc.dtype)
         noise = torch.randn(shape, **kw)
