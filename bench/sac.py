@@ -155,8 +155,8 @@ def vision_frozen(batch_size: int) -> tuple:
 def head(batch_size: int, kind: str = "multimodal", constrained: bool = False) -> tuple:
     """A sim-B baseline's head (``fcvp_rl.heads``) on stored vision features and force
     history; with ``constrained``, SAC-Lagrangian's cost critic too."""
-    from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic, vision_net
-    from fcvp_rl.policies import make_actor
+    from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic
+    from fcvp_rl.policies import make_actor, vision_net
 
     net = vision_net(make_actor())
     config = HeadConfig(kind=kind, feature_dim=net.net.feature_dim)

@@ -43,8 +43,8 @@ from fcvp_rl.checkpoint import load_checkpoint, load_state
 from fcvp_rl.envs import Episode, load_env_config, make_env_from_config
 from fcvp_rl.envs.config import as_dataclass
 from fcvp_rl.evaluate import evaluate, summarize
-from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic, vision_net
-from fcvp_rl.policies import load_policy
+from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic
+from fcvp_rl.policies import load_policy, vision_net
 from fcvp_rl.transforms.vision import (
     VISION_ACTION_KEY,
     AnchorAction,

@@ -165,11 +165,6 @@ def make_head_critic(config: HeadConfig, out_key: str = "state_action_value") ->
                          out_keys=[out_key])  # fmt: skip
 
 
-def vision_net(actor: ProbabilisticActor) -> GripperPointNet:
-    """The :class:`~fcvp_rl.policies.GripperPointNet` of a vision actor."""
-    return actor.module[0].module
-
-
 def load_head_actor(path: str | Path, device: str = "cpu") -> ProbabilisticActor:
     """The head actor stored in a checkpoint that ``fcvp-rl train`` wrote for a sim-B
     baseline (:func:`fcvp_rl.algos.sac.train_sac`'s; ``config["policy"]["head"]`` holds
@@ -193,5 +188,4 @@ __all__ = [
     "load_head_actor",
     "make_head_actor",
     "make_head_critic",
-    "vision_net",
 ]

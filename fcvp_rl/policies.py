@@ -172,6 +172,11 @@ def make_actor(config: PolicyConfig | Mapping | None = None) -> ProbabilisticAct
     return _actor(net)
 
 
+def vision_net(actor: ProbabilisticActor) -> GripperPointNet:
+    """The :class:`GripperPointNet` of a vision actor (:func:`make_actor`'s)."""
+    return actor.module[0].module
+
+
 def frozen_heads(
     actor: ProbabilisticActor, config: PolicyConfig | Mapping | None = None
 ) -> tuple[TensorDictModule, ProbabilisticActor, ValueOperator]:
@@ -185,7 +190,7 @@ def frozen_heads(
         critic on ``actor_feature`` and ``action``.
     """
     config = config if isinstance(config, PolicyConfig) else PolicyConfig.from_dict(config)
-    net: GripperPointNet = actor.module[0].module
+    net = vision_net(actor)
     encoder = TensorDictModule(
         _GripperFeature(net), in_keys=list(CLOUD_KEYS), out_keys=["actor_feature"]
     )

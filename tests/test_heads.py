@@ -18,9 +18,8 @@ from fcvp_rl.heads import (
     load_head_actor,
     make_head_actor,
     make_head_critic,
-    vision_net,
 )
-from fcvp_rl.policies import make_actor
+from fcvp_rl.policies import make_actor, vision_net
 from fcvp_rl.transforms.vision import EXECUTED_KEY, ResidualAction
 
 FAST = dict(settle_steps=3, substeps=10, garments=("gown",))

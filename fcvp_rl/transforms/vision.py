@@ -22,7 +22,7 @@ from torchrl.envs import Transform
 from torchrl.modules import ProbabilisticActor
 
 from fcvp_rl.algos.teacher import TEACHER_KEY
-from fcvp_rl.policies import CLOUD_KEYS, frozen_heads
+from fcvp_rl.policies import CLOUD_KEYS, frozen_heads, vision_net
 
 FEATURE_KEY = "actor_feature"
 VISION_ACTION_KEY = "vision_action"
@@ -60,7 +60,7 @@ class VisionFeatures(Transform):
         encoder, head, _ = frozen_heads(actor)
         self.actor = actor  # registered: .to(device) moves the weights the two views share
         self._encoder, self._head = encoder, head.module[0]
-        self.feature_dim = actor.module[0].module.net.feature_dim
+        self.feature_dim = vision_net(actor).net.feature_dim
 
     @torch.no_grad()
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
