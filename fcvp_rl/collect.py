@@ -58,11 +58,11 @@ from fcvp_rl.envs import POLICY_KEYS, DressingEnv, Episode
 from fcvp_rl.envs.config import ALL_GARMENTS, as_physics
 from fcvp_rl.evaluate import (
     BUILTIN_POLICIES,
-    SCHEDULE_OPTIONS,
     Policy,
     check_policy_spec,
     checked_schedule,
     make_policy,
+    schedule_env_options,
 )
 from fcvp_rl.force_model import MAX_PAST_ACTIONS
 from fcvp_rl.splits import schedule, split_bodies
@@ -347,7 +347,7 @@ def run(cfg) -> dict[str, Any]:
     bodies = None if cfg.bodies is None else list(cfg.bodies)
     episodes = collect_schedule(cfg.split, cfg.size, list(cfg.regions), list(cfg.garments), bodies)
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
-    options = {k: v for k, v in env_cfg.items() if k not in {"id", "physics"} | SCHEDULE_OPTIONS}
+    options = schedule_env_options(env_cfg)
     options.update(OmegaConf.to_container(cfg.options, resolve=True))
     meta = collect(
         out,

@@ -49,6 +49,19 @@ SCHEDULE_OPTIONS = frozenset(
 )  # fmt: skip
 """Env keywords :func:`evaluate` sets itself (from its arguments and the schedule)."""
 
+
+def schedule_env_options(env_cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """The env options of a ``configs/env`` mapping for a run on a fixed schedule: every
+    key but ``id``, ``physics`` and :data:`SCHEDULE_OPTIONS` (``tau``, ``horizon``,
+    ``history``, ...), for :func:`evaluate`'s ``env_options``.
+
+    Examples:
+        >>> schedule_env_options({"id": "Dressing-v0", "physics": {}, "num_envs": 1, "tau": 5.5})
+        {'tau': 5.5}
+    """
+    return {k: v for k, v in env_cfg.items() if k not in {"id", "physics"} | SCHEDULE_OPTIONS}
+
+
 FORCE_COLUMNS = ("force", "arm_force", "ee_force")
 """Per-step series of :func:`evaluate`'s second return: the constrained force ``f_t``,
 the body contact force and the wrist force's norm, N."""
@@ -560,7 +573,7 @@ def run(cfg) -> dict[str, Path]:
     specs = list(runs)
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
     # the env yaml's other keys are env options; num_envs and the sampling fields are ours
-    options = {k: v for k, v in env_cfg.items() if k not in {"id", "physics"} | SCHEDULE_OPTIONS}
+    options = schedule_env_options(env_cfg)
     options.update(OmegaConf.to_container(cfg.options, resolve=True))
     summaries, records, forces, wall = {}, [], [], {}
     for spec, what in runs.items():
@@ -608,6 +621,7 @@ __all__ = [
     "BUILTIN_POLICIES",
     "FORCE_COLUMNS",
     "SCHEDULE_OPTIONS",
+    "schedule_env_options",
     "RandomPolicy",
     "check_policy_spec",
     "evaluate",

@@ -158,7 +158,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     """The ``fcvp-rl figure`` app (``configs/figure.yaml``); returns the written files."""
     from hydra.core.hydra_config import HydraConfig
 
-    from fcvp_rl.evaluate import SCHEDULE_OPTIONS, evaluate
+    from fcvp_rl.evaluate import evaluate, schedule_env_options
     from fcvp_rl.report import PAPER_SIM2SIM, MethodResult, write_figure
     from fcvp_rl.splits import schedule
 
@@ -175,7 +175,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     methods = build_methods(cfg, parts)
 
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
-    options = {k: v for k, v in env_cfg.items() if k not in {"id", "physics"} | SCHEDULE_OPTIONS}
+    options = schedule_env_options(env_cfg)
     results, wall = {}, {}
     for name, method in tqdm(methods.items(), desc="figure", disable=not cfg.progress):
         start = time.perf_counter()

@@ -42,7 +42,7 @@ from fcvp_rl.algos.sac import SACConfig, train_sac
 from fcvp_rl.checkpoint import load_checkpoint, load_state
 from fcvp_rl.envs import Episode, load_env_config, make_env_from_config
 from fcvp_rl.envs.config import as_dataclass
-from fcvp_rl.evaluate import evaluate, summarize
+from fcvp_rl.evaluate import evaluate, schedule_env_options, summarize
 from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic
 from fcvp_rl.policies import load_policy, vision_net
 from fcvp_rl.transforms.vision import (
@@ -115,7 +115,9 @@ def train_sim_b_baseline(cfg: DictConfig, out: Path) -> dict[str, Any]:
 
         episodes = [Episode(r, b, g) for r in range(4) for b in validation["bodies"]
                     for g in validation["garments"]]  # fmt: skip
-        options = {"horizon": int(validation.get("horizon", horizon)), "reward": reward}
+        # the stage's sim as configured (its tau above all), at the validation's horizon
+        options = {**schedule_env_options(sim), "horizon": int(validation.get("horizon", horizon)),
+                   "reward": reward}  # fmt: skip
 
         def validate(policy) -> dict[str, float]:
             records, _ = evaluate(policy, sim["physics"], episodes, num_envs=int(cfg.num_envs),
