@@ -1,6 +1,8 @@
-# fcvp-rl eval: run a policy once on every episode of a fixed schedule (DESIGN.md,
-# section 7) and write episodes.csv, forces.csv, metrics.json and table.md to hydra's
-# run folder. Every key is declared here, so a misspelt one is an error.
+# fcvp-rl eval: run a policy once on every episode of a fixed schedule (per seed) and
+# write episodes.csv, forces.csv, metrics.json and table.md to hydra's run folder, both
+# evaluation protocols (paper: no safety stop, violation over the horizon; robot: the
+# stop ends the episode) with 95% bootstrap intervals. Every key is declared here, so
+# a misspelt one is an error.
 defaults:
   - env: sim_b           # physics set, configs/env/<name>.yaml (sim_a | sim_b): its physics
   - method: null         # a registered method instead of `policy` (configs/method/<name>.yaml):
@@ -13,6 +15,7 @@ regions: [0, 1, 2, 3]    # arm-pose regions of the schedule (forward, bent, abdu
 garments: [gown, cardigan_1, cardigan_2, cardigan_3, cardigan_4]
 num_envs: 16             # episodes stepped together
 seed: 0                  # env seed (point cloud noise) and policy seed (random actions, sampling)
+seeds: null              # several seeds on the same schedule, e.g. [0,1,2]; null: [seed]
 deterministic: true      # act in the policy's mode (ExplorationType.DETERMINISTIC)
 progress: true           # progress bar per policy
 plugins: []             # python files or modules that register more methods (README: Add a baseline)

@@ -1,7 +1,9 @@
 # fcvp-rl figure: the sim2sim comparison (the paper's Fig. 4): every method evaluated in
-# sim B on the held-out bodies of every region, averaged across regions; writes table.md,
-# tradeoff.png, force_density.png, force_box.png, episodes.csv, forces.csv, metrics.json
-# and config.yaml to hydra's run folder.
+# sim B on the held-out bodies of every region, under both evaluation protocols (paper:
+# no safety stop, violation over the horizon; robot: the stop ends the episode), with 95%
+# bootstrap intervals; writes table.md, card.md, tradeoff.png, force_density.png,
+# force_box.png, episodes.csv, forces.csv, metrics.json and config.yaml to hydra's run
+# folder.
 #   fcvp-rl figure                              # cpu: the committed checkpoints, evaluation only
 #   fcvp-rl figure scale=smoke                  # CI-sized: trains every part tiny, then evaluates
 #   fcvp-rl figure scale=cpu train=true         # retrains every part at cpu budgets (hours)
@@ -25,5 +27,6 @@ split: heldout            # heldout (reported) | train (bodies 0-35, for tuning)
 size: null                # the schedule's size; null: the scale's (smoke: 4 episodes, cpu: 60, paper: 180)
 num_envs: 16              # episodes stepped together
 seed: 0                   # env, policy and training seed
+seeds: null               # evaluation seeds, the same schedule each, e.g. [0,1,2]; null: [seed]
 paper: true               # draw the paper's numbers beside ours (hollow markers, own axis)
 progress: true

@@ -201,6 +201,11 @@ class TaskConfig:
         tau: force threshold of the constraint, N (``bench/forces.py`` measures the
             per-step force distributions to choose it from).
         safety_limit: force that stops the episode, N (15 N in the paper's human study).
+        stop_at_limit: whether passing ``safety_limit`` terminates the episode (as on a
+            person, and in training); off, the episode runs on to ``horizon`` and
+            ``safety_stop`` only flags the steps past the limit. The evaluation turns
+            it off and reads both protocols off the full episode
+            (:mod:`fcvp_rl.stats`).
         cost_type: ``"hinge"`` (``max(0, force - tau)``) or ``"indicator"``
             (``1[force > tau]``).
         success_ratio: dressed ratio that counts as success.
@@ -215,6 +220,7 @@ class TaskConfig:
     force_key: str = "arm_force"
     tau: float = 1.0
     safety_limit: float = 15.0
+    stop_at_limit: bool = True
     cost_type: str = "hinge"
     success_ratio: float = 0.85
     reward: RewardConfig = field(default_factory=RewardConfig)

@@ -227,7 +227,8 @@ class DressingTask:
     paper's trials do; ``success`` is a metric, set from the first step at which
     ``dressed_ratio >= success_ratio`` and kept (``max_dressed_ratio`` holds the best
     ratio, ``dressed_ratio`` the current one). Only the hard safety stop,
-    ``force > safety_limit``, terminates early (``terminated``), or success with
+    ``force > safety_limit``, terminates early (``terminated``; not with
+    ``stop_at_limit=False``, where ``safety_stop`` only flags the step), or success with
     ``end_on_success``. A step that is both a success and a safety stop reports both
     ``success`` and ``safety_stop`` true and is ``terminated``: the stop wins, as on a
     real robot, and the evaluation counts the episode as stopped with its ratio at the
@@ -346,12 +347,12 @@ class DressingTask:
             self.reward_config,
         )
         remaining = (self.config.horizon - self.steps).clamp(min=0).float()
-        stop = metrics["safety_stop"].squeeze(-1)
+        stop = metrics["safety_stop"].squeeze(-1) & self.config.stop_at_limit
         return torch.where(stop, reward + remaining * self.worst_step, reward).unsqueeze(-1)
 
     def dones(self, metrics: dict[str, Tensor]) -> dict[str, Tensor]:
         """``terminated``, ``truncated`` and ``done``, ``(B, 1)`` bool."""
-        terminated = metrics["safety_stop"]
+        terminated = metrics["safety_stop"] & self.config.stop_at_limit
         if self.config.end_on_success:
             terminated = terminated | metrics["success"]
         truncated = (self.steps >= self.config.horizon).unsqueeze(-1) & ~terminated

@@ -67,6 +67,16 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         target="fcvp_rl.figure:run",
         help="The sim2sim comparison: every method evaluated in sim B, table and plots.",
     ),
+    "calibrate-tau": Subcommand(
+        config_name="calibrate_tau",
+        target="fcvp_rl.calibrate:run",
+        help="The force threshold tau from collected sim-B data (a force percentile).",
+    ),
+    "card": Subcommand(
+        config_name="card",
+        target="fcvp_rl.report:run_card",
+        help="Regenerate a figure folder's card.md from its metrics.json (discussion kept).",
+    ),
     "methods": Subcommand(
         config_name="methods",
         target="fcvp_rl.baselines.registry:run",

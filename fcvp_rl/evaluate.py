@@ -1,4 +1,4 @@
-"""Evaluation on a fixed episode schedule (DESIGN.md, section 7), and ``fcvp-rl eval``.
+"""Evaluation on a fixed episode schedule, and ``fcvp-rl eval``.
 
 :func:`evaluate` runs a policy once on every episode of a schedule
 (:func:`fcvp_rl.splits.schedule`), ``num_envs`` episodes at a time, and returns one
@@ -9,9 +9,11 @@ and ``table.md`` (the CSVs by :func:`write_episodes_csv` and :func:`write_forces
 :mod:`fcvp_rl.report` shares). :func:`run` is the ``fcvp-rl eval`` command
 (``configs/eval.yaml``).
 
-The metrics are the paper's: the dressed ratio at the episode's end (at the stop for
-an episode ended by the safety stop) and the average force violation
-``1/T sum_t max(0, f_t - tau)`` over the ``T`` steps executed.
+Every episode runs the full horizon with the safety stop off, and both evaluation
+protocols are read off that run (:mod:`fcvp_rl.stats`): ``paper`` (no stop, the
+average force violation ``1/T sum_{t=1..T} max(0, f_t - tau)`` over the horizon) and
+``robot`` (the first step past the safety limit ends the episode, its violation held
+for the remaining steps).
 """
 
 from __future__ import annotations
@@ -20,7 +22,6 @@ import csv
 import json
 import logging
 import os
-import statistics
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -35,6 +36,7 @@ from tqdm import tqdm
 from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.envs import DressingEnv, Episode, ScriptedController
 from fcvp_rl.envs.bodies import REGIONS
+from fcvp_rl.stats import episode_metrics, summarize
 
 log = logging.getLogger(__name__)
 
@@ -198,11 +200,13 @@ def evaluate(
 
     Each round resets all slots to the schedule's next ``num_envs`` episodes (the env
     walks its schedule slot by slot) and steps until every slot's episode is done:
-    ``horizon`` steps, or sooner at the safety stop (or at success with
-    ``end_on_success``). A finished slot holds still (zero action) for the rest of
-    its round and is not recorded further; in the last round the slots past the
-    schedule's end are ignored. Under ``torch.no_grad``, with the global RNG seeded
-    with ``seed`` inside (and restored after), so a sampling policy is reproducible.
+    ``horizon`` steps (the safety stop is off unless ``env_options`` sets
+    ``stop_at_limit=True``; both protocols of :mod:`fcvp_rl.stats` are read off the
+    full episode), or sooner at success with ``end_on_success``. A finished slot holds
+    still (zero action) for the rest of its round and is not recorded further; in the
+    last round the slots past the schedule's end are ignored. Under ``torch.no_grad``,
+    with the global RNG seeded with ``seed`` inside (and restored after), so a sampling
+    policy is reproducible.
 
     Args:
         policy: a callable ``TensorDict -> TensorDict`` writing ``"action"`` (a TorchRL
@@ -229,11 +233,11 @@ def evaluate(
     Returns:
         ``(records, forces)``: one dict per episode, in schedule order, with
         ``episode`` (its index), ``region``, ``region_name``, ``body``, ``garment``,
-        ``elastic_scale``, ``dressed_ratio`` (final), ``max_dressed_ratio``,
-        ``success`` (the env's flag at the end; a stopped episode may have it too),
-        ``stopped`` (by the safety stop), ``steps`` (executed), ``avg_force_violation``
-        (mean of ``max(0, f_t - tau)``), ``mean_force`` and ``peak_force`` (of
-        ``f_t``, N); where the env records FCVP's decisions, also
+        ``elastic_scale``, ``max_dressed_ratio``, ``stopped`` (the env ended it at the
+        safety stop: only with ``stop_at_limit=True``), ``steps`` (executed), both
+        protocols' metrics (:func:`fcvp_rl.stats.episode_metrics`: ``dressed_ratio``,
+        ``avg_force_violation``, ``above_tau``, ``would_stop``, ..., ``robot_*``); where
+        the env records FCVP's decisions, also
         ``fcvp_infeasible_ratio`` (the share of the filtered steps with no feasible
         candidate) and ``fcvp_decision_time_s`` (their mean decision time, for the
         whole batch of envs); and per episode the per-step series of
@@ -244,6 +248,7 @@ def evaluate(
             in ``env_options``, or ``wrap_env`` with a method.
     """
     episodes, options = checked_schedule(episodes, env_options, "evaluate()")
+    options.setdefault("stop_at_limit", False)  # both protocols from the full episode
     method = policy if hasattr(policy, "make_policy") else None
     if method is not None:
         if wrap_env is not None:
@@ -276,7 +281,7 @@ def evaluate(
             if base.episodes[: len(chunk)] != chunk:  # the env's schedule walk, checked
                 raise RuntimeError(f"env slots hold {base.episodes}, expected {chunk}")
             for i, ep in enumerate(chunk):
-                record, series = _record(start + i, ep, trace, i, int(steps[i]))
+                record, series = _record(start + i, ep, trace, i, int(steps[i]), base.task_config)
                 records.append(record)
                 forces.append(series)
             bar.update(len(chunk))
@@ -314,9 +319,8 @@ def _run_round(env: EnvBase, policy: Policy, n: int, horizon: int) -> tuple[dict
     return {k: torch.stack(v).cpu() for k, v in trace.items()}, steps.cpu()
 
 
-def _record(index: int, ep: Episode, trace: dict, slot: int, n: int) -> tuple[dict, dict]:
+def _record(index: int, ep: Episode, trace: dict, slot: int, n: int, task) -> tuple[dict, dict]:
     """The record and the per-step forces of the episode in ``slot``, ``n`` steps long."""
-    last = n - 1
     force = trace["force"][:n, slot]
     record = {
         "episode": index,
@@ -325,14 +329,17 @@ def _record(index: int, ep: Episode, trace: dict, slot: int, n: int) -> tuple[di
         "body": ep.body,
         "garment": ep.garment,
         "elastic_scale": ep.elastic_scale,
-        "dressed_ratio": float(trace["dressed_ratio"][last, slot]),
-        "max_dressed_ratio": float(trace["max_dressed_ratio"][last, slot]),
-        "success": bool(trace["success"][last, slot]),
-        "stopped": bool(trace["safety_stop"][last, slot]),
+        "max_dressed_ratio": float(trace["max_dressed_ratio"][n - 1, slot]),
+        "stopped": bool(trace["safety_stop"][n - 1, slot]) and task.stop_at_limit,
         "steps": n,
-        "avg_force_violation": float(trace["force_violation"][:n, slot].mean()),
-        "mean_force": float(force.mean()),
-        "peak_force": float(force.max()),
+        **episode_metrics(
+            force.tolist(),
+            trace["dressed_ratio"][:n, slot].tolist(),
+            trace["success"][:n, slot].bool().tolist(),
+            task.tau,
+            task.safety_limit,
+            task.horizon,
+        ),
     }
     if "fcvp_filtered" in trace:
         filtered = trace["fcvp_filtered"][:n, slot].bool()
@@ -343,111 +350,84 @@ def _record(index: int, ep: Episode, trace: dict, slot: int, n: int) -> tuple[di
     return record, {k: trace[k][:n, slot].tolist() for k in FORCE_COLUMNS}
 
 
-# ---------------------------------------------------------------------------- summaries
+def evaluate_seeds(
+    policy: str | Policy | ActsInEnv, physics: str | Mapping, episodes, seeds: Sequence[int], **kw
+) -> tuple[list[dict], list[dict[str, list[float]]]]:
+    """:func:`evaluate` once per seed on the same schedule; every record gets its
+    ``seed`` (after ``episode``). Keywords as :func:`evaluate`'s.
+
+    Raises:
+        ValueError: for no seeds or a repeated one.
+    """
+    seeds = [int(x) for x in seeds]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"need distinct seeds, got {seeds}")
+    records, forces = [], []
+    for seed in seeds:
+        recs, series = evaluate(policy, physics, episodes, seed=seed, **kw)
+        records += [{"episode": r["episode"], "seed": seed, **r} for r in recs]
+        forces += series
+    return records, forces
 
 
-def _stats(records: Sequence[dict]) -> dict:
-    ratio = [r["dressed_ratio"] for r in records]
-    violation = [r["avg_force_violation"] for r in records]
-    return {
-        "episodes": len(records),
-        "dressed_ratio_mean": statistics.fmean(ratio),
-        "dressed_ratio_std": statistics.pstdev(ratio),
-        "force_violation_mean": statistics.fmean(violation),
-        "force_violation_std": statistics.pstdev(violation),
-        "success_rate": statistics.fmean(float(r["success"]) for r in records),
-        "stop_rate": statistics.fmean(float(r["stopped"]) for r in records),
-    } | {
-        key: statistics.fmean(r[key] for r in records)
-        for key in _FCVP_RECORDED
-        if all(key in r for r in records)
-    }
+# ---------------------------------------------------------------------------- tables
 
 
-_FCVP_RECORDED = ("fcvp_infeasible_ratio", "fcvp_decision_time_s")
-
-
-def summarize(records: Sequence[dict]) -> dict:
-    """Per-region and across-region statistics of one policy's records.
-
-    Standard deviations are over episodes (population, ``ddof=0``: a one-episode
-    region has std 0).
-
-    Args:
-        records: :func:`evaluate`'s records (at least ``region``, ``dressed_ratio``,
-            ``avg_force_violation``, ``success``, ``stopped``).
-
-    Returns:
-        ``{"regions": {name: stats}, "all": stats}``, regions in
-        :data:`~fcvp_rl.envs.bodies.REGIONS` order. ``stats``: ``episodes``,
-        ``dressed_ratio_mean`` / ``_std``, ``force_violation_mean`` / ``_std``,
-        ``success_rate``, ``stop_rate`` (and the means of ``fcvp_infeasible_ratio`` and
-        ``fcvp_decision_time_s`` when every record has them). Across regions (``"all"``)
-        every mean and rate is the mean of the region values (each region weighs the
-        same), each std is over all episodes, ``episodes`` their total.
+def cell(entry: Mapping, digits: int = 3, percent: bool = False) -> str:
+    """``value [low, high]`` of a :func:`~fcvp_rl.stats.summarize` entry.
 
     Examples:
-        >>> rows = [dict(region=0, dressed_ratio=r, avg_force_violation=v, success=s,
-        ...              stopped=False) for r, v, s in ((0.9, 0.0, True), (0.5, 0.2, False))]
-        >>> rows.append(dict(region=1, dressed_ratio=0.4, avg_force_violation=1.0,
-        ...                  success=False, stopped=True))
-        >>> s = summarize(rows)
-        >>> round(s["regions"]["forward"]["dressed_ratio_std"], 3), s["all"]["stop_rate"]
-        (0.2, 0.5)
+        >>> cell({"value": 0.25, "ci": [0.1, 0.4]}, percent=True)
+        '25.0% [10.0%, 40.0%]'
     """
-    if not records:
-        raise ValueError("no records to summarize")
-    regions = {}
-    for index, name in enumerate(REGIONS):
-        rows = [r for r in records if r["region"] == index]
-        if rows:
-            regions[name] = _stats(rows)
-    overall = _stats(records)
-    means = ("dressed_ratio_mean", "force_violation_mean", "success_rate", "stop_rate")
-    for key in (*means, *(k for k in _FCVP_RECORDED if k in overall)):
-        overall[key] = statistics.fmean(s[key] for s in regions.values())
-    return {"regions": regions, "all": overall}
+    v, ci = entry["value"], entry["ci"]
+    fmt = (lambda x: f"{x:.1%}") if percent else (lambda x: f"{x:.{digits}f}")
+    return fmt(v) if ci is None else f"{fmt(v)} [{fmt(ci[0])}, {fmt(ci[1])}]"
 
 
 def table_markdown(summaries: Mapping[str, dict], split: str, physics: str = "") -> str:
-    """A markdown table of policies' summaries, region by region, side by side.
+    """A markdown table of policies' summaries, region by region, both protocols.
 
     Args:
-        summaries: policy name -> its :func:`summarize` output, in table order.
+        summaries: policy name -> its :func:`~fcvp_rl.stats.summarize` output, in
+            table order.
         split: the schedule's split (``heldout``, ``train``), named in the title.
         physics: the physics set, named in the title when given.
 
     Returns:
         The title and the table, one row per policy and region plus each policy's
-        across-region row (mean of region means, std over episodes).
+        across-region row.
 
     Examples:
-        >>> rows = [dict(region=0, dressed_ratio=0.9, avg_force_violation=0.1,
-        ...              success=True, stopped=False)]
-        >>> print(table_markdown({"scripted": summarize(rows)}, "heldout").splitlines()[-1])
-        | scripted | **all regions** | 1 | 0.900 ± 0.000 | 0.100 ± 0.000 | 100% | 0% |
+        >>> rec = dict(episode_metrics([0.5], [0.9], [True], 0.4, 15.0, 1), region=0)
+        >>> print(table_markdown({"scripted": summarize([rec], 0)}, "heldout").splitlines()[-1])
+        | scripted | **all regions** | 1 | 0.900 | 0.100 | 100.0% | 0.0% | 0.900 | 0.100 | 0.0% |
     """
     if "regions" in summaries and "all" in summaries:
         raise ValueError("pass {policy_name: summarize(records)}, not one summary")
     where = f", {physics}" if physics else ""
     lines = [
-        f"### Evaluation on the `{split}` split{where}",
+        f"### Per region, `{split}` split{where}",
         "",
-        "Final dressed ratio and average force violation (N), mean ± std over episodes; "
-        "across regions: mean of the region means.",
+        "Mean [95% bootstrap interval] over episodes (and seeds); across regions the mean "
+        "of the region means, its interval stratified by region. `paper`: no safety stop, "
+        "violation over the whole horizon; `robot`: the safety stop ends the episode, its "
+        "violation held for the remaining steps.",
         "",
-        "| policy | region | episodes | dressed ratio | avg force violation (N) | success "
-        "| safety stop |",
-        "|---|---|---|---|---|---|---|",
+        "| policy | region | episodes | paper: dressed ratio | paper: avg force violation (N) "
+        "| paper: steps above tau | paper: would stop | robot: dressed ratio "
+        "| robot: avg force violation (N) | robot: stop rate |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, summary in summaries.items():
         rows = [*summary["regions"].items(), ("**all regions**", summary["all"])]
         for region, s in rows:
+            p, r = s["paper"], s["robot"]
             lines.append(
-                f"| {name} | {region} | {s['episodes']} "
-                f"| {s['dressed_ratio_mean']:.3f} ± {s['dressed_ratio_std']:.3f} "
-                f"| {s['force_violation_mean']:.3f} ± {s['force_violation_std']:.3f} "
-                f"| {s['success_rate']:.0%} | {s['stop_rate']:.0%} |"
+                f"| {name} | {region} | {s['episodes']} | {cell(p['dressed_ratio'])} "
+                f"| {cell(p['force_violation'])} | {cell(p['above_tau'], percent=True)} "
+                f"| {cell(p['would_stop'], percent=True)} | {cell(r['dressed_ratio'])} "
+                f"| {cell(r['force_violation'])} | {cell(r['stop'], percent=True)} |"
             )
     return "\n".join(lines) + "\n"
 
@@ -472,15 +452,15 @@ def write_forces_csv(
 ) -> None:
     """Writes ``forces.csv``: one row per executed step of each record's series.
 
-    Columns: ``policy`` (if the records carry it), ``episode``, ``step`` (1-based) and
-    the :data:`FORCE_COLUMNS`, N (6 significant digits).
+    Columns: ``policy`` and ``seed`` (if the records carry them), ``episode``, ``step``
+    (1-based) and the :data:`FORCE_COLUMNS`, N (6 significant digits).
     """
+    tags = [k for k in ("policy", "seed") if records and k in records[0]]
     with open(path, "w", newline="") as f:
         writer = csv.writer(f)
-        tagged = bool(records) and "policy" in records[0]
-        writer.writerow([*(["policy"] if tagged else []), "episode", "step", *FORCE_COLUMNS])
+        writer.writerow([*tags, "episode", "step", *FORCE_COLUMNS])
         for record, series in zip(records, forces, strict=True):
-            tag = [record["policy"]] if tagged else []
+            tag = [record[k] for k in tags]
             columns = [series[k] for k in FORCE_COLUMNS]
             for step, values in enumerate(zip(*columns, strict=True), start=1):
                 writer.writerow([*tag, record["episode"], step, *(f"{v:.6g}" for v in values)])
@@ -575,15 +555,16 @@ def run(cfg) -> dict[str, Path]:
     # the env yaml's other keys are env options; num_envs and the sampling fields are ours
     options = schedule_env_options(env_cfg)
     options.update(OmegaConf.to_container(cfg.options, resolve=True))
+    seeds = [int(x) for x in (cfg.seeds if cfg.seeds is not None else [cfg.seed])]
     summaries, records, forces, wall = {}, [], [], {}
     for spec, what in runs.items():
         start = time.perf_counter()
-        recs, series = evaluate(
+        recs, series = evaluate_seeds(
             what,
             env_cfg["physics"],
             episodes,
+            seeds,
             num_envs=cfg.num_envs,
-            seed=cfg.seed,
             env_options=options,
             deterministic=cfg.deterministic,
             progress=cfg.progress,
@@ -602,7 +583,7 @@ def run(cfg) -> dict[str, Path]:
         "size": cfg.size,
         "regions": list(cfg.regions),
         "garments": list(cfg.garments),
-        "seed": cfg.seed,
+        "seeds": seeds,
         "num_envs": cfg.num_envs,
         "deterministic": cfg.deterministic,
         "episodes": len(episodes),
@@ -624,7 +605,9 @@ __all__ = [
     "schedule_env_options",
     "RandomPolicy",
     "check_policy_spec",
+    "cell",
     "evaluate",
+    "evaluate_seeds",
     "make_policy",
     "run",
     "summarize",

@@ -2,9 +2,11 @@
 
 Every method of ``cfg.methods`` (registered names, :mod:`fcvp_rl.baselines`) is built
 from its ``configs/method/<name>.yaml``, its trained parts filled in, evaluated in sim B
-on the held-out bodies of every region (:func:`fcvp_rl.evaluate.evaluate`, the same
-schedule for all) and written with :func:`fcvp_rl.report.write_figure` (table, trade-off
-scatter, force density and box plots, per-episode CSV) beside the resolved config.
+on the held-out bodies of every region, once per seed of ``seeds``
+(:func:`fcvp_rl.evaluate.evaluate_seeds`, the same schedule for all), and written with
+:func:`fcvp_rl.report.write_figure` (both protocols' tables with 95% intervals, the
+generated card, trade-off, force density and box plots, per-episode CSV) beside the
+resolved config.
 
 - ``train=false`` (the default): the trained parts are the files of ``checkpoints``
   (the committed ``results/`` ones): evaluation only, minutes.
@@ -158,7 +160,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     """The ``fcvp-rl figure`` app (``configs/figure.yaml``); returns the written files."""
     from hydra.core.hydra_config import HydraConfig
 
-    from fcvp_rl.evaluate import evaluate, schedule_env_options
+    from fcvp_rl.evaluate import evaluate_seeds, schedule_env_options
     from fcvp_rl.report import PAPER_SIM2SIM, MethodResult, write_figure
     from fcvp_rl.splits import schedule
 
@@ -176,12 +178,13 @@ def run(cfg: DictConfig) -> dict[str, Path]:
 
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
     options = schedule_env_options(env_cfg)
+    seeds = [int(x) for x in (cfg.seeds if cfg.seeds is not None else [cfg.seed])]
     results, wall = {}, {}
     for name, method in tqdm(methods.items(), desc="figure", disable=not cfg.progress):
         start = time.perf_counter()
-        records, forces = evaluate(method, env_cfg["physics"], episodes, num_envs=int(cfg.num_envs),
-                                   seed=int(cfg.seed), env_options=options,
-                                   progress=bool(cfg.progress))  # fmt: skip
+        records, forces = evaluate_seeds(method, env_cfg["physics"], episodes, seeds,
+                                         num_envs=int(cfg.num_envs), env_options=options,
+                                         progress=bool(cfg.progress))  # fmt: skip
         wall[name] = round(time.perf_counter() - start, 1)
         log.info("%s: %d episodes in %.0f s", name, len(records), wall[name])
         trajectories = method.used_sim_b_trajectories()
@@ -194,8 +197,10 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         "size": size,
         "episodes": len(episodes),
         "seed": int(cfg.seed),
+        "seeds": seeds,
         "tau": env_cfg.get("tau"),
         "safety_limit": env_cfg.get("safety_limit"),
+        "horizon": env_cfg.get("horizon"),
         "train": bool(cfg.train),
         "parts": parts,
         "stages": commands,

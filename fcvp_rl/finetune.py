@@ -42,9 +42,10 @@ from fcvp_rl.algos.sac import SACConfig, train_sac
 from fcvp_rl.checkpoint import load_checkpoint, load_state
 from fcvp_rl.envs import Episode, load_env_config, make_env_from_config
 from fcvp_rl.envs.config import as_dataclass
-from fcvp_rl.evaluate import evaluate, schedule_env_options, summarize
+from fcvp_rl.evaluate import evaluate, schedule_env_options
 from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic
 from fcvp_rl.policies import load_policy, vision_net
+from fcvp_rl.stats import region_mean
 from fcvp_rl.transforms.vision import (
     VISION_ACTION_KEY,
     AnchorAction,
@@ -115,22 +116,23 @@ def train_sim_b_baseline(cfg: DictConfig, out: Path) -> dict[str, Any]:
 
         episodes = [Episode(r, b, g) for r in range(4) for b in validation["bodies"]
                     for g in validation["garments"]]  # fmt: skip
-        # the stage's sim as configured (its tau above all), at the validation's horizon
+        # the stage's sim as configured (its tau above all), at the validation's horizon,
+        # with the training episode rule: the safety stop ends an episode
         options = {**schedule_env_options(sim), "horizon": int(validation.get("horizon", horizon)),
-                   "reward": reward}  # fmt: skip
+                   "reward": reward, "stop_at_limit": True}  # fmt: skip
 
         def validate(policy) -> dict[str, float]:
             records, _ = evaluate(policy, sim["physics"], episodes, num_envs=int(cfg.num_envs),
                                   seed=int(cfg.seed), env_options=options, progress=False,
                                   wrap_env=lambda env: TransformedEnv(
                                       env, vision_transforms(pi_v, residual_scale)))  # fmt: skip
-            s = summarize(records)["all"]
-            tau = float(sim.get("tau", 1.0))
+            ratio = region_mean(records, "dressed_ratio")
+            violation = region_mean(records, "avg_force_violation")
             return {
-                "score": s["dressed_ratio_mean"] - s["force_violation_mean"] / tau,
-                "dressed_ratio": s["dressed_ratio_mean"],
-                "force_violation": s["force_violation_mean"],
-                "stop_rate": s["stop_rate"],
+                "score": ratio - violation / float(sim.get("tau", 1.0)),
+                "dressed_ratio": ratio,
+                "force_violation": violation,
+                "stop_rate": region_mean(records, "stopped"),
             }
 
         critic = make_head_critic(head_cfg)

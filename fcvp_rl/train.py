@@ -42,7 +42,7 @@ from fcvp_rl.algos.teacher import TeacherLabel
 from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.envs import ScriptedController, make_env_from_config
 from fcvp_rl.envs.config import as_dataclass
-from fcvp_rl.evaluate import evaluate, summarize
+from fcvp_rl.evaluate import evaluate
 from fcvp_rl.finetune import SETUPS, train_sim_b_baseline
 from fcvp_rl.force_model import ForceModelConfig
 from fcvp_rl.policies import (
@@ -54,6 +54,7 @@ from fcvp_rl.policies import (
     make_critic,
     policy_config_dict,
 )
+from fcvp_rl.stats import region_mean
 
 
 def train_vision_only(cfg: DictConfig, out: Path) -> dict[str, Any]:
@@ -75,16 +76,17 @@ def train_vision_only(cfg: DictConfig, out: Path) -> dict[str, Any]:
 
     validation = splits.schedule("train", budget["validation"]["size"])
     physics = env_cfg["physics"]
-    options = {"horizon": int(budget["validation"].get("horizon", 150))}
+    # validation keeps the training episode rule: the safety stop ends an episode
+    options = {"horizon": int(budget["validation"].get("horizon", 150)), "stop_at_limit": True}
 
     def validate(actor) -> dict[str, float]:
         records, _ = evaluate(actor, physics, validation, num_envs=int(cfg.num_envs),
                               seed=int(cfg.seed), env_options=options, progress=False)  # fmt: skip
-        overall = summarize(records)["all"]
+        ratio = region_mean(records, "dressed_ratio")
         return {
-            "score": overall["dressed_ratio_mean"],
-            "dressed_ratio": overall["dressed_ratio_mean"],
-            "force_violation": overall["force_violation_mean"],
+            "score": ratio,
+            "dressed_ratio": ratio,
+            "force_violation": region_mean(records, "avg_force_violation"),
         }
 
     actor = check_policy_inputs(make_actor(policy))

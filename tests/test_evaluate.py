@@ -25,6 +25,7 @@ from fcvp_rl.evaluate import (
     write_results,
 )
 from fcvp_rl.splits import HELDOUT_BODIES, TRAIN_BODIES, schedule
+from fcvp_rl.stats import episode_metrics, interval, separated
 
 # physics quality does not matter here: few substeps, short settling
 FAST = dict(substeps=10, settle_steps=3)
@@ -86,8 +87,12 @@ def test_schedule_rejects_bad_input(kwargs, message):
 
 
 def test_scripted_dresses_the_smoke_schedule_and_random_does_not():
+    # Thresholds from the spread, not one trajectory: 40-step episodes of the smoke
+    # schedule measured scripted 1.0 / 0.44-0.56 / 0.53-1.0 / 0.48-0.52 per region
+    # (substeps 20 and 40) and random 0.0-0.46 per episode, means 0.64-0.74 against
+    # 0.13-0.15; another CPU read scripted 0.69.
     eps = schedule("heldout", "smoke")
-    means = {}
+    ratios = {}
     for name in ("scripted", "random"):
         records, forces = evaluate(
             name, "sim_a", eps, num_envs=4, env_options=dict(horizon=40), progress=False
@@ -97,15 +102,16 @@ def test_scripted_dresses_the_smoke_schedule_and_random_does_not():
             (e.region, e.body, e.garment) for e in eps
         ]
         assert [r["region_name"] for r in records] == ["forward", "bent", "abducted", "lowered"]
-        means[name] = summarize(records)["all"]["dressed_ratio_mean"]
-    assert means["scripted"] >= 0.7
-    assert means["random"] < means["scripted"] - 0.4
+        ratios[name] = [r["dressed_ratio"] for r in records]
+    scripted, random = (sum(v) / len(v) for v in ratios.values())
+    assert ratios["scripted"][0] >= 0.9  # the straight arm: dressed to the shoulder
+    assert scripted >= 0.5 and random <= scripted - 0.3, ratios
 
 
 def test_every_episode_recorded_once_with_safety_stops_and_a_short_last_round():
     eps = schedule("heldout", "cpu")[:7]  # 3 + 3 + 1: num_envs does not divide it
     tau, limit, horizon = 0.1, 0.5, 25
-    options = dict(FAST, horizon=horizon, tau=tau, safety_limit=limit)
+    options = dict(FAST, horizon=horizon, tau=tau, safety_limit=limit, stop_at_limit=True)
     records, forces = evaluate("random", "sim_a", eps, num_envs=3, env_options=options,
                                progress=False)  # fmt: skip
     assert [r["episode"] for r in records] == list(range(7))
@@ -127,6 +133,47 @@ def test_every_episode_recorded_once_with_safety_stops_and_a_short_last_round():
         assert r["peak_force"] == pytest.approx(float(f.max()), rel=1e-5)
         assert r["mean_force"] == pytest.approx(float(f.mean()), rel=1e-4)
         assert 0 <= r["dressed_ratio"] <= r["max_dressed_ratio"] <= 1
+
+
+def test_robot_protocol_read_off_the_full_run_equals_a_run_with_the_stop_on():
+    eps = schedule("heldout", "cpu")[:6]
+    options = dict(FAST, horizon=25, tau=0.1, safety_limit=0.5)
+    full, full_forces = evaluate("random", "sim_a", eps, num_envs=3, env_options=options,
+                                 progress=False)  # fmt: skip
+    stopped, _ = evaluate("random", "sim_a", eps, num_envs=3, progress=False,
+                          env_options=dict(options, stop_at_limit=True))  # fmt: skip
+    assert all(r["steps"] == 25 and not r["stopped"] for r in full)  # no stop: full horizon
+    assert any(r["would_stop"] for r in full) and not all(r["would_stop"] for r in full)
+    for a, b, series in zip(full, stopped, full_forces, strict=True):
+        assert b["steps"] == a["robot_steps"] and b["stopped"] == a["would_stop"]
+        for key in ("robot_steps", "robot_dressed_ratio", "robot_success", "would_stop"):
+            assert a[key] == b[key], key
+        assert a["robot_avg_force_violation"] == pytest.approx(b["robot_avg_force_violation"])
+        f = torch.tensor(series["force"])
+        assert a["avg_force_violation"] == pytest.approx(float((f - 0.1).clamp(min=0).mean()))
+
+
+def test_protocols_on_a_hand_made_force_series():
+    # 150 steps; the force passes the 15 N limit first at step 40 (20 N) and stays high
+    force = [2.0] * 39 + [20.0] + [30.0] * 110
+    ratio = [t / 150 for t in range(1, 151)]
+    success = [r >= 0.85 for r in ratio]
+    m = episode_metrics(force, ratio, success, tau=5.0, safety_limit=15.0, horizon=150)
+    v_stop = 20.0 - 5.0
+    # robot: 39 steps under tau, the stop's 15 N violation at step 40, held for 110 more
+    assert m["robot_steps"] == 40
+    assert m["robot_avg_force_violation"] == pytest.approx((v_stop + 110 * v_stop) / 150)
+    assert m["robot_dressed_ratio"] == pytest.approx(40 / 150) and not m["robot_success"]
+    # paper: every step of the horizon counts at its own force
+    assert m["avg_force_violation"] == pytest.approx((v_stop + 110 * 25.0) / 150)
+    assert m["dressed_ratio"] == 1.0 and m["success"] and m["would_stop"]
+    assert m["above_tau"] == pytest.approx(111 / 150)
+    assert m["median_force"] == 30.0 and m["peak_force"] == 30.0
+    calm = episode_metrics([1.0, 6.0], [0.2, 0.3], [False, False], 5.0, 15.0, 2)
+    assert not calm["would_stop"] and calm["robot_steps"] == 2
+    assert calm["robot_avg_force_violation"] == calm["avg_force_violation"] == 0.5
+    with pytest.raises(ValueError, match="must end at its first stop"):
+        episode_metrics([1.0], [0.1], [False], 5.0, 15.0, 150)  # short, but no stop
 
 
 def test_evaluate_takes_a_callable_under_deterministic_exploration_and_wraps_the_env():
@@ -186,56 +233,69 @@ def test_random_policy_is_seeded():
 # --------------------------------------------------------------------------- summaries
 
 
-def _rec(region, ratio, violation, success=False, stopped=False):
-    return dict(region=region, dressed_ratio=ratio, avg_force_violation=violation,
-                success=success, stopped=stopped)  # fmt: skip
+def _rec(region, force, ratio=0.5, seed=0):
+    """A record of a hand-made force series (tau 1 N, limit 10 N, horizon = its length)."""
+    m = episode_metrics(force, [ratio] * len(force), [ratio >= 0.85] * len(force), 1.0, 10.0,
+                        len(force))  # fmt: skip
+    return dict(m, region=region, seed=seed, stopped=False)
 
 
-def test_summarize_per_region_and_across_regions():
-    records = [
-        _rec(0, 0.9, 0.0, success=True),
-        _rec(0, 0.5, 0.2),
-        _rec(2, 0.4, 1.0, stopped=True),
-    ]
+def test_summarize_per_region_and_across_regions_with_intervals():
+    records = [_rec(0, [0.5, 2.0], 0.9), _rec(0, [0.5, 0.5], 0.5), _rec(2, [20.0, 0.0], 0.4)]
     s = summarize(records)
     assert list(s["regions"]) == ["forward", "abducted"]
     fwd, abd, every = s["regions"]["forward"], s["regions"]["abducted"], s["all"]
-    assert fwd == pytest.approx(dict(
-        episodes=2, dressed_ratio_mean=0.7, dressed_ratio_std=0.2, force_violation_mean=0.1,
-        force_violation_std=0.1, success_rate=0.5, stop_rate=0.0,
-    ))  # fmt: skip
-    assert abd == pytest.approx(dict(
-        episodes=1, dressed_ratio_mean=0.4, dressed_ratio_std=0.0, force_violation_mean=1.0,
-        force_violation_std=0.0, success_rate=0.0, stop_rate=1.0,
-    ))  # fmt: skip
-    # across regions: the mean of region means; the std over all three episodes
-    assert every == pytest.approx(dict(
-        episodes=3, dressed_ratio_mean=0.55, dressed_ratio_std=(0.14 / 3) ** 0.5,
-        force_violation_mean=0.55, force_violation_std=(0.56 / 3) ** 0.5,
-        success_rate=0.25, stop_rate=0.5,
-    ))  # fmt: skip
+    assert (fwd["episodes"], abd["episodes"], every["episodes"]) == (2, 1, 3)
+    assert fwd["paper"]["dressed_ratio"]["value"] == pytest.approx(0.7)
+    assert fwd["paper"]["force_violation"]["value"] == pytest.approx(0.25)  # (0.5 + 0) / 2
+    assert fwd["paper"]["success"]["value"] == 0.5 and fwd["paper"]["would_stop"]["value"] == 0
+    assert abd["paper"]["force_violation"]["value"] == pytest.approx(9.5)
+    assert abd["robot"]["force_violation"]["value"] == pytest.approx(19.0)  # 19 N held
+    assert abd["robot"]["stop"]["value"] == 1.0
+    # across regions: the mean of region means
+    assert every["paper"]["dressed_ratio"]["value"] == pytest.approx(0.55)
+    assert every["robot"]["force_violation"]["value"] == pytest.approx((0.25 + 19.0) / 2)
+    for stats in (fwd, every):
+        for block in (stats["paper"], stats["robot"]):
+            for entry in block.values():
+                low, high = entry["ci"]
+                assert low <= entry["value"] + 1e-12 and entry["value"] <= high + 1e-12
     with pytest.raises(ValueError, match="no records"):
         summarize([])
 
 
+def test_bootstrap_interval_covers_the_mean_and_separates_distinct_samples():
+    rng = torch.Generator().manual_seed(0)
+    low = [torch.rand(15, generator=rng).tolist() for _ in range(4)]  # mean 0.5
+    high = [(torch.rand(15, generator=rng) + 2).tolist() for _ in range(4)]  # mean 2.5
+    a, b = interval(low), interval(high)
+    assert a["ci"][0] < 0.5 < a["ci"][1] and b["ci"][0] < 2.5 < b["ci"][1]
+    assert separated(a, b) == -1 and separated(b, a) == 1 and separated(a, a) == 0
+    assert interval(low) == a  # seeded: the same interval for the same numbers
+    iqm = interval([[0.0, 0.0, 0.0, 100.0], [0.0, 0.0, 0.0, 0.0]], "iqm")
+    assert iqm["value"] == 0.0  # the interquartile mean ignores the heavy tail
+
+
 def test_table_names_the_split_and_puts_policies_side_by_side():
-    a, b = summarize([_rec(0, 0.9, 0.0, True)]), summarize([_rec(0, 0.1, 0.5)])
+    a, b = summarize([_rec(0, [1.5], 0.9)], 0), summarize([_rec(0, [11.0], 0.1)], 0)
     table = table_markdown({"scripted": a, "random": b}, "heldout", "sim_b")
     lines = table.splitlines()
     assert "`heldout`" in lines[0] and "sim_b" in lines[0]
-    assert "| scripted | forward | 1 | 0.900 ± 0.000 | 0.000 ± 0.000 | 100% | 0% |" in lines
-    assert "| random | **all regions** | 1 | 0.100 ± 0.000 | 0.500 ± 0.000 | 0% | 0% |" in lines
+    assert ("| scripted | forward | 1 | 0.900 | 0.500 | 100.0% | 0.0% | 0.900 | 0.500 "
+            "| 0.0% |") in lines  # fmt: skip
+    assert ("| random | **all regions** | 1 | 0.100 | 10.000 | 100.0% | 100.0% | 0.100 "
+            "| 10.000 | 100.0% |") in lines  # fmt: skip
     with pytest.raises(ValueError, match="not one summary"):
         table_markdown(a, "heldout")
 
 
 def test_episodes_csv_has_the_keys_of_every_record_and_fcvp_stats_are_summarized(tmp_path):
-    plain = [dict(policy="scripted", episode=0, **_rec(0, 0.9, 0.0))]
-    fcvp = [dict(policy="fcvp", episode=0, **_rec(0, 0.8, 0.1), fcvp_infeasible_ratio=0.25,
+    plain = [dict(policy="scripted", episode=0, **_rec(0, [0.5]))]
+    fcvp = [dict(policy="fcvp", episode=0, **_rec(0, [1.5]), fcvp_infeasible_ratio=0.25,
                  fcvp_decision_time_s=0.01)]  # fmt: skip
     summary = {"scripted": summarize(plain), "fcvp": summarize(fcvp)}
-    assert "fcvp_infeasible_ratio" not in summary["scripted"]["all"]
-    assert summary["fcvp"]["all"]["fcvp_infeasible_ratio"] == 0.25
+    assert "fcvp" not in summary["scripted"]["all"]
+    assert summary["fcvp"]["all"]["fcvp"]["infeasible_ratio"]["value"] == 0.25
     series = {k: [1.0] for k in FORCE_COLUMNS}
     paths = write_results(tmp_path, plain + fcvp, [series, series], summary, {"split": "heldout"})
     with open(paths["episodes"]) as f:
@@ -269,12 +329,12 @@ def test_cli_eval_writes_every_file(tmp_path):
     with open(run / "forces.csv") as f:
         steps = list(csv.DictReader(f))
     assert len(steps) == sum(int(r["steps"]) for r in rows)
-    assert list(steps[0]) == ["policy", "episode", "step", *FORCE_COLUMNS]
+    assert list(steps[0]) == ["policy", "seed", "episode", "step", *FORCE_COLUMNS]
     metrics = json.loads((run / "metrics.json").read_text())
     meta = metrics["meta"]
     assert (meta["policy"], meta["compare"], meta["physics"]) == ("scripted", ["random"], "sim_a")
-    assert (meta["split"], meta["size"], meta["seed"], meta["episodes"]) == ("heldout", "smoke",
-                                                                             0, 4)  # fmt: skip
+    assert (meta["split"], meta["size"], meta["seeds"], meta["episodes"]) == ("heldout", "smoke",
+                                                                              [0], 4)  # fmt: skip
     assert meta["wall_time_s"] > 0 and "git_commit" in meta
     assert meta["env_options"]["horizon"] == 5
     assert set(metrics["summary"]) == {"scripted", "random"}
