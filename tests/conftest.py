@@ -1,7 +1,44 @@
-"""Shared fixtures."""
+"""Shared fixtures, and ``--cloth-jitter``, which emulates another CPU."""
 
 import pytest
 import torch
+
+from fcvp_rl.envs.cloth import ClothSolver
+
+
+def pytest_addoption(parser):
+    parser.addoption(
+        "--cloth-jitter",
+        type=int,
+        default=None,
+        metavar="SEED",
+        help="emulate another CPU: nudge every initial cloth state (ClothSolver.init_state, "
+        "so every settled garment and every solver scene) by about 1e-7 m, in a pattern "
+        "set by SEED. The cloth is chaotic: this is the size of the difference that other "
+        "BLAS kernels or another -march make, and it grows into another episode.",
+    )
+
+
+@pytest.fixture(scope="session", autouse=True)
+def cloth_jitter(request):
+    """With ``--cloth-jitter=SEED``, every ``init_state`` position gets
+    ``1e-7 sin(1e4 x + SEED)`` added: a function of the value alone, so equal states
+    stay equal (same seed twice, one env batched or alone, torch against C++) and only
+    the tests that read a threshold off a trajectory can feel it."""
+    seed = request.config.getoption("--cloth-jitter")
+    if seed is None:
+        yield None
+        return
+    init_state = ClothSolver.init_state
+
+    def jittered(self, *args, **kwargs):
+        state = init_state(self, *args, **kwargs)
+        state["pos"] = state["pos"] + 1e-7 * torch.sin(1e4 * state["pos"] + seed)
+        return state
+
+    ClothSolver.init_state = jittered
+    yield seed
+    ClothSolver.init_state = init_state
 
 
 @pytest.fixture(scope="module")

@@ -158,22 +158,33 @@ def test_scripted_controller_dresses_the_arm_in_every_region():
     assert (td["next", "max_dressed_ratio"].diff(dim=1) >= 0).all()
 
 
+# bodies, garments and regions on which the scripted controller hits no safety stop in
+# either sim (16 tried; these 9 stopped in none of the variations below)
+SIM_AB = [(0, 0, "cardigan_1"), (1, 9, "gown"), (2, 20, "cardigan_2"), (0, 40, "cardigan_4"),
+          (2, 14, "gown"), (0, 12, "gown"), (2, 3, "cardigan_3"), (3, 8, "gown"),
+          (2, 38, "cardigan_1")]  # fmt: skip
+
+
 def test_sim_a_and_sim_b_read_different_forces_on_the_same_trajectory():
-    # one sim-A scripted action sequence, replayed open-loop in sim B, no reset between
-    kw = {"num_envs": 1, "episodes": [(0, 0, "cardigan_1")], "seed": 0, "horizon": 40}
+    # sim-A scripted action sequences, replayed open-loop in sim B, no reset between. Sim B
+    # is stiffer, heavier and has more friction, so it reads more force, but by how much
+    # differs from episode to episode and from CPU to CPU (one episode read 3.3x on one
+    # machine, 1.47x on another): the median over episodes is what is asserted. Per-episode
+    # B/A ratio of the mean force, measured over these 9 episodes, unperturbed and with
+    # --cloth-jitter 1-6 (7 x 9): arm_force min 1.12, medians 1.64-2.00; |ee_force| min
+    # 1.13, medians 1.87-2.43
+    kw = {"num_envs": len(SIM_AB), "episodes": SIM_AB, "seed": 0, "horizon": 40}
     env_a = DressingEnv(physics="sim_a", **kw)
     td_a = env_a.rollout(30, ScriptedController.for_env(env_a), break_when_any_done=False)
     env_b = DressingEnv(physics="sim_b", **kw)
     env_b.reset()
-    steps = [env_b.step(TensorDict({"action": a}, batch_size=[1]))["next"].clone()
+    steps = [env_b.step(TensorDict({"action": a}, batch_size=[len(SIM_AB)]))["next"].clone()
              for a in td_a["action"].unbind(1)]  # fmt: skip
     td_b = torch.stack(steps, 1)
-    assert not td_a["next", "done"].any() and not td_b["done"].any()
-    # measured: arm_force 0.60 N in A, 1.94 N in B (3.3x); |ee_force| 0.30 N, 1.13 N (3.8x)
     for key in ("arm_force", "ee_force"):
-        mean_a = td_a["next", key].norm(dim=-1).mean()
-        mean_b = td_b[key].norm(dim=-1).mean()
-        assert mean_b > 2.5 * mean_a, (key, mean_a, mean_b)
+        mean_a = td_a["next", key].norm(dim=-1).mean(1)
+        mean_b = td_b[key].norm(dim=-1).mean(1)
+        assert (mean_b / mean_a).median() > 1.3, (key, mean_b / mean_a)
 
 
 def test_registry_and_gymnasium_id():
