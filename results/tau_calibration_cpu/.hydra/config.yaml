@@ -1,0 +1,2 @@
+data: /work/data/sim_b_cpu
+percentile: 90

@@ -1,0 +1,1 @@
+- data=/work/data/sim_b_cpu
