@@ -15,7 +15,7 @@ physics:
 num_envs: 1
 garments: [gown, cardigan_1, cardigan_2, cardigan_3, cardigan_4]
 regions: [0, 1, 2, 3]
-horizon: 150            # every episode runs this long; only the safety stop ends one sooner
+horizon: 150            # every episode runs this long; in training the safety stop ends one sooner
 force_key: arm_force
 # tau, N: the force constraint. Rule (after the paper, which took it from successful,
 # safe trials): the 90th percentile of per-step `force` in sim-B episodes that did not
