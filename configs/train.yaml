@@ -3,6 +3,9 @@
 #   fcvp-rl train method=force_model scale=cpu data=data/sim_b_cpu heldout_data=data/sim_b_cpu_heldout
 # Outputs (checkpoints, logs, train.json) go to hydra's run folder; to resume a run,
 # point hydra at it: fcvp-rl train ... resume=true hydra.run.dir=<that folder>
+# Episode rule: training and validation episodes end at the safety stop (the env's
+# stop_at_limit=true, as on a robot); the reported evaluation (fcvp-rl eval / figure)
+# runs every episode to the horizon and reads both protocols off it.
 defaults:
   - env: sim_a            # the physics set to train in (configs/env/)
   - method: vision_only   # what to train (configs/method/)
