@@ -8,5 +8,5 @@ the force dynamics model) and :mod:`~fcvp_rl.algos.sac_lagrangian` (SAC-Lagrangi
 TorchRL ``LossModule``; :func:`~fcvp_rl.algos.sac.train_sac` trains with it when given a
 cost critic). Residual-policy SAC is SAC on a residual head behind
 :class:`~fcvp_rl.transforms.vision.ResidualAction` (:mod:`fcvp_rl.finetune`). See
-DESIGN.md, section 6.
+docs/architecture.md.
 """

@@ -4,7 +4,7 @@ One file per method, each a ``@register_method`` entry that says how the method 
 trained and how it acts (:mod:`fcvp_rl.baselines.registry`). Every module of this
 package is imported here, so a new file registers its method with no other edit; a
 method outside the package comes in through :func:`load_plugins` (the ``plugins=``
-option of ``fcvp-rl eval`` and ``fcvp-rl figure``). See DESIGN.md, section 6.
+option of ``fcvp-rl eval`` and ``fcvp-rl figure``). See docs/architecture.md.
 
 Examples:
     >>> from fcvp_rl.baselines import list_methods, make_method

@@ -9,8 +9,8 @@ per candidate (the same function, cheaper in K).
 
 For each (preset, MLP, B, K) it times :meth:`FCVPTransform.choose` on the dressing env's
 reset clouds (median over ``--repeat`` calls after two warm-ups) and the encoder alone (the
-part that does not grow with K). Targets (DESIGN.md, issue 12): at the cpu preset and
-B = 1, K = 256 within 20 ms per step, and K = 1024 within 2x K = 64.
+part that does not grow with K). Targets (FCVP's decision: docs/architecture.md): at the cpu
+preset and B = 1, K = 256 within 20 ms per step, and K = 1024 within 2x K = 64.
 
     python bench/fcvp.py                         # cpu and paper presets, 1 thread
     python bench/fcvp.py --threads 2 --split --presets cpu

@@ -1,4 +1,4 @@
-# fcvp-rl collect: transitions for the force dynamics model (DESIGN.md section 6, paper IV-A).
+# fcvp-rl collect: transitions for the force dynamics model (docs/architecture.md, paper IV-A).
 # A policy acts in a physics set, each action replaced by a uniform one with probability p;
 # one trajectory per (region, body, garment) of the schedule. Writes a dataset folder
 # (meta.json + transitions/, a TensorDict memmap; schema in fcvp_rl.dataset).

@@ -8,7 +8,7 @@ option dataclasses (:mod:`~fcvp_rl.envs.config`), the batched TorchRL env
 (:class:`~fcvp_rl.envs.dressing.DressingEnv`, built from :mod:`~fcvp_rl.envs.slots`,
 :mod:`~fcvp_rl.envs.scene_batch` and :mod:`~fcvp_rl.envs.settled`), the env registry
 (:func:`make_env`, :func:`register_env`), the gymnasium id
-``fcvp_rl/Dressing-v0`` and a scripted privileged controller. See DESIGN.md, section 5.
+``fcvp_rl/Dressing-v0`` and a scripted privileged controller. See docs/architecture.md.
 """
 
 import gymnasium

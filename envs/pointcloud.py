@@ -5,7 +5,7 @@ The garment cloud is what a fixed depth camera sees of the cloth: surface sample
 occluded by the body capsules (analytic segment-capsule test) and by the cloth itself
 (a coarse z-buffer), optionally noised, voxel-downsampled, then resampled to a fixed
 count with a mask. The arm cloud is sampled once from the capsule surfaces, and
-:func:`assemble_cloud` builds the observation keys of DESIGN.md section 4.
+:func:`assemble_cloud` builds the observation keys of docs/keys.md.
 
 Everything is batched over ``B`` envs and runs on any torch device; world frame z up,
 metres. Randomness (depth noise, dropout, the subset kept when an env has more voxels

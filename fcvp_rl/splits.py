@@ -1,4 +1,4 @@
-"""The evaluation protocol's body splits and episode schedules (DESIGN.md, section 7).
+"""The evaluation protocol's body splits and episode schedules (see docs/evaluation.md).
 
 Per arm-pose region the 45 procedural bodies split into **training** bodies 0-35
 (policy training, data collection, tuning) and **held-out** bodies 36-44 (reported

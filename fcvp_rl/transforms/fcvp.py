@@ -15,7 +15,7 @@ ensemble, the bound ``mean + kappa * std``) for prediction errors, and more roun
 
 The filter only needs the actor's ``loc`` and ``scale`` (a ``TanhNormal`` over
 ``[-1, 1]^6``) and a force model with the small interface of :class:`ForceModel`, so it
-works on any env whose TensorDict has the keys of DESIGN.md section 4.
+works on any env whose TensorDict has the keys of docs/keys.md.
 """
 
 from __future__ import annotations
