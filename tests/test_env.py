@@ -143,7 +143,9 @@ SCRIPTED = [(r, 0, "gown") for r in range(4)] + [(0, 1, "cardigan_1"), (2, 1, "c
 
 def test_scripted_controller_dresses_the_arm_in_every_region():
     # the gown on all four arm poses, a cardigan on two: success within 35 steps, and
-    # the sleeve really goes onto the arm, through no face and with no safety stop
+    # the sleeve really goes onto the arm, through no face and with no safety stop.
+    # Measured unperturbed and with --cloth-jitter 1-3: success at steps 16-26, peak
+    # arm_force <= 2.6 N (the stop is 15 N), in every episode: robust per episode as it is
     env = DressingEnv(num_envs=len(SCRIPTED), episodes=SCRIPTED, horizon=40)
     td = env.rollout(35, ScriptedController.for_env(env), break_when_any_done=False)
     success = td["next", "success"].squeeze(-1)
@@ -158,8 +160,8 @@ def test_scripted_controller_dresses_the_arm_in_every_region():
     assert (td["next", "max_dressed_ratio"].diff(dim=1) >= 0).all()
 
 
-# bodies, garments and regions on which the scripted controller hits no safety stop in
-# either sim (16 tried; these 9 stopped in none of the variations below)
+# bodies, garments and regions on which the scripted controller rarely hits the safety
+# stop in either sim (16 tried; these 9 stopped once in the 11 x 9 episodes below)
 SIM_AB = [(0, 0, "cardigan_1"), (1, 9, "gown"), (2, 20, "cardigan_2"), (0, 40, "cardigan_4"),
           (2, 14, "gown"), (0, 12, "gown"), (2, 3, "cardigan_3"), (3, 8, "gown"),
           (2, 38, "cardigan_1")]  # fmt: skip
@@ -170,9 +172,9 @@ def test_sim_a_and_sim_b_read_different_forces_on_the_same_trajectory():
     # is stiffer, heavier and has more friction, so it reads more force, but by how much
     # differs from episode to episode and from CPU to CPU (one episode read 3.3x on one
     # machine, 1.47x on another): the median over episodes is what is asserted. Per-episode
-    # B/A ratio of the mean force, measured over these 9 episodes, unperturbed and with
-    # --cloth-jitter 1-6 (7 x 9): arm_force min 1.12, medians 1.64-2.00; |ee_force| min
-    # 1.13, medians 1.87-2.43
+    # B/A ratio of the mean force over these 9 episodes, measured unperturbed and with
+    # --cloth-jitter 1-6 (-march=native build), then unperturbed and 1-3 (x86-64-v2), 11 x
+    # 9: arm_force min 0.91, medians 1.62-2.00; |ee_force| min 1.04, medians 1.76-2.43
     kw = {"num_envs": len(SIM_AB), "episodes": SIM_AB, "seed": 0, "horizon": 40}
     env_a = DressingEnv(physics="sim_a", **kw)
     td_a = env_a.rollout(30, ScriptedController.for_env(env_a), break_when_any_done=False)

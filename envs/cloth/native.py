@@ -31,7 +31,12 @@ from .model import ClothModel
 from .rotations import quat_to_matrix, slerp
 
 SOURCE = Path(__file__).with_name("csrc") / "substeps.cpp"
-FLAGS = ["-O3", "-march=native", "-std=c++17", "-shared", "-fPIC"] + [
+# a fixed instruction set, not -march=native: native code rounds differently from CPU to
+# CPU (FMA where there is one) and gained little: bench/cloth.py's sleeve, P=600, builds
+# alternating on a loaded 2-core AMD EPYC, x86-64-v2 ran at 0.96x native's median speed
+# at B=1 and 0.87x at B=16 (per round, paired: 0.97x, 0.94x)
+_ARCH = ["-march=x86-64-v2"] if platform.machine() in ("x86_64", "AMD64") else []
+FLAGS = ["-O3", *_ARCH, "-std=c++17", "-shared", "-fPIC"] + [
     f"-D{name}={value}" for name, value in CPP_DEFINES.items()
 ]
 _lock = threading.Lock()
@@ -143,14 +148,6 @@ def _check_layout(lib: ctypes.CDLL) -> None:
         )
 
 
-def _cpu_flags() -> str:
-    try:
-        info = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return platform.processor()
-    return next((line for line in info.splitlines() if line.startswith("flags")), "")
-
-
 def cache_dir() -> Path:
     return Path(os.environ.get("FCVP_RL_CACHE", Path.home() / ".cache" / "fcvp_rl"))
 
@@ -171,8 +168,7 @@ def library() -> ctypes.CDLL:
         if compiler is None:
             raise RuntimeError("no C++ compiler found (set CXX or install g++)")
         source = SOURCE.read_bytes()
-        # -march=native code runs only on CPUs like this one: key it by their features too
-        key = " ".join([compiler, *FLAGS, platform.machine(), _cpu_flags()])
+        key = " ".join([compiler, *FLAGS, platform.machine()])
         key = hashlib.sha256(source + key.encode()).hexdigest()[:16]
         target = cache_dir() / f"substeps-{key}.so"
         if not target.exists():
