@@ -351,10 +351,23 @@ def _record(index: int, ep: Episode, trace: dict, slot: int, n: int, task) -> tu
 
 
 def evaluate_seeds(
-    policy: str | Policy | ActsInEnv, physics: str | Mapping, episodes, seeds: Sequence[int], **kw
+    for_seed: Callable[[int], str | Policy | ActsInEnv],
+    physics: str | Mapping,
+    episodes,
+    seeds: Sequence[int],
+    **kw,
 ) -> tuple[list[dict], list[dict[str, list[float]]]]:
     """:func:`evaluate` once per seed on the same schedule; every record gets its
-    ``seed`` (after ``episode``). Keywords as :func:`evaluate`'s.
+    ``seed`` (after ``episode``).
+
+    Args:
+        for_seed: ``seed -> policy`` (what :func:`evaluate` takes), so that a method
+            samples its candidates or uniform actions with each seed, as the env
+            samples its point-cloud noise.
+        physics: as :func:`evaluate`'s.
+        episodes: the schedule, the same for every seed.
+        seeds: distinct seeds.
+        **kw: more :func:`evaluate` keywords (not ``seed``).
 
     Raises:
         ValueError: for no seeds or a repeated one.
@@ -364,7 +377,7 @@ def evaluate_seeds(
         raise ValueError(f"need distinct seeds, got {seeds}")
     records, forces = [], []
     for seed in seeds:
-        recs, series = evaluate(policy, physics, episodes, seed=seed, **kw)
+        recs, series = evaluate(for_seed(seed), physics, episodes, seed=seed, **kw)
         records += [{"episode": r["episode"], "seed": seed, **r} for r in recs]
         forces += series
     return records, forces
@@ -542,7 +555,7 @@ def run(cfg) -> dict[str, Path]:
         if first != "scripted":
             raise ValueError(f"give policy= or method=, not both (policy={first!r})")
         first = make_method(method_cfg)  # before any episode runs: a bad option fails fast
-    runs = {getattr(first, "name", first): first}
+    runs: dict[str, Any] = {getattr(first, "name", first): first}
     for spec in map(str, cfg.compare):
         if spec in runs:
             raise ValueError(f"policy (or method) and compare name {spec!r} twice")
@@ -559,8 +572,14 @@ def run(cfg) -> dict[str, Path]:
     summaries, records, forces, wall = {}, [], [], {}
     for spec, what in runs.items():
         start = time.perf_counter()
+
+        def for_seed(seed: int, what=what):
+            if isinstance(what, str) or "seed" not in method_cfg:
+                return what  # a name, or a method that samples nothing
+            return make_method({**method_cfg, "seed": seed})  # its sampling seeded with each seed
+
         recs, series = evaluate_seeds(
-            what,
+            for_seed,
             env_cfg["physics"],
             episodes,
             seeds,

@@ -56,8 +56,16 @@ def method_config(name: str, seed: int) -> dict[str, Any]:
     return OmegaConf.to_container(cfg.method, resolve=True)
 
 
-def build_methods(cfg: DictConfig, parts: dict[str, str | None]) -> dict[str, Any]:
+def build_methods(
+    cfg: DictConfig, parts: dict[str, str | None], seed: int | None = None
+) -> dict[str, Any]:
     """Every method of ``cfg.methods``, its trained parts filled in from ``parts``.
+
+    Args:
+        cfg: the figure's config.
+        parts: trained part -> its file.
+        seed: the seed of the methods' own sampling (``${seed}`` in their yaml);
+            ``None``: ``cfg.seed``.
 
     Raises:
         ValueError: an unknown method or option (before anything is evaluated).
@@ -72,7 +80,8 @@ def build_methods(cfg: DictConfig, parts: dict[str, str | None]) -> dict[str, An
     methods = {}
     for name in cfg.methods:
         fields = {f.name for f in dataclasses.fields(get_method(name))}
-        options = {**method_config(name, int(cfg.seed)), **overrides.get(name, {})}
+        seeded = int(cfg.seed if seed is None else seed)
+        options = {**method_config(name, seeded), **overrides.get(name, {})}
         for option, part in (*SHARED_PARTS.items(), ("checkpoint_path", name)):
             if option in fields and options.get(option) is None:
                 options[option] = parts.get(part)
@@ -180,9 +189,11 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     options = schedule_env_options(env_cfg)
     seeds = [int(x) for x in (cfg.seeds if cfg.seeds is not None else [cfg.seed])]
     results, wall = {}, {}
+    by_seed = {s: build_methods(cfg, parts, seed=s) for s in seeds}  # each samples with its seed
     for name, method in tqdm(methods.items(), desc="figure", disable=not cfg.progress):
         start = time.perf_counter()
-        records, forces = evaluate_seeds(method, env_cfg["physics"], episodes, seeds,
+        records, forces = evaluate_seeds(lambda s, name=name: by_seed[s][name],
+                                         env_cfg["physics"], episodes, seeds,
                                          num_envs=int(cfg.num_envs), env_options=options,
                                          progress=bool(cfg.progress))  # fmt: skip
         wall[name] = round(time.perf_counter() - start, 1)
