@@ -394,3 +394,80 @@ def test_clone_shares_the_generator():
     assert not torch.equal(twin.choose(obs)["candidates"], first)  # the stream moved on
     assert twin._generator is fcvp._generator
     assert math.isclose(twin.tau, 0.5)
+
+
+# ------------------------------------------------------------------------- NaN and batch shapes
+
+
+class NanForce(LinearForce):
+    """:class:`LinearForce` that predicts NaN for the even candidates (the mode, candidate
+    0, among them) and for every candidate of an env whose offset is over 100; with
+    ``nan_std`` the ensemble std is NaN instead, the mean finite."""
+
+    def __init__(self, nan_std: bool = False, **kw) -> None:
+        super().__init__(**kw)
+        self.nan_std = nan_std
+
+    def predict(self, latent, force_history, actions, past_actions=None):
+        mean, std = super().predict(latent, force_history, actions, past_actions)
+        nan = torch.zeros_like(mean, dtype=torch.bool)
+        nan[:, ::2] = True
+        nan |= latent > 100
+        if self.nan_std:
+            return mean.masked_fill(latent > 100, math.nan), std.masked_fill(nan, math.nan)
+        return mean.masked_fill(nan, math.nan), std
+
+
+@pytest.mark.parametrize("kappa", [None, 1.0])
+def test_a_nan_prediction_is_never_feasible(kappa):
+    # env 0: feasible candidates among the finite ones; env 1: none of the finite ones is
+    # feasible (the lowest finite is the fallback); env 2: every prediction NaN
+    obs = observation([0.0, 20.0, 500.0])
+    nan_std = kappa is not None
+    model = NanForce(nan_std=nan_std, std_scale=0.5)
+    d = FCVPTransform(model, tau=1.0, kappa=kappa, num_candidates=32, seed=2).choose(obs)
+    bound = d["candidate_bound"].flatten(1)
+    nan = bound.isnan()
+    assert nan[:, ::2].all() and nan[2].all() and not nan[:2, 1::2].any()
+    assert not d["candidate_feasible"].flatten(1)[nan].any()
+    want_feasible = ~nan & (bound <= 1.0)
+    assert torch.equal(d["candidate_feasible"].flatten(1), want_feasible)
+    assert d["num_feasible"].tolist() == want_feasible.sum(-1).tolist()
+    assert d["feasible"].tolist() == [True, False, False]
+    log_prob = d["candidate_log_prob"].flatten(1)
+    # env 0: the most likely of the finite, feasible candidates, not the (NaN) mode
+    best = log_prob[0].masked_fill(~want_feasible[0], -math.inf).argmax()
+    assert int(d["index"][0]) == int(best) and int(d["index"][0]) % 2 == 1
+    assert float(d["predicted_force"][0]) <= 1.0
+    # env 1: the fallback is the lowest finite bound, not a NaN one
+    lowest = bound[1].nan_to_num(nan=math.inf).argmin()
+    assert int(d["index"][1]) == int(lowest) and not nan[1, int(d["index"][1])]
+    assert torch.isfinite(d["predicted_force"][:2]).all()
+    # env 2: nothing to trust; reported infeasible, with its NaN prediction
+    assert not d["feasible"][2] and d["predicted_force"][2].isnan()
+
+
+@pytest.mark.parametrize("rounds", [1, 3])
+def test_a_two_dimensional_batch_decides_as_its_flattened_batch(rounds):
+    offsets = [0.0, 0.5, -1.0, 2.0, 50.0, 0.2]  # env (1, 1) can never make it
+    flat = observation(offsets)
+    loc = torch.linspace(-0.5, 0.5, 6)[:, None] + torch.linspace(0.0, 0.3, 6)  # per env
+    flat["loc"] = loc
+    past = torch.arange(6 * 2 * 6, dtype=torch.float32).reshape(6, 2, 6) / 100
+    flat[PAST_ACTIONS_KEY] = past
+    grid = flat.reshape(2, 3)
+    kw = dict(tau=0.5, num_candidates=16, resample_rounds=rounds, seed=7)
+    model_flat, model_grid = LinearForce(past_actions=2), LinearForce(past_actions=2)
+    d_flat = FCVPTransform(model_flat, **kw).choose(flat)
+    d_grid = FCVPTransform(model_grid, **kw).choose(grid)
+    assert d_grid.batch_size == (2, 3) and d_grid["candidates"].shape == (2, 3, rounds, 16, 6)
+    assert_same(d_grid.reshape(6).exclude("decision_time"), d_flat.exclude("decision_time"))
+    # each env of the grid was planned with its own offset, loc and past actions
+    executed = d_grid["action"]
+    torch.testing.assert_close(d_grid["predicted_force"],
+                               grid["pointcloud"][..., 0, 0] + executed @ W)  # fmt: skip
+    for a, b in zip(model_grid.predicted, model_flat.predicted, strict=True):
+        assert torch.equal(a["past"], b["past"])
+    torch.testing.assert_close(model_grid.predicted[0]["past"], past)
+    assert not d_grid["feasible"][1, 1] and d_grid["feasible"][0].all()
+    check_against_brute_force(d_flat, flat, 0.5)

@@ -358,3 +358,117 @@ def test_reduction_none_keeps_the_batch():
     assert set(out.keys()) == set(LOSS_KEYS)
     for key in LOSS_KEYS:
         assert out[key].shape == (BATCH,), key
+
+
+# ------------------------------------------------------------------ make_loss's cost limit
+
+
+@pytest.mark.parametrize(
+    ("per_step", "gamma", "discounted"), [(0.02, 0.99, 2.0), (0.05, 0.9, 0.5), (1.0, 0.75, 4.0)]
+)
+def test_make_loss_states_the_per_step_cost_limit_as_a_discounted_one(per_step, gamma, discounted):
+    """``SACConfig.cost_limit`` is a per-step budget ``d``; the multiplier compares the cost
+    critic's discounted cost-to-go with ``d / (1 - gamma)`` (the sum of ``d`` over an
+    infinite horizon discounted by ``gamma``), with the config's gamma. A slip by the
+    horizon (``d`` passed as is, or ``d * 100``) fails here."""
+    from fcvp_rl.algos.sac import SACConfig
+    from fcvp_rl.algos.sac import make_loss as make_sac_loss
+
+    torch.manual_seed(0)
+    cfg = SACConfig(cost_limit=per_step, gamma=gamma, lagrange_init=2.0)
+    loss = make_sac_loss(cfg, make_actor(), make_critic("state_action_value"), SPEC,
+                         cost_critic=make_critic("state_action_cost_value", depth=0))  # fmt: skip
+    assert isinstance(loss, SACLagrangianLoss)
+    assert loss.cost_limit.item() == pytest.approx(discounted, rel=1e-6)
+    assert loss.value_estimator.gamma == pytest.approx(gamma)  # the same discount
+    # what the multiplier's loss actually holds Qc to: a constant Qc of 1.5
+    set_linear(loss.cost_network_params, torch.zeros(1, 1, 5), torch.full((1, 1), 1.5))
+    out = loss(make_batch())
+    assert out["lagrange"].item() == pytest.approx(2.0)
+    assert out["loss_lagrange"].item() == pytest.approx(-2.0 * (1.5 - discounted), rel=1e-5)
+
+
+def test_make_loss_without_a_cost_critic_is_plain_sac():
+    from fcvp_rl.algos.sac import SACConfig
+    from fcvp_rl.algos.sac import make_loss as make_sac_loss
+
+    loss = make_sac_loss(SACConfig(cost_limit=0.02), make_actor(),
+                         make_critic("state_action_value"), SPEC)  # fmt: skip
+    assert type(loss) is SACLoss and not hasattr(loss, "log_lagrange")
+
+
+# ------------------------------------------------------------------ separate_losses=True
+
+
+def test_separate_losses_builds_and_trains_every_part():
+    loss, _ = make_loss(separate_losses=True, lagrange_init=2.0)
+    out = loss(make_batch(cost=1.0))
+    assert set(out.keys()) == {*LOSS_KEYS, "alpha", "entropy", "lagrange", "cost_value"}
+    assert all(torch.isfinite(out[k]) for k in LOSS_KEYS)
+    sum(out[k] for k in LOSS_KEYS).backward()
+    groups = {
+        "actor": list(loss.actor_network_params.values(True, True)),
+        "critic": list(loss.qvalue_network_params.values(True, True)),
+        "cost_critic": list(loss.cost_network_params.values(True, True)),
+        "alpha": [loss.log_alpha],
+        "lagrange": [loss.log_lagrange],
+    }
+    for name, params in groups.items():
+        assert all(p.requires_grad for p in params), name  # nothing shared: all trainable
+        assert all(p.grad is not None for p in params), name
+        assert sum(p.grad.abs().sum() for p in params) > 0, name
+
+
+class _SharedCost(torch.nn.Module):
+    """A cost critic on ``embed(observation)`` and the action; ``embed`` is the actor's."""
+
+    def __init__(self, embed: torch.nn.Module) -> None:
+        super().__init__()
+        self.embed = embed
+        self.head = torch.nn.Linear(N_OBS + N_ACT, 1)
+
+    def forward(self, observation, action):
+        return self.head(torch.cat([self.embed(observation), action], -1))
+
+
+def test_separate_losses_leaves_parameters_shared_with_the_actor_to_the_actor():
+    """As documented: with ``separate_losses=True`` the cost loss does not train a layer
+    the cost net shares with the actor; the cost net reads the actor's current values."""
+    torch.manual_seed(0)
+    embed = torch.nn.Linear(N_OBS, N_OBS)
+    net = torch.nn.Sequential(
+        embed,
+        MLP(in_features=N_OBS, out_features=2 * N_ACT, num_cells=[32]),
+        NormalParamExtractor(),
+    )
+    actor = ProbabilisticActor(
+        TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
+        in_keys=["loc", "scale"], spec=SPEC, distribution_class=TanhNormal, return_log_prob=True,
+    )  # fmt: skip
+    cost = TensorDictModule(_SharedCost(embed), in_keys=["observation", "action"],
+                            out_keys=["state_action_cost_value"])  # fmt: skip
+    qvalue = ValueOperator(
+        MLP(in_features=N_OBS + N_ACT, out_features=1, num_cells=[32]),
+        in_keys=["observation", "action"],
+    )
+    loss = SACLagrangianLoss(actor, qvalue, cost, cost_limit=1.0, separate_losses=True)
+    loss.make_value_estimator(gamma=0.9)
+    params = dict(loss.cost_network_params.items(True, True))
+    shared = {k: v for k, v in params.items() if "embed" in k}
+    own = {k: v for k, v in params.items() if "head" in k}
+    assert len(shared) == 2 and len(own) == 2
+    assert not any(v.requires_grad for v in shared.values())
+    assert all(v.requires_grad for v in own.values())
+
+    out = loss(make_batch(cost=1.0))
+    actor_params = list(loss.actor_network_params.values(True, True))
+    grads = torch.autograd.grad(out["loss_cost_qvalue"], actor_params, allow_unused=True,
+                                retain_graph=True)  # fmt: skip
+    assert all(g is None or g.abs().sum() == 0 for g in grads)  # the cost loss: not the actor's
+    sum(out[k] for k in LOSS_KEYS).backward()
+    assert embed.weight.grad is not None and embed.weight.grad.abs().sum() > 0  # actor loss
+    assert all(v.grad is not None and v.grad.abs().sum() > 0 for v in own.values())
+    assert loss.log_lagrange.grad is not None and loss.log_lagrange.grad != 0
+    with torch.no_grad():  # an actor step moves the cost net's copy of the shared layer too
+        embed.weight.add_(1.0)
+    torch.testing.assert_close(shared[("module", "embed", "weight")][0], embed.weight.detach())

@@ -4,6 +4,7 @@ episode rule and the safety stop, gripper push-out."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 import torch
@@ -183,3 +184,49 @@ def test_face_crossings_count_an_arm_through_a_sheet_not_through_a_hole():
     assert polyline_face_crossings(through, pos, tris, mask).item() == 1
     assert polyline_face_crossings(beside, pos, tris, mask).item() == 0
     assert polyline_face_crossings(through, pos, tris, ~mask).item() == 0
+
+
+def _evaluate_forces(task, ee_force, arm_force, ratio=0.1):
+    """Metrics of the straight arm (armhole at ``ratio``) with the given wrist and arm forces."""
+    n = len(arm_force)
+    rings = torch.cat([ring([ratio, 0.0, 0.0], [-1.0, 0, 0])[0]] * n)
+    metrics, _ = task.evaluate(STRAIGHT.expand(n, 4, 3), rings, torch.ones(rings.shape[:2]),
+                               torch.ones(n), torch.tensor(ee_force), torch.tensor(arm_force),
+                               True)  # fmt: skip
+    return metrics
+
+
+@pytest.mark.parametrize(("cost_type", "cost"), [("hinge", [3.5, 0.0]), ("indicator", [1.0, 0.0])])
+def test_the_ee_force_key_constrains_the_wrist_force_norm(cost_type, cost):
+    cfg = TaskConfig(force_key="ee_force", tau=1.5, safety_limit=4.0, cost_type=cost_type)
+    task = DressingTask(cfg, num_envs=2)
+    task.reset(torch.arange(2))
+    # |ee_force| = 5 and 1; the arm forces are the other way round
+    m = _evaluate_forces(task, [[3.0, 0.0, 4.0], [0.0, -0.6, 0.8]], [0.0, 10.0])
+    assert m["force"].squeeze(-1).tolist() == pytest.approx([5.0, 1.0])
+    assert m["arm_force"].squeeze(-1).tolist() == pytest.approx([0.0, 10.0])  # still reported
+    assert m["force_violation"].squeeze(-1).tolist() == pytest.approx([3.5, 0.0])
+    assert m["cost"].squeeze(-1).tolist() == pytest.approx(cost)
+    assert m["safety_stop"].squeeze(-1).tolist() == [True, False]
+    assert task.dones(m)["terminated"].squeeze(-1).tolist() == [True, False]
+    # the default key reads the arm force on the same state
+    arm = DressingTask(replace(cfg, force_key="arm_force"), num_envs=2)
+    arm.reset(torch.arange(2))
+    m = _evaluate_forces(arm, [[3.0, 0.0, 4.0], [0.0, -0.6, 0.8]], [0.0, 10.0])
+    assert m["force"].squeeze(-1).tolist() == pytest.approx([0.0, 10.0])
+    assert m["safety_stop"].squeeze(-1).tolist() == [False, True]
+
+
+def test_a_partial_reset_restarts_only_the_envs_it_names():
+    task = DressingTask(TaskConfig(horizon=3, success_ratio=0.8), num_envs=3)
+    task.reset(torch.arange(3))
+    _evaluate(task, [0.9, 0.7, 0.3], [0.0, 0.0, 0.0])
+    _evaluate(task, [0.5, 0.6, 0.4], [0.0, 0.0, 0.0])
+    task.reset(torch.tensor([1]))
+    assert task.steps.tolist() == [2, 0, 2]
+    assert task.max_ratio.tolist() == pytest.approx([0.9, 0.0, 0.4])
+    m = _evaluate(task, [0.2, 0.1, 0.2], [0.0, 0.0, 0.0])
+    assert m["max_dressed_ratio"].squeeze(-1).tolist() == pytest.approx([0.9, 0.1, 0.4])
+    assert m["success"].squeeze(-1).tolist() == [True, False, False]  # env 0 keeps its success
+    dones = task.dones(m)
+    assert dones["truncated"].squeeze(-1).tolist() == [True, False, True]  # env 1: step 1 of 3
