@@ -348,11 +348,17 @@ def write_readme_tables(readme: str | Path, folder: str | Path) -> Path:
 
 
 def run_card(cfg) -> Path:
-    """``fcvp-rl card folder=<figure folder> [readme=README.md]``: :func:`write_card` on
-    that folder, and :func:`write_readme_tables` when ``readme`` is given."""
+    """``fcvp-rl card folder=<folder> [readme=README.md]``: :func:`write_card` on a
+    figure folder (:func:`fcvp_rl.cards.write_head_card` on a published head run), and
+    :func:`write_readme_tables` when ``readme`` is given."""
     if cfg.folder is None:
-        raise ValueError("give the figure's folder: fcvp-rl card folder=<folder>")
-    path = write_card(cfg.folder)
+        raise ValueError("give the folder: fcvp-rl card folder=<folder>")
+    if (Path(cfg.folder) / "train.json").is_file():  # a published head run
+        from fcvp_rl.cards import write_head_card
+
+        path = write_head_card(cfg.folder)
+    else:
+        path = write_card(cfg.folder)
     print(f"wrote {path}")
     if cfg.readme is not None:
         print(f"wrote {write_readme_tables(cfg.readme, cfg.folder)}")

@@ -1,0 +1,105 @@
+"""Generated cards for trained sim-B heads: ``card.md``'s numbers from the run's files.
+
+:func:`head_card` renders what a published head run (``fcvp-rl train ... publish=<folder>``)
+measured, from its ``train.json``, its validation logs (``logs/<stage>/logs/scalars/
+eval/*.csv``) and the meta of its ``policy.pt``: the command, commit and wall time, each
+stage's validation table and the shipped checkpoint. :func:`write_head_card` writes it
+above the card's hand-written discussion (after :data:`fcvp_rl.report.DISCUSSION`),
+which it keeps.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import torch
+
+from fcvp_rl.report import DISCUSSION
+
+STAGES = {"pretrain": "sim A", "finetune": "sim B"}
+"""A head run's stages, in order, and the sim each trains in."""
+
+SCORES = ("dressed_ratio", "force_violation", "stop_rate", "score")
+"""The validation logs a stage writes, one CSV each (``frames,value`` rows)."""
+
+
+def _log(folder: Path, stage: str, name: str) -> dict[int, float]:
+    path = folder / "logs" / stage / "logs" / "scalars" / "eval" / f"{name}.csv"
+    with open(path, newline="") as f:
+        return {int(float(frames)): float(value) for frames, value in csv.reader(f)}
+
+
+def head_card(folder: str | Path) -> str:
+    """The generated part of a published head run's ``card.md``.
+
+    Args:
+        folder: what ``publish=`` wrote: ``train.json``, ``policy.pt`` and ``logs/``.
+
+    Returns:
+        Markdown: the title, the command, commit, wall time and seed, one validation
+        table per stage, and the shipped checkpoint's frames and sim-B episodes.
+    """
+    folder = Path(folder)
+    run = json.loads((folder / "train.json").read_text())
+    meta = torch.load(folder / "policy.pt", map_location="cpu", weights_only=True)["meta"]
+    lines = [
+        f"# {run['method']}, cpu scale: a head over the frozen vision policy",
+        "",
+        "## Command",
+        "",
+        "```bash",
+        run["command"],
+        "```",
+        "",
+        f"- **Code**: commit `{run['commit']}` (taken when the process started); "
+        f"{run['wall_s'] / 60:.0f} min in all; seed {run['seed']}; training bodies only.",
+        f"- **Validation**: tau = {run['config']['env']['tau']} N, the stage's env, episodes "
+        "ending at the safety stop; score = dressed ratio - violation / tau.",
+        "",
+    ]
+    for stage, sim in STAGES.items():
+        result = run["result"].get(stage)
+        if result is None:
+            continue
+        logs = {name: _log(folder, stage, name) for name in SCORES}
+        best = max(logs["score"], key=logs["score"].get)
+        lines += [
+            f"## {stage} ({sim})",
+            "",
+            f"{result['frames']} frames, {result['updates']} updates, {result['episodes']} "
+            f"episodes begun, {result['wall_s'] / 60:.0f} min, stopped early: "
+            f"{result['stopped_early']}. Validation (training bodies, {sim}):",
+            "",
+            "| frames | dressed ratio | avg force violation (N) | safety stop | score |",
+            "|---|---|---|---|---|",
+        ]
+        for frames in sorted(logs["score"]):
+            ratio, violation, stop, score = (logs[name][frames] for name in SCORES)
+            mark = " (best)" if frames == best else ""
+            lines.append(f"| {frames} | {ratio:.3f} | {violation:.3f} | {stop:.0%} "
+                         f"| {score:.3f}{mark} |")  # fmt: skip
+        lines.append("")
+    lines += [
+        "## The shipped head",
+        "",
+        f"`policy.pt` is the last stage's best checkpoint: {meta['frames']} frames, "
+        f"{meta['episodes']} episodes begun by then in that stage's sim (the paper's "
+        "table: ~8000 sim-B trajectories per region).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def write_head_card(folder: str | Path) -> Path:
+    """Rewrites ``card.md``'s generated part (:func:`head_card`), keeping the
+    hand-written discussion after :data:`~fcvp_rl.report.DISCUSSION`."""
+    path = Path(folder) / "card.md"
+    old = path.read_text() if path.is_file() else ""
+    discussion = old.split(DISCUSSION, 1)[1] if DISCUSSION in old else "\n"
+    path.write_text(head_card(folder) + "\n" + DISCUSSION + discussion)
+    return path
+
+
+__all__ = ["STAGES", "head_card", "write_head_card"]
