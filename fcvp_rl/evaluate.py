@@ -64,6 +64,20 @@ def schedule_env_options(env_cfg: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in env_cfg.items() if k not in {"id", "physics"} | SCHEDULE_OPTIONS}
 
 
+def validation_options(env_cfg: Mapping[str, Any], horizon: int, **extra: Any) -> dict[str, Any]:
+    """The env options of a trainer's validation: every option of the stage's env config
+    (:func:`schedule_env_options`: ``tau``, ``history``, ``safety_limit``, overrides),
+    the validation's ``horizon``, and the training episode rule (the safety stop ends an
+    episode: ``stop_at_limit=True``); ``extra`` on top.
+
+    Examples:
+        >>> validation_options({"physics": {}, "tau": 5.5, "history": 3}, 150)
+        {'tau': 5.5, 'history': 3, 'horizon': 150, 'stop_at_limit': True}
+    """
+    return {**schedule_env_options(env_cfg), "horizon": int(horizon), "stop_at_limit": True,
+            **extra}  # fmt: skip
+
+
 FORCE_COLUMNS = ("force", "arm_force", "ee_force")
 """Per-step series of :func:`evaluate`'s second return: the constrained force ``f_t``,
 the body contact force and the wrist force's norm, N."""
@@ -622,6 +636,7 @@ __all__ = [
     "FORCE_COLUMNS",
     "SCHEDULE_OPTIONS",
     "schedule_env_options",
+    "validation_options",
     "RandomPolicy",
     "check_policy_spec",
     "cell",

@@ -42,7 +42,7 @@ from fcvp_rl.algos.sac import SACConfig, train_sac
 from fcvp_rl.checkpoint import load_checkpoint, load_state
 from fcvp_rl.envs import Episode, load_env_config, make_env_from_config
 from fcvp_rl.envs.config import as_dataclass
-from fcvp_rl.evaluate import evaluate, schedule_env_options
+from fcvp_rl.evaluate import evaluate, validation_options
 from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic
 from fcvp_rl.policies import load_policy, vision_net
 from fcvp_rl.stats import region_mean
@@ -116,10 +116,7 @@ def train_sim_b_baseline(cfg: DictConfig, out: Path) -> dict[str, Any]:
 
         episodes = [Episode(r, b, g) for r in range(4) for b in validation["bodies"]
                     for g in validation["garments"]]  # fmt: skip
-        # the stage's sim as configured (its tau above all), at the validation's horizon,
-        # with the training episode rule: the safety stop ends an episode
-        options = {**schedule_env_options(sim), "horizon": int(validation.get("horizon", horizon)),
-                   "reward": reward, "stop_at_limit": True}  # fmt: skip
+        options = validation_options(sim, validation.get("horizon", horizon), reward=reward)
 
         def validate(policy) -> dict[str, float]:
             records, _ = evaluate(policy, sim["physics"], episodes, num_envs=int(cfg.num_envs),
@@ -145,7 +142,8 @@ def train_sim_b_baseline(cfg: DictConfig, out: Path) -> dict[str, Any]:
     summary: dict[str, Any] = {}
     sim_b = OmegaConf.to_container(cfg.env, resolve=True)
     if pretrained and int(budget["pretrain"]["sac"].get("total_frames", 0)) > 0:
-        sim_a = {**load_env_config("sim_a"), "tau": sim_b["tau"]}  # the same constraint
+        # sim A's physics, every other option the stage's (tau, history, the safety limit)
+        sim_a = {**sim_b, "physics": load_env_config("sim_a")["physics"]}
         summary["pretrain"] = stage(sim_a, budget["pretrain"], "pretrain")
         _load_best(actor, summary["pretrain"])
     summary["finetune"] = stage(sim_b, budget["finetune"], "finetune")

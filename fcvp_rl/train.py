@@ -42,7 +42,7 @@ from fcvp_rl.algos.teacher import TeacherLabel
 from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.envs import ScriptedController, make_env_from_config
 from fcvp_rl.envs.config import as_dataclass
-from fcvp_rl.evaluate import evaluate
+from fcvp_rl.evaluate import evaluate, validation_options
 from fcvp_rl.finetune import SETUPS, train_sim_b_baseline
 from fcvp_rl.force_model import ForceModelConfig
 from fcvp_rl.policies import (
@@ -76,8 +76,7 @@ def train_vision_only(cfg: DictConfig, out: Path) -> dict[str, Any]:
 
     validation = splits.schedule("train", budget["validation"]["size"])
     physics = env_cfg["physics"]
-    # validation keeps the training episode rule: the safety stop ends an episode
-    options = {"horizon": int(budget["validation"].get("horizon", 150)), "stop_at_limit": True}
+    options = validation_options(env_cfg, budget["validation"].get("horizon", 150))
 
     def validate(actor) -> dict[str, float]:
         records, _ = evaluate(actor, physics, validation, num_envs=int(cfg.num_envs),

@@ -22,6 +22,7 @@ from fcvp_rl.evaluate import (
     make_policy,
     summarize,
     table_markdown,
+    validation_options,
     write_results,
 )
 from fcvp_rl.splits import HELDOUT_BODIES, TRAIN_BODIES, schedule
@@ -353,3 +354,15 @@ def test_cli_eval_rejects_bad_input(tmp_path, override, message):
     proc = fcvp_rl(override, f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
     assert proc.returncode != 0
     assert message in proc.stderr
+
+
+def test_a_validation_env_has_the_stages_tau_history_and_safety_limit():
+    from fcvp_rl.envs import load_env_config, make_env_from_config
+
+    stage = {**load_env_config("sim_b"), "tau": 4.0, "history": 3, "safety_limit": 12.0}
+    options = validation_options(stage, 40, reward={"force_weight": 0.2})
+    env = make_env_from_config({"id": stage["id"], "physics": stage["physics"]}, num_envs=1,
+                               **FAST, **options)  # fmt: skip
+    task = env.task_config
+    assert (task.tau, task.safety_limit, task.horizon, task.stop_at_limit) == (4.0, 12.0, 40, True)
+    assert env.sensor_config.history == 3 and task.reward.force_weight == 0.2
