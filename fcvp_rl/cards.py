@@ -25,8 +25,10 @@ SCORES = ("dressed_ratio", "force_violation", "stop_rate", "score")
 """The validation logs a stage writes, one CSV each (``frames,value`` rows)."""
 
 
-def _log(folder: Path, stage: str, name: str) -> dict[int, float]:
-    path = folder / "logs" / stage / "logs" / "scalars" / "eval" / f"{name}.csv"
+def _log(folder: Path, stage: str, name: str, kind: str = "eval") -> dict[int, float]:
+    path = folder / "logs" / stage / "logs" / "scalars" / kind / f"{name}.csv"
+    if not path.is_file():
+        return {}
     with open(path, newline="") as f:
         return {int(float(frames)): float(value) for frames, value in csv.reader(f)}
 
@@ -65,6 +67,8 @@ def head_card(folder: str | Path) -> str:
             continue
         logs = {name: _log(folder, stage, name) for name in SCORES}
         best = max(logs["score"], key=logs["score"].get)
+        multiplier = _log(folder, stage, "lagrange", "train")  # SAC-Lagrangian's, if any
+        extra = " multiplier |" if multiplier else ""
         lines += [
             f"## {stage} ({sim})",
             "",
@@ -72,14 +76,20 @@ def head_card(folder: str | Path) -> str:
             f"episodes begun, {result['wall_s'] / 60:.0f} min, stopped early: "
             f"{result['stopped_early']}. Validation (training bodies, {sim}):",
             "",
-            "| frames | dressed ratio | avg force violation (N) | safety stop | score |",
-            "|---|---|---|---|---|",
+            "| frames | dressed ratio | avg force violation (N) | safety stop | score |" + extra,
+            "|---|---|---|---|---|" + "---|" * bool(multiplier),
         ]
         for frames in sorted(logs["score"]):
             ratio, violation, stop, score = (logs[name][frames] for name in SCORES)
             mark = " (best)" if frames == best else ""
-            lines.append(f"| {frames} | {ratio:.3f} | {violation:.3f} | {stop:.0%} "
-                         f"| {score:.3f}{mark} |")  # fmt: skip
+            row = f"| {frames} | {ratio:.3f} | {violation:.3f} | {stop:.0%} | {score:.3f}{mark} |"
+            if multiplier:  # the multiplier at the last update before this validation
+                row += f" {multiplier[max(f for f in multiplier if f <= frames)]:.1f} |"
+            lines.append(row)
+        if multiplier:
+            top, last = max(multiplier, key=multiplier.get), multiplier[max(multiplier)]
+            lines += ["", f"The Lagrange multiplier peaked at {multiplier[top]:.1f} at {top} "
+                      f"frames ({last:.1f} at the last update)."]  # fmt: skip
         lines.append("")
     lines += [
         "## The shipped head",
