@@ -280,7 +280,11 @@ def card_markdown(metrics: Mapping[str, Any]) -> str:
         "```",
         "",
         f"- **Code**: commit `{meta.get('commit')}`; {meta.get('wall_s')} s in all"
-        + (f" (per method and seed {min(walls.values())}-{max(walls.values())} s)" if walls else "")
+        + (
+            f" (per method, every seed: {min(walls.values())}-{max(walls.values())} s)"
+            if walls
+            else ""
+        )
         + ".",
         f"- **Schedule**: the `{meta['split']}` split, size `{meta.get('size')}`, "
         f"{meta.get('episodes')} episodes per seed, seeds {seeds}, physics "

@@ -212,5 +212,9 @@ split: heldout
 size: null
 num_envs: 16
 seed: 0
+seeds:
+- 0
+- 1
+- 2
 paper: true
-progress: true
+progress: false

@@ -112,11 +112,13 @@ hydra:
     hydra:
     - hydra.run.dir=results/figure_cpu
     - hydra.mode=RUN
-    task: []
+    task:
+    - seeds=[0,1,2]
+    - progress=false
   job:
     name: figure
     chdir: null
-    override_dirname: ''
+    override_dirname: progress=false,seeds=[0,1,2]
     id: ???
     num: ???
     config_name: figure
@@ -130,7 +132,7 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/main
+    cwd: /work/run_wt
     config_sources:
     - path: hydra.conf
       schema: pkg
@@ -141,7 +143,7 @@ hydra:
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/main/results/figure_cpu
+    output_dir: /work/run_wt/results/figure_cpu
     choices:
       scale: cpu
       env: sim_b

@@ -1,1 +1,2 @@
-[]
+- seeds=[0,1,2]
+- progress=false

@@ -1,0 +1,56 @@
+"""The committed results agree with the data they were generated from: every card's
+generated part is what ``fcvp-rl card`` writes from its ``metrics.json`` (a figure) or
+its ``train.json``, logs and ``policy.pt`` (a published head run), its
+hand-written discussion cites only numbers of the generated part, and the README's
+copy of the comparison tables is the committed figure's."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from fcvp_rl.cards import head_card
+from fcvp_rl.report import DISCUSSION, FILES, README_BLOCK, card_markdown, readme_tables
+
+REPO = Path(__file__).resolve().parents[1]
+GENERATED = sorted(
+    p.parent for p in (REPO / "results").rglob(FILES["card"]) if DISCUSSION in p.read_text()
+)
+# a decimal or a percentage: what a discussion may only cite from the generated part
+CODE = re.compile(r"`[^`\n]*`")
+NUMBER = re.compile(r"(?<![\w.])\d+\.\d+%?|(?<![\w.])\d+%")
+
+
+def test_the_figure_and_head_cards_are_generated():
+    for name in ("figure", "multimodal", "force_residual", "multimodal_safe_rl"):
+        assert REPO / "results" / f"{name}_cpu" in GENERATED, name
+
+
+@pytest.mark.parametrize("folder", GENERATED, ids=lambda p: p.relative_to(REPO).as_posix())
+def test_card_matches_its_data_and_cites_only_generated_numbers(folder):
+    if (folder / "train.json").is_file():
+        expected = head_card(folder)
+    else:
+        expected = card_markdown(json.loads((folder / FILES["metrics"]).read_text()))
+    generated, discussion = (folder / FILES["card"]).read_text().split(DISCUSSION, 1)
+    assert generated.rstrip() == expected.rstrip(), (
+        f"regenerate it: fcvp-rl card folder={folder.relative_to(REPO)}"
+    )
+    cited = set(NUMBER.findall(CODE.sub("", discussion)))  # a config value in `...` is no result
+    missing = sorted(n for n in cited if n not in set(NUMBER.findall(generated)))
+    assert not missing, f"the discussion cites numbers the generated part does not have: {missing}"
+
+
+def test_readme_tables_are_the_committed_figures():
+    readme = (REPO / "README.md").read_text()
+    folder = "results/figure_cpu"
+    begin, end = (line.format(folder=folder) for line in README_BLOCK)
+    assert begin in readme, "the README has no generated copy of the figure's tables"
+    block = readme.split(begin, 1)[1].split(end, 1)[0]
+    metrics = json.loads((REPO / folder / FILES["metrics"]).read_text())
+    assert block.strip() == readme_tables(metrics).strip(), (
+        f"regenerate it: fcvp-rl card folder={folder} readme=README.md"
+    )
