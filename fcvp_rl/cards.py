@@ -16,7 +16,7 @@ from pathlib import Path
 
 import torch
 
-from fcvp_rl.report import DISCUSSION
+from fcvp_rl.report import write_generated
 
 STAGES = {"pretrain": "sim A", "finetune": "sim B"}
 """A head run's stages, in order, and the sim each trains in."""
@@ -105,11 +105,7 @@ def head_card(folder: str | Path) -> str:
 def write_head_card(folder: str | Path) -> Path:
     """Rewrites ``card.md``'s generated part (:func:`head_card`), keeping the
     hand-written discussion after :data:`~fcvp_rl.report.DISCUSSION`."""
-    path = Path(folder) / "card.md"
-    old = path.read_text() if path.is_file() else ""
-    discussion = old.split(DISCUSSION, 1)[1] if DISCUSSION in old else "\n"
-    path.write_text(head_card(folder) + "\n" + DISCUSSION + discussion)
-    return path
+    return write_generated(Path(folder) / "card.md", head_card(folder))
 
 
 __all__ = ["STAGES", "head_card", "write_head_card"]

@@ -36,7 +36,7 @@ from tqdm import tqdm
 from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.envs import DressingEnv, Episode, ScriptedController
 from fcvp_rl.envs.bodies import REGIONS
-from fcvp_rl.stats import episode_metrics, summarize
+from fcvp_rl.stats import cell, episode_metrics, summarize
 
 log = logging.getLogger(__name__)
 
@@ -398,18 +398,6 @@ def evaluate_seeds(
 
 
 # ---------------------------------------------------------------------------- tables
-
-
-def cell(entry: Mapping, digits: int = 3, percent: bool = False) -> str:
-    """``value [low, high]`` of a :func:`~fcvp_rl.stats.summarize` entry.
-
-    Examples:
-        >>> cell({"value": 0.25, "ci": [0.1, 0.4]}, percent=True)
-        '25.0% [10.0%, 40.0%]'
-    """
-    v, ci = entry["value"], entry["ci"]
-    fmt = (lambda x: f"{x:.1%}") if percent else (lambda x: f"{x:.{digits}f}")
-    return fmt(v) if ci is None else f"{fmt(v)} [{fmt(ci[0])}, {fmt(ci[1])}]"
 
 
 def table_markdown(summaries: Mapping[str, dict], split: str, physics: str = "") -> str:

@@ -316,10 +316,16 @@ def write_card(out_dir: str | Path) -> Path:
     """
     out = Path(out_dir)
     metrics = json.loads((out / FILES["metrics"]).read_text())
-    path = out / FILES["card"]
+    return write_generated(out / FILES["card"], card_markdown(metrics))
+
+
+def write_generated(path: str | Path, generated: str) -> Path:
+    """Writes ``generated`` as ``path``'s part above :data:`DISCUSSION`, keeping the
+    hand-written discussion an existing file has below it."""
+    path = Path(path)
     old = path.read_text() if path.is_file() else ""
     discussion = old.split(DISCUSSION, 1)[1] if DISCUSSION in old else "\n"
-    path.write_text(card_markdown(metrics) + "\n" + DISCUSSION + discussion)
+    path.write_text(generated + "\n" + DISCUSSION + discussion)
     return path
 
 
@@ -648,5 +654,6 @@ __all__ = [
     "run_card",
     "write_card",
     "write_figure",
+    "write_generated",
     "write_readme_tables",
 ]

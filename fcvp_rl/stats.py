@@ -313,7 +313,7 @@ def comparison_sentences(
             if mine[metric]["ci"] is None or theirs["ci"] is None:
                 continue  # values only (no resamples): nothing to compare
             side = separated(mine[metric], theirs)
-            a, b = _fmt_ci(mine[metric]), _fmt_ci(theirs)
+            a, b = cell(mine[metric]), cell(theirs)
             if side == 0:
                 verdict = f"overlaps {labels[name]}'s {b}: not distinguishable"
             else:
@@ -327,16 +327,21 @@ def comparison_sentences(
     return lines
 
 
-def _fmt_ci(entry: Mapping, digits: int = 3) -> str:
-    """``value [low, high]``."""
+def cell(entry: Mapping, digits: int = 3, percent: bool = False) -> str:
+    """``value [low, high]`` of a :func:`summarize` entry.
+
+    Examples:
+        >>> cell({"value": 0.25, "ci": [0.1, 0.4]}, percent=True)
+        '25.0% [10.0%, 40.0%]'
+    """
     v, ci = entry["value"], entry["ci"]
-    if ci is None:
-        return f"{v:.{digits}f}"
-    return f"{v:.{digits}f} [{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]"
+    fmt = (lambda x: f"{x:.1%}") if percent else (lambda x: f"{x:.{digits}f}")
+    return fmt(v) if ci is None else f"{fmt(v)} [{fmt(ci[0])}, {fmt(ci[1])}]"
 
 
 __all__ = [
     "CONFIDENCE",
+    "cell",
     "FCVP_METRICS",
     "PROTOCOLS",
     "comparison_sentences",
