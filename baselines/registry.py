@@ -59,12 +59,15 @@ class Training:
         sim_b_trajectories: sim-B training trajectories per pose region at the paper's
             budget (what a run of ours used: :meth:`Method.used_sim_b_trajectories`).
         uses: methods whose trained parts it reuses (FCVP reuses ``vision_only``'s policy).
+        privileged: it reads simulator state a robot cannot have (an oracle, an upper
+            bound): sim only, marked so in ``fcvp-rl methods`` and in tables.
     """
 
     sims: tuple[str, ...]
     data: str
     sim_b_trajectories: int
     uses: tuple[str, ...] = ()
+    privileged: bool = False
 
 
 class Method:
@@ -223,14 +226,14 @@ __all__ = [
 
 def methods_table() -> str:
     """The registered methods as a markdown table: how each trains and what it reuses."""
-    rows = ["| method | trains in | on | sim-B trajectories per region (the paper's) | reuses |",
-            "|---|---|---|---|---|"]  # fmt: skip
+    rows = ["| method | trains in | on | sim-B trajectories per region (the paper's) | reuses |"
+            " privileged |", "|---|---|---|---|---|---|"]  # fmt: skip
     for name in list_methods():
         t = get_method(name).training
         uses = ", ".join(t.uses) or "-"
-        rows.append(
-            f"| {name} | {', '.join(t.sims)} | {t.data} | {t.sim_b_trajectories} | {uses} |"
-        )
+        privileged = "yes: sim only" if t.privileged else "-"
+        rows.append(f"| {name} | {', '.join(t.sims)} | {t.data} | {t.sim_b_trajectories} | {uses} |"
+                    f" {privileged} |")  # fmt: skip
     return "\n".join(rows)
 
 
