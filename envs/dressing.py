@@ -14,6 +14,7 @@ from tqdm import tqdm
 
 from .cloth import axis_angle_to_quat, quat_mul
 from .config import (
+    ALL_GARMENTS,
     ClothConfig,
     Episode,
     PhysicsConfig,
@@ -350,6 +351,156 @@ class DressingEnv(EnvBase):
             batch_size=[self.num_envs],
             device=self.device,
         )
+
+    # ------------------------------------------------------------------ state
+
+    def get_state(self) -> TensorDict:
+        """Everything that determines each slot's future, batch ``[B]`` (after ManiSkill's
+        ``get_state_dict``): :meth:`set_state` puts it back, here or in another env.
+
+        Entries: ``cloth`` (the solver state, :attr:`garment_state`: positions,
+        velocities, the gripper body, the grasp and the last command), ``tare`` ``(3,)``,
+        ``force_history`` ``(N, 3)``, ``arm_cloud`` ``(A, 3)`` (sampled at reset),
+        ``task`` (the episode statistics of :class:`~fcvp_rl.envs.task.DressingTask`:
+        ``steps``, ``max_ratio``), ``episode`` (``region``, ``body``, ``garment`` (its
+        index in :data:`~fcvp_rl.envs.config.ALL_GARMENTS`), ``elastic_scale``, float64
+        so it returns exactly) and the random streams. Of those, ``episode_rng`` is each
+        slot's own generator (what its next reset samples); ``noise_rng`` (the sensor's
+        generator: point cloud noise, dropout, subsampling, the arm cloud at reset) and
+        ``schedule`` (the position in the ``episodes`` schedule) belong to the whole
+        batch: the sensor draws once for all slots, so a slot's cloud can depend on the
+        others whenever it draws. Those two are stored in every row alike, and only a
+        restore of all slots puts them back.
+
+        The arm polyline and the hand radius follow from the episode's body, the garment
+        tables from its garment; the cache of settled states is no slot's state.
+
+        Returns:
+            A new TensorDict (no view of the env's tensors), on the env's device.
+
+        Raises:
+            RuntimeError: before the first reset (a slot without an episode).
+
+        Examples:
+            >>> env = DressingEnv(num_envs=2, garments=("gown",), regions=(0,), settle_steps=2)
+            >>> td = env.reset()
+            >>> state = env.get_state()
+            >>> state.batch_size, state["cloth", "pos"].shape[-1]
+            (torch.Size([2]), 3)
+        """
+        if any(e is None for e in self.episodes):
+            raise RuntimeError("get_state: reset the env first (a slot holds no episode)")
+        B, dev = self.num_envs, self.device
+        eps = self.episodes
+
+        def rows(generator: torch.Generator) -> torch.Tensor:
+            return generator.get_state().to(dev).expand(B, -1).clone()
+
+        return TensorDict(
+            {
+                "cloth": self._state.clone(),
+                "tare": self._tare.clone(),
+                "force_history": self._history.clone(),
+                "arm_cloud": self._arm_cloud.clone(),
+                "task": TensorDict(
+                    steps=self.task.steps.clone(),
+                    max_ratio=self.task.max_ratio.clone(),
+                    batch_size=[B],
+                ),
+                "episode": TensorDict(
+                    region=torch.tensor([e.region for e in eps], device=dev),
+                    body=torch.tensor([e.body for e in eps], device=dev),
+                    garment=torch.tensor([ALL_GARMENTS.index(e.garment) for e in eps], device=dev),
+                    elastic_scale=torch.tensor(
+                        [e.elastic_scale for e in eps], dtype=torch.float64, device=dev
+                    ),
+                    batch_size=[B],
+                ),
+                "episode_rng": torch.stack([g.get_state() for g in self._rngs]).to(dev),
+                "noise_rng": rows(self._noise_rng),
+                "schedule": torch.full((B,), self._schedule, device=dev),
+            },
+            batch_size=[B],
+            device=dev,
+        )
+
+    def set_state(
+        self, state: TensorDictBase, envs: Sequence[int] | torch.Tensor | None = None
+    ) -> None:
+        """Puts a :meth:`get_state` state back, into the same slots or others.
+
+        Slot ``envs[j]`` takes row ``j`` of ``state``, its episode included: the slot's
+        body is put in its SAPIEN scene and its garment in the solver, as a reset does
+        (no settling: the cloth comes with the state). Stepping it then goes on as the
+        saved slot went on, bit for bit, with the same actions. The batch's own streams
+        (``noise_rng``, ``schedule``) are put back, from row 0, only when ``envs`` covers
+        every slot: the other slots draw from them too. Call it between steps, as a
+        reset; the next step's observation is of the restored state.
+
+        Args:
+            state: from :meth:`get_state` of an env with the same options (a slice or a
+                gather of one: ``state[[0, 0, 0]]``), batch ``[len(envs)]``.
+            envs: the slots to restore, distinct; ``None``: all, in order.
+
+        Raises:
+            ValueError: for a batch size that does not match ``envs``, repeated slots,
+                shapes of another configuration or a garment this env does not hold.
+
+        Examples:
+            >>> import torch
+            >>> env = DressingEnv(num_envs=3, garments=("gown",), settle_steps=2, substeps=10)
+            >>> td = env.reset()
+            >>> env.set_state(env.get_state()[[0, 0]], envs=[1, 2])  # slot 0, three times
+            >>> out = env.step(td.set("action", torch.zeros(3, 6)))["next"]
+            >>> bool((out["force"] == out["force"][0]).all())
+            True
+        """
+        B, dev = self.num_envs, self.device
+        idx = torch.arange(B) if envs is None else torch.as_tensor(envs, dtype=torch.long)
+        idx = idx.flatten().cpu()
+        if state.batch_size != (len(idx),):
+            raise ValueError(
+                f"set_state: a state of batch {tuple(state.batch_size)} for {len(idx)} slot(s)"
+            )
+        if len(set(idx.tolist())) != len(idx) or not all(0 <= i < B for i in idx.tolist()):
+            raise ValueError(f"set_state: envs must be distinct slots of 0..{B - 1}, got {idx}")
+        state = state.to(dev)
+        ep = {k: v.tolist() for k, v in state["episode"].items()}
+        episodes = {}
+        for j, i in enumerate(idx.tolist()):
+            garment = ALL_GARMENTS[ep["garment"][j]]
+            if garment not in self.slots.garments:
+                raise ValueError(
+                    f"set_state: garment {garment!r} is not one of this env's "
+                    f"{sorted(self.slots.garments)}"
+                )
+            episodes[i] = Episode(ep["region"][j], ep["body"][j], garment, ep["elastic_scale"][j])
+        own = {"tare": self._tare, "force_history": self._history,
+               "arm_cloud": self._arm_cloud, ("cloth", "pos"): self._state["pos"]}  # fmt: skip
+        for key, tensor in own.items():
+            if state.get(key).shape[1:] != tensor.shape[1:]:
+                raise ValueError(
+                    f"set_state: {key} of shape {tuple(state.get(key).shape[1:])}, this env's "
+                    f"is {tuple(tensor.shape[1:])} (another configuration)"
+                )
+        self._use_episodes(episodes)
+        at = idx.to(dev)
+        self._state[at] = state["cloth"]
+        self._tare[at] = state["tare"]
+        self._history[at] = state["force_history"]
+        self._arm_cloud[at] = state["arm_cloud"]
+        self.task.steps[at] = state["task", "steps"]
+        self.task.max_ratio[at] = state["task", "max_ratio"]
+        rng = state["episode_rng"].cpu()
+        for j, i in enumerate(idx.tolist()):
+            self._rngs[i].set_state(rng[j].clone())
+            body = self.world.bodies[i]
+            self._polyline[i] = body.arm_polyline.to(dev)
+            self._hand_radius[i] = float(body.capsule_radius[HAND])
+        if len(idx) == B:
+            self._noise_rng.set_state(state["noise_rng"][0].cpu().clone())
+            self._schedule = int(state["schedule"][0])
+        self.world.move_grippers(self._state["grip_pos"], self._state["target_quat"])
 
     # ------------------------------------------------------------------ extras
 
