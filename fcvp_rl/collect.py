@@ -49,22 +49,16 @@ from typing import Any
 
 import torch
 from tensordict import TensorDict
-from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
 from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.dataset import load_dataset, write_dataset
 from fcvp_rl.envs import POLICY_KEYS, DressingEnv, Episode
 from fcvp_rl.envs.config import ALL_GARMENTS, as_physics
-from fcvp_rl.evaluate import (
-    BUILTIN_POLICIES,
-    Policy,
-    check_policy_spec,
-    checked_schedule,
-    make_policy,
-    schedule_env_options,
-)
+from fcvp_rl.evaluate import BUILTIN_POLICIES, check_policy_spec, make_policy
 from fcvp_rl.force_model import MAX_PAST_ACTIONS
+from fcvp_rl.rollout import Policy, checked_schedule, schedule_env, schedule_env_options, step_slots
 from fcvp_rl.splits import schedule, split_bodies
 
 log = logging.getLogger(__name__)
@@ -167,29 +161,24 @@ def _run_round(
 ) -> TensorDict:
     """Every slot's trajectory in ``env``, ``[T]`` transitions ordered by episode, step."""
     B, horizon = env.batch_size[0], env.task_config.horizon
-    td = env.reset()
-    active = torch.ones(B, dtype=torch.bool, device=env.device)
     past = torch.zeros(B, MAX_PAST_ACTIONS, 6, device=env.device)
     episode = torch.arange(first, first + B, device=env.device).unsqueeze(-1)
     at_t = (*POLICY_KEYS, "force", "arm_force", "region", "body", "garment", "elastic_scale")
-    rows = []
-    for t in range(horizon):
+
+    def act(td: TensorDict) -> TensorDict:
         proposed = policy(td.copy())["action"].detach().clamp(-1, 1)  # the env clips the same
         action, uniform = mix_uniform(proposed, p, generator)
-        td["action"] = torch.where(active.unsqueeze(-1), action, 0.0)  # a done slot holds still
-        td = env.step(td)
-        nxt = td["next"]
+        return td.set("action", action).set("uniform", uniform.unsqueeze(-1))
+
+    rows = []
+    for t, (td, active) in enumerate(step_slots(env, act, horizon)):
         row = td.select(*at_t).update({
-            "action": td["action"], "uniform": uniform.unsqueeze(-1), "past_actions": past,
+            "action": td["action"], "uniform": td["uniform"], "past_actions": past,
             "episode": episode, "step": torch.full_like(episode, t),
-            "next": nxt.select("force", "arm_force", "ee_force", "done", "safety_stop"),
+            "next": td["next"].select("force", "arm_force", "ee_force", "done", "safety_stop"),
         })  # fmt: skip
         rows.append(row[active])
         past = torch.cat([past[:, 1:], td["action"].unsqueeze(1)], 1)
-        active = active & ~nxt["done"].reshape(B)
-        if not active.any():
-            break
-        td = step_mdp(td)
     rows = torch.cat(rows)
     order = (rows["episode"] * horizon + rows["step"]).reshape(-1).argsort()
     return rows[order]
@@ -223,7 +212,7 @@ def collect(
         num_envs: trajectories stepped together (a round, and a chunk on disk).
         seed: seeds every round (env, mixing draws, policy sampling).
         env_options: more :class:`~fcvp_rl.envs.DressingEnv` keywords (``horizon``,
-            ``substeps``, ...), not the schedule's (:data:`fcvp_rl.evaluate.SCHEDULE_OPTIONS`).
+            ``substeps``, ...), not the schedule's (:data:`fcvp_rl.rollout.SCHEDULE_OPTIONS`).
         resume: continue the interrupted collection in ``<out>.partial``.
         progress: show a progress bar.
         info: more fields for ``meta.json`` (``split``, ``size``).
@@ -279,10 +268,7 @@ def collect(
         start = time.perf_counter()
         part = episodes[r * B : (r + 1) * B]
         round_seed = seed * _ROUND_SEED + r
-        env = DressingEnv(num_envs=len(part), physics=physics, episodes=part,
-                          garments=tuple(dict.fromkeys(e.garment for e in part)),
-                          regions=tuple(dict.fromkeys(e.region for e in part)),
-                          seed=round_seed, **options)  # fmt: skip
+        env = schedule_env(physics, part, len(part), round_seed, options)
         actor = make_policy(policy, env, seed=round_seed)
         mode = ExplorationType.RANDOM if sample else ExplorationType.DETERMINISTIC
         with torch.no_grad(), set_exploration_type(mode), torch.random.fork_rng(devices=[]):

@@ -7,7 +7,9 @@ per region and then across regions; :func:`table_markdown` renders summaries sid
 side; :func:`write_results` writes ``episodes.csv``, ``forces.csv``, ``metrics.json``
 and ``table.md`` (the CSVs by :func:`write_episodes_csv` and :func:`write_forces_csv`, which
 :mod:`fcvp_rl.report` shares). :func:`run` is the ``fcvp-rl eval`` command
-(``configs/eval.yaml``).
+(``configs/eval.yaml``). The schedule's env and rollout loop are :mod:`fcvp_rl.rollout`'s
+(its env options are re-exported here: :func:`schedule_env_options`,
+:func:`validation_options`).
 
 Every episode runs the full horizon with the safety stop off, and both evaluation
 protocols are read off that run (:mod:`fcvp_rl.stats`): ``paper`` (no stop, the
@@ -30,52 +32,27 @@ from typing import Any, Protocol
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
-from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
 from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.envs import DressingEnv, Episode, ScriptedController
 from fcvp_rl.envs.bodies import REGIONS
+from fcvp_rl.rollout import (
+    SCHEDULE_OPTIONS,
+    Policy,
+    checked_schedule,
+    schedule_env,
+    schedule_env_options,
+    step_slots,
+    validation_options,
+)
 from fcvp_rl.stats import cell, episode_metrics, summarize
 
 log = logging.getLogger(__name__)
 
-Policy = Callable[[TensorDictBase], TensorDictBase]
-
 BUILTIN_POLICIES = ("scripted", "random")
 """Policy names :func:`make_policy` knows; anything else is a checkpoint path."""
-
-SCHEDULE_OPTIONS = frozenset(
-    {"num_envs", "physics", "seed", "episodes", "garments", "regions", "body_indices",
-     "elastic_scales"}
-)  # fmt: skip
-"""Env keywords :func:`evaluate` sets itself (from its arguments and the schedule)."""
-
-
-def schedule_env_options(env_cfg: Mapping[str, Any]) -> dict[str, Any]:
-    """The env options of a ``configs/env`` mapping for a run on a fixed schedule: every
-    key but ``id``, ``physics`` and :data:`SCHEDULE_OPTIONS` (``tau``, ``horizon``,
-    ``history``, ...), for :func:`evaluate`'s ``env_options``.
-
-    Examples:
-        >>> schedule_env_options({"id": "Dressing-v0", "physics": {}, "num_envs": 1, "tau": 5.5})
-        {'tau': 5.5}
-    """
-    return {k: v for k, v in env_cfg.items() if k not in {"id", "physics"} | SCHEDULE_OPTIONS}
-
-
-def validation_options(env_cfg: Mapping[str, Any], horizon: int, **extra: Any) -> dict[str, Any]:
-    """The env options of a trainer's validation: every option of the stage's env config
-    (:func:`schedule_env_options`: ``tau``, ``history``, ``safety_limit``, overrides),
-    the validation's ``horizon``, and the training episode rule (the safety stop ends an
-    episode: ``stop_at_limit=True``); ``extra`` on top.
-
-    Examples:
-        >>> validation_options({"physics": {}, "tau": 5.5, "history": 3}, 150)
-        {'tau': 5.5, 'history': 3, 'horizon': 150, 'stop_at_limit': True}
-    """
-    return {**schedule_env_options(env_cfg), "horizon": int(horizon), "stop_at_limit": True,
-            **extra}  # fmt: skip
 
 
 FORCE_COLUMNS = ("force", "arm_force", "ee_force")
@@ -182,23 +159,6 @@ def make_policy(spec: str, env: DressingEnv, seed: int = 0) -> Policy:
     return load_policy(spec, device=str(env.device))
 
 
-def checked_schedule(episodes, env_options, caller: str) -> tuple[list[Episode], dict]:
-    """The schedule as :class:`Episode` entries and a copy of ``env_options``.
-
-    Raises:
-        ValueError: for an empty schedule, or ``env_options`` setting what ``caller``
-            sets itself (:data:`SCHEDULE_OPTIONS`).
-    """
-    episodes = [Episode.parse(e) for e in episodes]
-    if not episodes:
-        raise ValueError("the schedule has no episodes")
-    options = dict(env_options or {})
-    clash = sorted(SCHEDULE_OPTIONS & set(options))
-    if clash:
-        raise ValueError(f"env_options may not set {clash}: {caller} sets them itself")
-    return episodes, options
-
-
 def evaluate(
     policy: str | Policy | ActsInEnv,
     physics: str | Mapping,
@@ -269,16 +229,7 @@ def evaluate(
             raise ValueError("a method wraps the env itself: pass no wrap_env with it")
         wrap_env = method.wrap_env
     B = min(num_envs, len(episodes))
-    base = DressingEnv(
-        num_envs=B,
-        physics=physics,
-        episodes=episodes,
-        # sampling fields, unused with a schedule: only the schedule's garments are padded
-        garments=tuple(dict.fromkeys(e.garment for e in episodes)),
-        regions=tuple(dict.fromkeys(e.region for e in episodes)),
-        seed=seed,
-        **options,
-    )
+    base = schedule_env(physics, episodes, B, seed, options)
     env = base if wrap_env is None else wrap_env(base)
     if method is not None:
         policy = method.make_policy(env)
@@ -312,24 +263,15 @@ def _run_round(env: EnvBase, policy: Policy, n: int, horizon: int) -> tuple[dict
         steps each slot executed ``(B,)``.
     """
     B = env.batch_size[0]
-    td = env.reset()
-    active = torch.arange(B, device=env.device) < n
     steps = torch.zeros(B, dtype=torch.long, device=env.device)
     trace = {k: [] for k in (*_TRACED, *FORCE_COLUMNS)}
     trace.update({k: [] for k in _FCVP_TRACED if k in env.observation_spec})
-    for _ in range(horizon):
-        td = policy(td)
-        td["action"] = torch.where(active.unsqueeze(-1), td["action"], 0.0)
-        td = env.step(td)
+    for td, active in step_slots(env, policy, horizon, slots=n):
         nxt = td["next"]
         for key in trace.keys() - {"ee_force"}:
             trace[key].append(nxt[key].reshape(B).float())
         trace["ee_force"].append(nxt["ee_force"].norm(dim=-1))
         steps += active.long()
-        active &= ~nxt["done"].reshape(B)
-        if not active.any():
-            break
-        td = step_mdp(td)
     return {k: torch.stack(v).cpu() for k, v in trace.items()}, steps.cpu()
 
 
