@@ -9,8 +9,8 @@ option of ``fcvp-rl eval`` and ``fcvp-rl figure``). See docs/architecture.md.
 Examples:
     >>> from fcvp_rl.baselines import list_methods, make_method
     >>> list_methods()  # doctest: +NORMALIZE_WHITESPACE
-    ['fcvp', 'force_only', 'force_residual', 'multimodal', 'multimodal_safe_rl',
-     'vision_only', 'vision_random']
+    ['fcvp', 'fcvp_oracle', 'force_only', 'force_residual', 'multimodal',
+     'multimodal_safe_rl', 'vision_only', 'vision_random']
     >>> make_method("fcvp", num_candidates=256).training.sim_b_trajectories
     225
 """
