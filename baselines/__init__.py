@@ -1,7 +1,9 @@
 """The compared methods, installed as ``fcvp_rl.baselines``.
 
 One file per method, each a ``@register_method`` entry that says how the method is
-trained and how it acts (:mod:`fcvp_rl.baselines.registry`). Every module of this
+trained (and, if it trains something of its own, its ``train`` hook) and how it acts
+(:mod:`fcvp_rl.baselines.registry`); :mod:`fcvp_rl.baselines.sim_b_heads` holds the
+trainer the three sim-B RL heads share. Every module of this
 package is imported here, so a new file registers its method with no other edit; a
 method outside the package comes in through :func:`load_plugins` (the ``plugins=``
 option of ``fcvp-rl eval`` and ``fcvp-rl figure``). See docs/architecture.md.
@@ -20,8 +22,10 @@ import pkgutil
 
 from fcvp_rl.baselines.registry import (
     METHODS,
+    PART_OPTIONS,
     Method,
     Training,
+    budget,
     get_method,
     list_methods,
     load_plugins,
@@ -36,8 +40,10 @@ for _module in sorted(m.name for m in pkgutil.iter_modules(__path__)):
 
 __all__ = [
     "METHODS",
+    "PART_OPTIONS",
     "Method",
     "Training",
+    "budget",
     "get_method",
     "list_methods",
     "load_plugins",

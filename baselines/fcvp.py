@@ -84,7 +84,7 @@ class FCVP(Method):
             "body and garment from vision_random (p = 0.1), 225 per region"
         ),
         sim_b_trajectories=225,
-        uses=("vision_only", "vision_random"),
+        uses=("vision_only", "force_model"),
     )
 
     policy_path: str | None = None

@@ -5,15 +5,15 @@ The env executes ``clip(pi_v's mode + residual_scale * delta, -1, 1)``
 (:class:`~fcvp_rl.transforms.vision.ResidualAction`), where ``delta`` is the head's
 action (:mod:`fcvp_rl.heads`, ``"residual"``: the feature, the force history and
 ``pi_v``'s action in, a zero residual to start). ``fcvp-rl train method=force_residual
-env=sim_b`` trains it (:mod:`fcvp_rl.finetune`).
+env=sim_b`` trains it (:func:`~fcvp_rl.baselines.sim_b_heads.train_head`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from fcvp_rl.baselines.multimodal import HeadMethod
 from fcvp_rl.baselines.registry import Training, register_method
+from fcvp_rl.baselines.sim_b_heads import HeadMethod
 
 
 @register_method("force_residual")
@@ -31,6 +31,9 @@ class ForceResidual(HeadMethod):
         sim_b_trajectories=8190,  # the paper's table
         uses=("vision_only",),
     )
+    head_kind = "residual"
+    pretrained = False  # sim B only
+    constrained = False
 
     residual_scale: float = 0.5
 

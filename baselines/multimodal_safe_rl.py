@@ -5,15 +5,15 @@ The same head as Multimodal (:mod:`fcvp_rl.heads`), trained with
 :class:`~fcvp_rl.algos.sac_lagrangian.SACLagrangianLoss`: a cost critic on the env's
 ``cost`` (``max(0, f - tau)``) and a learned multiplier that holds the expected cost
 under ``cost_limit`` newtons per step. ``fcvp-rl train method=multimodal_safe_rl
-env=sim_b`` trains it (:mod:`fcvp_rl.finetune`).
+env=sim_b`` trains it (:func:`~fcvp_rl.baselines.sim_b_heads.train_head`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from fcvp_rl.baselines.multimodal import HeadMethod
 from fcvp_rl.baselines.registry import Training, register_method
+from fcvp_rl.baselines.sim_b_heads import HeadMethod
 
 
 @register_method("multimodal_safe_rl")
@@ -27,6 +27,11 @@ class MultimodalSafeRL(HeadMethod):
         sim_b_trajectories=8278,  # the paper's table
         uses=("vision_only",),
     )
+    head_kind = "multimodal"
+    pretrained = True
+    # SAC-Lagrangian: twin cost critics on the env's cost and a learned multiplier
+    # (fcvp_rl.algos.sac_lagrangian.SACLagrangianLoss, through train_sac's cost_critic)
+    constrained = True
 
 
 __all__ = ["MultimodalSafeRL"]

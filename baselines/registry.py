@@ -1,17 +1,25 @@
 """The method registry: one ``@register_method("name")`` class per compared method.
 
 A method says how it is trained (:class:`Training`: which simulators, which data, how many
-sim-B trajectories) and how it acts, through two hooks that
+sim-B trajectories, which trained parts it uses) and how it acts, through two hooks that
 :func:`fcvp_rl.evaluate.evaluate` calls on the env it builds:
 
 - ``wrap_env(env) -> env``: the env the method acts in (FCVP adds its action filter);
 - ``make_policy(env) -> TensorDictModule``: the policy that writes ``action`` there.
 
+A method that trains something of its own also defines ``train(cfg, out) -> summary``
+(a classmethod): ``fcvp-rl train method=<name>`` calls it with the composed config
+(its yaml is ``cfg.method``, its budgets ``cfg.method.budgets.<scale>``:
+:func:`budget`) and the run folder, and it returns a summary whose ``artifact`` is
+the file it wrote (``policy.pt``). ``fcvp-rl figure train=true`` trains the parts named
+in ``Training.uses`` first (:data:`PART_OPTIONS`) and hands their files to the method's
+options.
+
 A method class is a dataclass whose fields are its acting options: the keys of its
 ``configs/method/<name>.yaml`` (paths to checkpoints, thresholds, seeds), less
-``name`` and the keys only its trainer reads (``training_keys``). Adding a baseline is
-one file in ``baselines/`` with a registered class and one yaml; ``tests/test_methods.py``
-runs every registered method.
+``name``, ``budgets`` and the keys only its trainer reads (``training_keys``). Adding
+a baseline is one file in ``baselines/`` with a registered class and one yaml;
+``tests/test_methods.py`` runs every registered method.
 
 Examples:
     >>> from dataclasses import dataclass
@@ -31,6 +39,8 @@ Examples:
     Traceback (most recent call last):
     ...
     ValueError: unknown key(s) ['sed'] for method 'demo_random'; known: ['seed']
+    >>> DemoRandom.has_trainer()
+    False
     >>> unregister_method("demo_random")
 """
 
@@ -45,8 +55,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
+from omegaconf import DictConfig, OmegaConf
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import EnvBase
+
+PART_OPTIONS = {"vision_only": "policy_path", "force_model": "force_model_path"}
+"""A trained part a method may use (``Training.uses``) -> the method option that takes its
+file: ``vision_only``'s ``policy.pt`` (the vision policy ``pi_v``, trained by ``fcvp-rl
+train method=vision_only``) and ``force_model.pt`` (the force dynamics model, trained by
+``fcvp-rl train-force-model`` on sim-B data collected with ``pi_v``)."""
 
 
 @dataclass(frozen=True)
@@ -58,7 +75,8 @@ class Training:
         data: what it trains on, in words.
         sim_b_trajectories: sim-B training trajectories per pose region at the paper's
             budget (what a run of ours used: :meth:`Method.used_sim_b_trajectories`).
-        uses: methods whose trained parts it reuses (FCVP reuses ``vision_only``'s policy).
+        uses: the trained parts it reuses, keys of :data:`PART_OPTIONS` (FCVP uses
+            ``vision_only``'s policy and the force model).
         privileged: it reads simulator state a robot cannot have (an oracle, an upper
             bound): sim only, marked so in ``fcvp-rl methods`` and in tables.
     """
@@ -77,7 +95,28 @@ class Method:
     """Set by :func:`register_method`."""
     training: ClassVar[Training]
     training_keys: ClassVar[tuple[str, ...]] = ()
-    """Keys of the method's yaml that only its trainer reads (ignored when acting)."""
+    """Keys of the method's yaml that only its trainer reads (ignored when acting), besides
+    ``budgets``."""
+
+    @classmethod
+    def train(cls, cfg: DictConfig, out: Path) -> dict[str, Any]:
+        """Trains the method's own part (``fcvp-rl train method=<name>``).
+
+        Args:
+            cfg: the composed ``configs/train.yaml``: ``cfg.method`` is the method's yaml
+                (:func:`budget` reads its budget at ``cfg.scale``), ``cfg.env`` the
+                simulator, ``cfg.seed``, ``cfg.resume``, ``cfg.progress``, ``cfg.num_envs``.
+            out: the run folder.
+
+        Returns:
+            A summary (written to ``train.json``) whose ``artifact`` is the trained file.
+        """
+        raise NotImplementedError(f"method {cls.name!r} trains nothing of its own")
+
+    @classmethod
+    def has_trainer(cls) -> bool:
+        """Whether the method defines :meth:`train`."""
+        return cls.train.__func__ is not Method.train.__func__
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any] | None = None, **overrides: Any) -> Method:
@@ -90,7 +129,7 @@ class Method:
         name = values.pop("name", cls.name)
         if name != cls.name:
             raise ValueError(f"config names method {name!r}, not {cls.name!r}")
-        for key in cls.training_keys:
+        for key in ("budgets", *cls.training_keys):
             values.pop(key, None)
         known = sorted(f.name for f in dataclasses.fields(cls))
         unknown = sorted(set(values) - set(known))
@@ -139,6 +178,13 @@ def register_method(name: str) -> Callable[[M], M]:
             raise TypeError(f"@register_method({name!r}) needs a Method dataclass, got {cls!r}")
         if not isinstance(getattr(cls, "training", None), Training):
             raise TypeError(f"method {name!r} must say how it is trained: training = Training(...)")
+        fields = {f.name for f in dataclasses.fields(cls)}
+        for part in cls.training.uses:
+            if PART_OPTIONS.get(part) not in fields:
+                raise TypeError(
+                    f"method {name!r} uses {part!r}: uses takes {sorted(PART_OPTIONS)}, each"
+                    f" with its option ({PART_OPTIONS}) as a field"
+                )
         cls.name = name
         METHODS[name] = cls
         return cls
@@ -198,6 +244,20 @@ def load_plugins(plugins: Sequence[str | Path]) -> None:
             raise
 
 
+def budget(cfg: DictConfig) -> dict[str, Any]:
+    """The trained method's budget at the run's scale: ``cfg.method.budgets[cfg.scale.name]``.
+
+    Raises:
+        ValueError: when the method's yaml has no budget for that scale.
+    """
+    budgets = cfg.method.get("budgets") or {}
+    scale = cfg.scale.name
+    if scale not in budgets:
+        known = sorted(budgets)
+        raise ValueError(f"configs/method/{cfg.method.name}.yaml has no budgets.{scale}: {known}")
+    return OmegaConf.to_container(budgets[scale], resolve=True)
+
+
 def make_method(config: str | Mapping[str, Any], **overrides: Any) -> Method:
     """A method from its name or its yaml block (``name`` plus options), with overrides.
 
@@ -213,8 +273,10 @@ def make_method(config: str | Mapping[str, Any], **overrides: Any) -> Method:
 
 __all__ = [
     "METHODS",
+    "PART_OPTIONS",
     "Method",
     "Training",
+    "budget",
     "get_method",
     "list_methods",
     "load_plugins",
@@ -226,14 +288,16 @@ __all__ = [
 
 def methods_table() -> str:
     """The registered methods as a markdown table: how each trains and what it reuses."""
-    rows = ["| method | trains in | on | sim-B trajectories per region (the paper's) | reuses |"
-            " privileged |", "|---|---|---|---|---|---|"]  # fmt: skip
+    rows = ["| method | trains in | on | sim-B trajectories per region (the paper's) | uses |"
+            " its own training | privileged |", "|---|---|---|---|---|---|---|"]  # fmt: skip
     for name in list_methods():
-        t = get_method(name).training
+        cls = get_method(name)
+        t = cls.training
         uses = ", ".join(t.uses) or "-"
+        own = f"`fcvp-rl train method={name}`" if cls.has_trainer() else "-"
         privileged = "yes: sim only" if t.privileged else "-"
         rows.append(f"| {name} | {', '.join(t.sims)} | {t.data} | {t.sim_b_trajectories} | {uses} |"
-                    f" {privileged} |")  # fmt: skip
+                    f" {own} | {privileged} |")  # fmt: skip
     return "\n".join(rows)
 
 

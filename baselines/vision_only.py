@@ -1,22 +1,35 @@
 """Vision Only (the paper's Sec. V-A; Wang et al., RSS 2023): the vision policy's mode.
 
-The vision policy ``pi_v``, trained in sim A (``fcvp-rl train method=vision_only``:
-DAgger from the scripted teacher, then SAC), acts in sim B as it is: no fine-tuning, no
-force. It executes its most likely action, ``tanh(loc)``, whatever the exploration type.
+The vision policy ``pi_v``, trained in sim A, acts in sim B as it is: no fine-tuning,
+no force. It executes its most likely action, ``tanh(loc)``, whatever the exploration
+type.
+
+Training (``fcvp-rl train method=vision_only env=sim_a``, :meth:`VisionOnly.train`):
+DAgger from the scripted privileged teacher on training bodies, best checkpoint by the
+dressed ratio on a validation schedule of training bodies (held-out bodies are for
+reporting only), then optional SAC fine-tuning (BC term on the teacher's labels; the
+frozen-encoder mode trains the output layer and a critic on the gripper-point feature).
+Writes ``policy.pt`` (the better of the two stages' best actors), ``dagger/`` and
+``sac/`` (checkpoints, buffers, CSV logs) to the run folder. The actor's widths are the
+yaml's ``net`` block (:class:`~fcvp_rl.policies.PolicyConfig`), the budgets its
+``budgets.<scale>``.
 """
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import ProbabilisticActor
 
-from fcvp_rl.baselines.registry import Method, Training, register_method
+from fcvp_rl.baselines.registry import Method, Training, budget, register_method
 
 
 def load_actor(path: str | Path | None, env: EnvBase) -> ProbabilisticActor:
@@ -66,12 +79,117 @@ class VisionOnly(Method):
         data="DAgger from the privileged scripted teacher, then SAC, on sim-A training bodies",
         sim_b_trajectories=0,
     )
-    training_keys = ("policy",)  # the PolicyConfig block fcvp-rl train builds the actor from
+    training_keys = ("net",)  # the PolicyConfig block the trainer builds the actor from
 
     policy_path: str | None = None
 
     def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
         return ModeActor(load_actor(self.policy_path, env))
+
+    @classmethod
+    def train(cls, cfg: DictConfig, out: Path) -> dict[str, Any]:
+        """DAgger, then optional SAC; returns a summary."""
+        import torch
+
+        from fcvp_rl import splits
+        from fcvp_rl.algos.dagger import DAggerConfig, train_dagger
+        from fcvp_rl.envs import ScriptedController, make_env_from_config
+        from fcvp_rl.envs.config import as_dataclass
+        from fcvp_rl.evaluate import evaluate, validation_options
+        from fcvp_rl.policies import (
+            PolicyConfig,
+            check_policy_inputs,
+            make_actor,
+            policy_config_dict,
+        )
+        from fcvp_rl.stats import region_mean
+
+        env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
+        stages = budget(cfg)
+        dagger = as_dataclass(DAggerConfig, {**stages["dagger"], "seed": int(cfg.seed)}, "dagger")
+        policy = PolicyConfig.from_dict(OmegaConf.to_container(cfg.method.net, resolve=True))
+        torch.manual_seed(int(cfg.seed))
+
+        def make_env():
+            return make_env_from_config(
+                env_cfg,
+                num_envs=int(cfg.num_envs),
+                body_indices=splits.TRAIN_BODIES,
+                horizon=int(stages["horizon"]),
+                seed=int(cfg.seed),
+            )
+
+        validation = splits.schedule("train", stages["validation"]["size"])
+        physics = env_cfg["physics"]
+        options = validation_options(env_cfg, stages["validation"].get("horizon", 150))
+
+        def validate(actor) -> dict[str, float]:
+            records, _ = evaluate(actor, physics, validation, num_envs=int(cfg.num_envs),
+                                  seed=int(cfg.seed), env_options=options,
+                                  progress=False)  # fmt: skip
+            ratio = region_mean(records, "dressed_ratio")
+            return {
+                "score": ratio,
+                "dressed_ratio": ratio,
+                "force_violation": region_mean(records, "avg_force_violation"),
+            }
+
+        actor = check_policy_inputs(make_actor(policy))
+        teacher = ScriptedController.for_env(make_env())
+        result = train_dagger(
+            dagger,
+            make_env,
+            actor,
+            teacher,
+            out / "dagger",
+            policy_config=policy_config_dict(policy),
+            evaluate=validate,
+            resume=bool(cfg.resume),
+            progress=bool(cfg.progress),
+        )
+        summary = {"dagger": result}
+        best = Path(result["best"])
+        sac = dict(stages["sac"])
+        if int(sac.get("total_frames", 0)) > 0:
+            summary["sac"] = _fine_tune(cfg, sac, policy, best, make_env, teacher, validate, out)
+            if summary["sac"]["best_score"] > result["best_score"]:
+                best = Path(summary["sac"]["paths"]["best"])
+        shutil.copyfile(best, out / "policy.pt")
+        summary["policy"] = summary["artifact"] = str(out / "policy.pt")
+        summary["policy_from"] = str(best)
+        return summary
+
+
+def _fine_tune(cfg, sac: dict, policy, start: Path, make_env, teacher, validate, out: Path):
+    """SAC from a DAgger checkpoint in the same sim, with a BC term on the teacher's labels.
+
+    ``frozen_encoder`` (a field of the budget's ``sac`` block, not of SACConfig) trains the
+    actor's output layer and a critic on its gripper-point feature only, the PointNet++
+    frozen and run once per collected transition.
+    """
+    from torchrl.envs import TransformedEnv
+
+    from fcvp_rl.algos.sac import SACConfig, train_sac
+    from fcvp_rl.algos.teacher import TeacherLabel
+    from fcvp_rl.envs.config import as_dataclass
+    from fcvp_rl.policies import frozen_heads, load_policy, make_critic, policy_config_dict
+
+    frozen = bool(sac.pop("frozen_encoder", False))
+    sac_cfg = as_dataclass(SACConfig, {**sac, "seed": int(cfg.seed)}, "sac")
+    actor = load_policy(start).train()
+
+    def make_sac_env():
+        env = make_env()
+        return TransformedEnv(env, TeacherLabel(teacher)) if sac_cfg.bc_weight > 0 else env
+
+    resume = bool(cfg.resume) and (out / "sac" / "last.pt").exists()
+    common = {"policy_config": policy_config_dict(policy), "evaluate": validate,
+              "resume": resume, "progress": bool(cfg.progress)}  # fmt: skip
+    if frozen:
+        encoder, head, critic = frozen_heads(actor, policy)
+        return train_sac(sac_cfg, make_sac_env, head, critic, out / "sac",
+                         collect_policy=actor, encoder=encoder, **common)  # fmt: skip
+    return train_sac(sac_cfg, make_sac_env, actor, make_critic(policy), out / "sac", **common)
 
 
 __all__ = ["ModeActor", "VisionOnly", "load_actor"]

@@ -14,8 +14,8 @@ defaults:
 methods: [fcvp, vision_only, vision_random, force_only, multimodal, force_residual, multimodal_safe_rl]
 train: ${scale.figure.train}   # true: train every part first (into <run>/train/); false: use `checkpoints`
 checkpoints:              # train=false: the trained parts (paths relative to the working folder or the repository)
-  vision_policy: results/vision_only_cpu/policy.pt               # pi_v: policy_path of every method that has one
-  force_model: results/fcvp_cpu/force_model/force_model.pt       # force_model_path (fcvp, force_only)
+  vision_only: results/vision_only_cpu/policy.pt                # pi_v: policy_path of every method that uses it
+  force_model: results/fcvp_cpu/force_model/force_model.pt       # force_model_path of every method that uses it (fcvp, force_only)
   multimodal: results/multimodal_cpu/policy.pt                   # checkpoint_path of that method
   force_residual: results/force_residual_cpu/policy.pt
   multimodal_safe_rl: results/multimodal_safe_rl_cpu/policy.pt

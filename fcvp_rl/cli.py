@@ -52,6 +52,11 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         target="fcvp_rl.train:run",
         help="Train a method (a policy, a force model) from a config.",
     ),
+    "train-force-model": Subcommand(
+        config_name="force_model",
+        target="fcvp_rl.train:run_force_model",
+        help="Train the force dynamics model (a part of fcvp and force_only) on sim-B data.",
+    ),
     "eval": Subcommand(
         config_name="eval",
         target="fcvp_rl.evaluate:run",

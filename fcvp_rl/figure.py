@@ -11,16 +11,19 @@ resolved config.
 - ``train=false`` (the default): the trained parts are the files of ``checkpoints``
   (the committed ``results/`` ones): evaluation only, minutes.
 - ``train=true``: the pipeline first runs, each stage an ``fcvp-rl`` command in a
-  subprocess, into ``<run>/train/``: the vision policy in sim A, sim-B data from it
-  (``collect``, p = 0.1 uniform), the force model, then every selected method that has
-  a trainer (``fcvp-rl train method=<name> env=sim_b``). ``stage_overrides`` go to
+  subprocess, into ``<run>/train/`` (:func:`plan_stages`): the parts the methods use
+  (the vision policy in sim A; sim-B data from it, ``collect`` with p = 0.1 uniform, and
+  the force model on it), then every selected method that has a trainer of its own
+  (``fcvp-rl train method=<name>``). A method from ``plugins`` trains the same way, its
+  yaml found on ``hydra.searchpath``, which the stages inherit. ``stage_overrides`` go to
   every stage (``env.horizon=...``). ``resume=true`` (same ``hydra.run.dir``) skips the
   finished stages and continues an interrupted one from its checkpoints.
 
-A trained part a method needs is passed to it by option name: ``policy_path`` (the
-vision policy), ``force_model_path`` (the force model) and ``checkpoint_path`` (the
-method's own trained file, ``checkpoints.<name>``), when the method has that option
-and ``method_options`` leaves it unset.
+A trained part a method uses (``Training.uses``) is passed to it by option name
+(:data:`~fcvp_rl.baselines.PART_OPTIONS`): ``policy_path`` (``vision_only``'s policy)
+and ``force_model_path`` (the force model), and ``checkpoint_path`` takes the method's
+own trained file (``checkpoints.<name>``), when the method has that option and
+``method_options`` leaves it unset.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import logging
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,20 +44,38 @@ from fcvp_rl.checkpoint import git_commit
 
 log = logging.getLogger(__name__)
 
-SHARED_PARTS = {"policy_path": "vision_policy", "force_model_path": "force_model"}
-"""A method option -> the ``checkpoints`` entry (or trained part) it takes."""
-
 
 def method_config(name: str, seed: int) -> dict[str, Any]:
-    """The method's packaged yaml (``${seed}`` resolved to ``seed``)."""
+    """The method's yaml (``${seed}`` resolved to ``seed``), from the config search path of
+    the running app (the packaged configs and any ``hydra.searchpath``), else the package.
+
+    Raises:
+        ValueError: when no ``method/<name>.yaml`` is found.
+    """
+    for folder in _config_folders():
+        path = folder / "method" / f"{name}.yaml"
+        if path.is_file():
+            cfg = OmegaConf.merge({"seed": seed}, {"method": OmegaConf.create(path.read_text())})
+            return OmegaConf.to_container(cfg.method, resolve=True)
+    raise ValueError(f"method {name!r} has no method/{name}.yaml on the config search path")
+
+
+def _config_folders() -> list:
+    """The running hydra app's config folders (file and pkg sources), else the package's."""
     import importlib.resources
 
-    folder = importlib.resources.files("fcvp_rl.configs") / "method"
-    path = folder / f"{name}.yaml"
-    if not path.is_file():
-        raise ValueError(f"method {name!r} has no configs/method/{name}.yaml")
-    cfg = OmegaConf.merge({"seed": seed}, {"method": OmegaConf.create(path.read_text())})
-    return OmegaConf.to_container(cfg.method, resolve=True)
+    from hydra.core.hydra_config import HydraConfig
+
+    packaged = importlib.resources.files("fcvp_rl.configs")
+    if not HydraConfig.initialized():
+        return [packaged]
+    folders = []
+    for source in HydraConfig.get().runtime.config_sources:
+        if source.schema == "file":
+            folders.append(Path(source.path))
+        elif source.schema == "pkg":
+            folders.append(importlib.resources.files(source.path))
+    return folders or [packaged]
 
 
 def build_methods(
@@ -63,14 +85,15 @@ def build_methods(
 
     Args:
         cfg: the figure's config.
-        parts: trained part -> its file.
+        parts: trained part (a key of :data:`~fcvp_rl.baselines.PART_OPTIONS` or a method
+            name) -> its file.
         seed: the seed of the methods' own sampling (``${seed}`` in their yaml);
             ``None``: ``cfg.seed``.
 
     Raises:
         ValueError: an unknown method or option (before anything is evaluated).
     """
-    from fcvp_rl.baselines import get_method, load_plugins, make_method
+    from fcvp_rl.baselines import PART_OPTIONS, get_method, load_plugins, make_method
 
     load_plugins(list(cfg.plugins))
     overrides = OmegaConf.to_container(cfg.method_options, resolve=True)
@@ -82,7 +105,7 @@ def build_methods(
         fields = {f.name for f in dataclasses.fields(get_method(name))}
         seeded = int(cfg.seed if seed is None else seed)
         options = {**method_config(name, seeded), **overrides.get(name, {})}
-        for option, part in (*SHARED_PARTS.items(), ("checkpoint_path", name)):
+        for part, option in (*PART_OPTIONS.items(), (name, "checkpoint_path")):
             if option in fields and options.get(option) is None:
                 options[option] = parts.get(part)
         methods[name] = make_method(options)
@@ -97,6 +120,73 @@ def _resolve(path: str | None) -> str | None:
     if path is None or Path(path).is_absolute() or Path(path).exists():
         return None if path is None else str(path)
     return str(REPO / path) if (REPO / path).exists() else str(path)
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One training stage of ``train=true``: an ``fcvp-rl`` command run in a subprocess.
+
+    Args:
+        name: its folder under ``<run>/train/`` (and its log, ``<name>.log``).
+        args: the command's arguments (the stage's inputs filled in).
+        output: the file or folder it makes, which later stages and methods take.
+        done: the file whose presence says the stage finished.
+    """
+
+    name: str
+    args: tuple[str, ...]
+    output: Path
+    done: Path
+
+
+def plan_stages(cfg: DictConfig, root: Path) -> list[Stage]:
+    """The stages the selected methods need, each after the stages it uses: the parts of
+    every method's ``Training.uses`` (``vision_only``, then sim-B data collected with it
+    and the force model on that data), then each method with a trainer of its own
+    (``fcvp-rl train method=<name> env=<its last sim>``, its used parts as options)."""
+    from fcvp_rl.baselines import PART_OPTIONS, get_method
+
+    classes = [get_method(name) for name in cfg.methods]
+    trained = [cls for cls in classes if cls.has_trainer()]
+    needed = {part for cls in classes for part in cls.training.uses}
+    if "force_model" in needed or any(cls.name == "vision_only" for cls in trained):
+        needed.add("vision_only")  # the force model's data comes from the vision policy
+    forwarded = [f"plugins=[{','.join(map(str, cfg.plugins))}]", *_searchpath()]
+    stages: list[Stage] = []
+
+    def method_stage(cls) -> Stage:
+        folder = root / cls.name
+        inputs = [f"method.{PART_OPTIONS[part]}={outputs[part]}" for part in cls.training.uses]
+        args = ("train", f"method={cls.name}", f"env={cls.training.sims[-1]}", *inputs,
+                *forwarded, f"hydra.run.dir={folder}")  # fmt: skip
+        return Stage(cls.name, args, folder / "policy.pt", folder / "train.json")
+
+    outputs: dict[str, Path] = {}
+    if "vision_only" in needed:
+        stages.append(method_stage(get_method("vision_only")))
+        outputs["vision_only"] = stages[-1].output
+    if "force_model" in needed:
+        data = root / "data_sim_b"
+        stages.append(Stage("collect", ("collect", f"policy={outputs['vision_only']}",
+                                        f"size={cfg.scale.name}", f"out={data}",
+                                        f"hydra.run.dir={root / 'collect'}"),
+                            data, data / "meta.json"))  # fmt: skip
+        folder = root / "force_model"
+        stages.append(Stage("force_model", ("train-force-model", f"data={data}",
+                                            f"hydra.run.dir={folder}"),
+                            folder / "force_model.pt", folder / "train.json"))  # fmt: skip
+        outputs["force_model"] = stages[-1].output
+    stages += [method_stage(cls) for cls in trained if cls.name != "vision_only"]
+    return stages
+
+
+def _searchpath() -> list[str]:
+    """The running app's ``hydra.searchpath`` as an override, for the stages' own apps."""
+    from hydra.core.hydra_config import HydraConfig
+
+    if not HydraConfig.initialized() or not HydraConfig.get().searchpath:
+        return []
+    return [f"hydra.searchpath=[{','.join(HydraConfig.get().searchpath)}]"]
 
 
 def _stage(args: list[str], log_path: Path) -> None:
@@ -118,51 +208,25 @@ def _interrupted(root: Path, name: str) -> bool:
 
 
 def train_parts(cfg: DictConfig, out: Path) -> tuple[dict[str, str], list[str]]:
-    """Trains what the selected methods need, each stage a subprocess; returns the parts
-    (``vision_policy``, ``force_model``, ``<method>``) and the commands run."""
-    from fcvp_rl.baselines import get_method
-    from fcvp_rl.train import TRAINERS
-
+    """Trains what the selected methods need (:func:`plan_stages`), each stage a
+    subprocess; returns the parts (``vision_only``, ``force_model``, ``<method>``) and the
+    commands run."""
     root, extra = out / "train", [str(o) for o in cfg.stage_overrides]
     root.mkdir(parents=True, exist_ok=True)
-    scale, seed = f"scale={cfg.scale.name}", f"seed={cfg.seed}"
-    common = [scale, seed, "progress=false", *extra]
-    fields = {n: {f.name for f in dataclasses.fields(get_method(n))} for n in cfg.methods}
-    needs_force = any("force_model_path" in f for f in fields.values())
-    shared = ("vision_only", "force_model")  # trained first, for every method that needs them
-    own = [n for n in cfg.methods if n in TRAINERS and n not in shared]
-    needs_vision = needs_force or own or any("policy_path" in f for f in fields.values())
-    stages: list[tuple[str, list[str]]] = []  # (name, args); its run folder holds its output
-    parts: dict[str, str] = {}
-    if needs_vision:
-        parts["vision_policy"] = str(root / "vision_only" / "policy.pt")
-        stages.append(("vision_only", ["train", "method=vision_only", "env=sim_a",
-                                       f"hydra.run.dir={root / 'vision_only'}"]))  # fmt: skip
-    if needs_force:
-        data = root / "data_sim_b"
-        stages.append(("collect", ["collect", f"policy={parts['vision_policy']}",
-                                   f"size={cfg.scale.name}", f"out={data}",
-                                   f"hydra.run.dir={root / 'collect'}"]))  # fmt: skip
-        parts["force_model"] = str(root / "force_model" / "force_model.pt")
-        stages.append(("force_model", ["train", "method=force_model", f"data={data}",
-                                       f"hydra.run.dir={root / 'force_model'}"]))  # fmt: skip
-    for name in own:
-        parts[name] = str(root / name / "policy.pt")
-        stages.append((name, ["train", f"method={name}", "env=sim_b",
-                              f"method.policy_path={parts['vision_policy']}",
-                              f"hydra.run.dir={root / name}"]))  # fmt: skip
+    common = [f"seed={cfg.seed}", "progress=false", *extra]
     commands = []
-    for name, args in tqdm(stages, desc="train", disable=not cfg.progress):
-        args = [*args, *(common if args[0] == "train" else [seed, "progress=false", *extra])]
-        done = root / ("data_sim_b/meta.json" if name == "collect" else f"{name}/train.json")
-        if cfg.resume and done.is_file():
-            log.info("resume: %s is done (%s)", name, done)
+    stages = plan_stages(cfg, root)
+    for stage in tqdm(stages, desc="train", disable=not cfg.progress):
+        budgets = [] if stage.args[0] == "collect" else [f"scale={cfg.scale.name}"]
+        args = [*stage.args, *budgets, *common]
+        if cfg.resume and stage.done.is_file():
+            log.info("resume: %s is done (%s)", stage.name, stage.done)
             continue
-        if cfg.resume and _interrupted(root, name):  # continues from its checkpoints
+        if cfg.resume and _interrupted(root, stage.name):  # continues from its checkpoints
             args.append("resume=true")
         commands.append("fcvp-rl " + " ".join(args))
-        _stage(args, root / f"{name}.log")
-    return parts, commands
+        _stage(args, root / f"{stage.name}.log")
+    return {s.name: str(s.output) for s in stages if s.name != "collect"}, commands
 
 
 def run(cfg: DictConfig) -> dict[str, Path]:

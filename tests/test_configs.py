@@ -1,7 +1,8 @@
-"""The ``sac`` blocks of every trained method at every scale (``configs/scale/*.yaml``) map
-onto :class:`~fcvp_rl.algos.sac.SACConfig` the way the trainers read them: composed by
-hydra (``fcvp-rl train scale=... method=...``), ``cfg.scale[cfg.method.name]`` resolved to
-plain data, the non-SACConfig keys popped and checked by ``as_dataclass``. A misspelt key
+"""The ``sac`` blocks of every trained method at every scale (``budgets.<scale>`` of
+``configs/method/<name>.yaml``) map onto :class:`~fcvp_rl.algos.sac.SACConfig` the way the
+trainers read them: composed by hydra (``fcvp-rl train scale=... method=...``),
+:func:`~fcvp_rl.baselines.budget` resolved to plain data, the non-SACConfig keys popped
+and checked by ``as_dataclass``. A misspelt key
 would otherwise fail only when its stage starts, hours into a cpu or paper run (or never,
 for a stage that is off)."""
 
@@ -11,14 +12,16 @@ import functools
 
 import pytest
 from hydra import compose, initialize_config_module
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from fcvp_rl.algos.sac import SACConfig
+from fcvp_rl.baselines import budget, get_method, list_methods
+from fcvp_rl.baselines.sim_b_heads import HeadMethod
 from fcvp_rl.envs.config import as_dataclass
-from fcvp_rl.finetune import SETUPS
 
 SCALES = ("smoke", "cpu", "paper")
-METHODS = ("vision_only", *SETUPS)
+HEADS = tuple(n for n in list_methods() if issubclass(get_method(n), HeadMethod))
+METHODS = ("vision_only", *HEADS)
 
 
 def _compose(scale: str, method: str, *overrides: str) -> DictConfig:
@@ -33,23 +36,22 @@ def _composed(scale: str, method: str) -> DictConfig:
 
 def sac_configs(cfg: DictConfig) -> dict[str, SACConfig]:
     """Every ``sac`` block of ``cfg.method`` at ``cfg.scale`` as its trainer parses it
-    (``fcvp_rl.train.fine_tune``, ``fcvp_rl.finetune.train_sim_b_baseline``), by stage; a
-    stage its trainer would skip (``total_frames: 0``) is parsed as well."""
+    (``VisionOnly.train``, ``sim_b_heads.train_head``), by stage; a stage its trainer would
+    skip (``total_frames: 0``) is parsed as well."""
     name = cfg.method.name
-    budget = OmegaConf.to_container(cfg.scale[name], resolve=True)
+    stages = budget(cfg)
     seed = int(cfg.seed)
     if name == "vision_only":
-        sac = dict(budget["sac"])
+        sac = dict(stages["sac"])
         sac.pop("frozen_encoder", None)
         return {"sac": as_dataclass(SACConfig, {**sac, "seed": seed}, "sac")}
-    _, pretrained, _ = SETUPS[name]
     out = {}
-    for stage in ("pretrain", "finetune") if pretrained else ("finetune",):
-        block = dict(budget[stage])
+    for stage in ("pretrain", "finetune") if get_method(name).pretrained else ("finetune",):
+        block = dict(stages[stage])
         out[stage] = as_dataclass(SACConfig, {**block.pop("sac"), "seed": seed}, "sac")
         block.pop("validation")
         block.pop("horizon", None)
-        assert not block, f"unknown key(s) {sorted(block)} in scale.{name}.{stage}"
+        assert not block, f"unknown key(s) {sorted(block)} in budgets.{cfg.scale.name}.{stage}"
     return out
 
 
@@ -62,7 +64,7 @@ def test_every_sac_block_parses_into_sacconfig(scale: str, method: str) -> None:
     assert configs and all(isinstance(c, SACConfig) for c in configs.values())
     if method == "vision_only":
         return
-    _, _, constrained = SETUPS[method]
+    constrained = get_method(method).constrained
     finetune = configs["finetune"]
     assert finetune.total_frames > 0  # the stage that makes the method's artifact runs
     for stage, sac in configs.items():
@@ -75,7 +77,7 @@ def test_every_sac_block_parses_into_sacconfig(scale: str, method: str) -> None:
 @pytest.mark.parametrize("scale", SCALES)
 def test_a_misspelt_sac_key_raises(scale: str, method: str) -> None:
     stage = "sac" if method == "vision_only" else "finetune.sac"
-    cfg = _compose(scale, method, f"+scale.{method}.{stage}.lr_actr=0.001")
+    cfg = _compose(scale, method, f"+method.budgets.{scale}.{stage}.lr_actr=0.001")
     with pytest.raises(ValueError, match=r"unknown sac key\(s\) \['lr_actr'\]"):
         sac_configs(cfg)
 

@@ -50,7 +50,7 @@ def test_figure_smoke_trains_every_part_and_writes_every_artefact(tmp_path):
     meta = metrics["meta"]
     assert meta["train"] and meta["split"] == "heldout" and meta["physics"] == "sim_b"
     assert len(meta["stages"]) == 6  # vision policy, data, force model, three RL heads
-    for part in ("vision_policy", "force_model", "multimodal", "force_residual"):
+    for part in ("vision_only", "force_model", "multimodal", "force_residual"):
         assert Path(meta["parts"][part]).is_file() and str(run) in meta["parts"][part]
     trajectories = {k: m["sim_b_trajectories"] for k, m in metrics["methods"].items()}
     assert trajectories["vision_only"] == 0 and trajectories["fcvp"] == 8  # collect size=smoke
@@ -62,7 +62,7 @@ def test_figure_smoke_trains_every_part_and_writes_every_artefact(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     again = check_artefacts(run, ["fcvp", "multimodal"])["meta"]
     assert again["stages"] == []
-    for part in ("vision_policy", "force_model", "multimodal"):
+    for part in ("vision_only", "force_model", "multimodal"):
         assert again["parts"][part] == meta["parts"][part]
 
 
@@ -73,9 +73,114 @@ def test_figure_from_committed_checkpoints_evaluates_only(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     metrics = check_artefacts(run, ["fcvp", "vision_only", "force_only"])
     parts = metrics["meta"]["parts"]
-    assert parts["vision_policy"] == str(REPO / "results/vision_only_cpu/policy.pt")
+    assert parts["vision_only"] == str(REPO / "results/vision_only_cpu/policy.pt")
     assert metrics["meta"]["stages"] == [] and metrics["paper"] is None
     assert metrics["methods"]["fcvp"]["sim_b_trajectories"] == 180
+
+
+TOY_TRAINED = '''
+"""A toy trained method: it "trains" by trying constant actions in the env and keeping the
+one that dresses furthest; it acts by executing that action."""
+from dataclasses import dataclass
+
+import torch
+from omegaconf import OmegaConf
+from tensordict.nn import TensorDictModule
+
+from fcvp_rl.baselines import Method, Training, budget, register_method
+from fcvp_rl.envs import make_env_from_config
+
+
+class Constant(torch.nn.Module):
+    def __init__(self, action):
+        super().__init__()
+        self.register_buffer("action", action)
+
+    def forward(self, ee_force):
+        return self.action.expand(*ee_force.shape[:-1], 6)
+
+
+@register_method("toy_trained")
+@dataclass
+class ToyTrained(Method):
+    training = Training(sims=("sim_b",), data="constant actions tried in sim B",
+                        sim_b_trajectories=3)
+    training_keys = ("candidates",)  # read by train only
+    checkpoint_path: str | None = None
+
+    @classmethod
+    def train(cls, cfg, out):
+        steps = budget(cfg)["steps"]
+        candidates = torch.tensor(cfg.method.candidates, dtype=torch.float32)
+        env = make_env_from_config(OmegaConf.to_container(cfg.env, resolve=True),
+                                   num_envs=len(candidates), seed=int(cfg.seed))
+        td = env.reset()
+        for _ in range(steps):
+            td = env.step(td.set("action", candidates))["next"].clone()
+        best = candidates[td["dressed_ratio"].squeeze(-1).argmax()]
+        torch.save({"action": best}, out / "policy.pt")
+        return {"artifact": str(out / "policy.pt"), "steps": steps, "action": best.tolist()}
+
+    def make_policy(self, env):
+        action = torch.load(self.checkpoint_path, weights_only=True)["action"]
+        return TensorDictModule(Constant(action), in_keys=["ee_force"], out_keys=["action"])
+'''
+
+TOY_TRAINED_YAML = """name: toy_trained
+checkpoint_path: null
+candidates: [[0, 0, 1, 0, 0, 0], [0, 0, -1, 0, 0, 0], [1, 0, 0, 0, 0, 0]]
+budgets:
+  smoke: {steps: 2}
+  cpu: {steps: 20}
+  paper: {steps: 150}
+"""
+
+
+def test_a_toy_trained_method_from_a_temporary_file_trains_through_figure(tmp_path):
+    """README, Add a baseline: a trained method is one file and one yaml, outside the
+    package; ``figure train=true`` runs its trainer as a stage and evaluates its output."""
+    (tmp_path / "toy_trained.py").write_text(TOY_TRAINED)
+    (tmp_path / "configs" / "method").mkdir(parents=True)
+    (tmp_path / "configs" / "method" / "toy_trained.yaml").write_text(TOY_TRAINED_YAML)
+    run = tmp_path / "run"
+    stages = '["env.horizon=4","+env.settle_steps=3","+env.substeps=10"]'
+    proc = fcvp_rl_figure("scale=smoke", "train=true", "methods=[toy_trained]", "paper=false",
+                          f"plugins=[{tmp_path / 'toy_trained.py'}]",
+                          f"hydra.searchpath=[file://{tmp_path / 'configs'}]",
+                          f"stage_overrides={stages}", *TINY, f"hydra.run.dir={run}",
+                          cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    metrics = check_artefacts(run, ["toy_trained"])
+    (command,) = metrics["meta"]["stages"]  # its own stage only: it uses no other part
+    assert command.startswith("fcvp-rl train method=toy_trained env=sim_b")
+    card = json.loads((run / "train" / "toy_trained" / "train.json").read_text())
+    assert card["result"]["steps"] == 2  # budgets.smoke of its yaml
+    assert card["result"]["action"] in [[0, 0, 1, 0, 0, 0], [0, 0, -1, 0, 0, 0], [1, 0, 0, 0, 0, 0]]
+    assert metrics["meta"]["parts"]["toy_trained"] == str(run / "train/toy_trained/policy.pt")
+
+
+def test_the_stages_follow_what_each_method_uses(tmp_path):
+    """``train=true`` trains a used part before its users, and only what is used."""
+    from hydra import compose, initialize_config_module
+
+    from fcvp_rl.figure import plan_stages
+
+    def names(*methods: str) -> list[str]:
+        with initialize_config_module(config_module="fcvp_rl.configs", version_base="1.3"):
+            cfg = compose("figure", overrides=[f"methods=[{','.join(methods)}]"])
+        return [stage.name for stage in plan_stages(cfg, tmp_path)]
+
+    assert names("vision_random") == ["vision_only"]
+    assert names("force_only") == ["vision_only", "collect", "force_model"]
+    assert names("multimodal", "fcvp") == ["vision_only", "collect", "force_model", "multimodal"]
+    assert names("force_residual", "vision_only") == ["vision_only", "force_residual"]
+    with initialize_config_module(config_module="fcvp_rl.configs", version_base="1.3"):
+        cfg = compose("figure", overrides=["methods=[fcvp,force_residual]"])
+    stages = {stage.name: stage for stage in plan_stages(cfg, tmp_path)}
+    policy = f"method.policy_path={tmp_path / 'vision_only' / 'policy.pt'}"
+    assert policy in stages["force_residual"].args
+    assert f"policy={tmp_path / 'vision_only' / 'policy.pt'}" in stages["collect"].args
+    assert f"data={tmp_path / 'data_sim_b'}" in stages["force_model"].args
 
 
 @pytest.mark.parametrize(

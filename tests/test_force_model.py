@@ -28,7 +28,7 @@ from fcvp_rl.dataset import (
 from fcvp_rl.envs import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, DressingEnv
 from fcvp_rl.force_model import ForceDynamicsModel, ForceModelConfig, load_force_model
 from fcvp_rl.policies import PolicyConfig, check_policy_inputs, make_actor, policy_config_dict
-from fcvp_rl.train import train_force_model_method
+from fcvp_rl.train import train_force_model_part
 from fcvp_rl.transforms import FCVPTransform
 
 SMALL = ForceModelConfig(latent=16, hidden=(32, 32))
@@ -372,7 +372,7 @@ def test_collect_then_train_from_the_command_line(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     assert "collected 2 trajectories, 6 steps" in done.stdout
     run = tmp_path / "run"
-    done = _cli("train", "method=force_model", "scale=smoke", f"data={data}",
+    done = _cli("train-force-model", "scale=smoke", f"data={data}",
                 f"heldout_data={data}", "progress=false", f"hydra.run.dir={run}",
                 cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
@@ -381,4 +381,4 @@ def test_collect_then_train_from_the_command_line(tmp_path):
     card = json.loads((run / "train.json").read_text())
     assert set(card["result"]["l1"]) == {"train", "val", "heldout"}
     with pytest.raises(ValueError, match="needs data="):
-        train_force_model_method(OmegaConf.create({"data": None}), tmp_path)
+        train_force_model_part(OmegaConf.create({"data": None}), tmp_path)

@@ -29,11 +29,11 @@ from fcvp_rl.baselines import (
     register_method,
     unregister_method,
 )
+from fcvp_rl.baselines.sim_b_heads import HeadMethod
 from fcvp_rl.baselines.vision_random import UniformMix
 from fcvp_rl.checkpoint import save_checkpoint
 from fcvp_rl.envs import DressingEnv
 from fcvp_rl.evaluate import evaluate
-from fcvp_rl.finetune import SETUPS
 from fcvp_rl.heads import HeadConfig, make_head_actor
 from fcvp_rl.policies import PolicyConfig, make_actor, policy_config_dict, vision_net
 
@@ -102,10 +102,14 @@ def method_from_yaml(name: str, policy_path: str, head_paths=None, **more) -> Me
     options = OmegaConf.to_container(cfg.method, resolve=True)
     stand_ins = dict(policy_path=policy_path, force_model_path="stand-in.pt",
                      force_model_loader=stand_in_loader()) | more  # fmt: skip
-    if name in SETUPS and head_paths is not None:
-        stand_ins.setdefault("checkpoint_path", head_paths[SETUPS[name][0]])
+    cls = get_method(name)
+    if issubclass(cls, HeadMethod) and head_paths is not None:
+        stand_ins.setdefault("checkpoint_path", head_paths[cls.head_kind])
     fields = set(get_method(name).__dataclass_fields__)
     return make_method(options, **{k: v for k, v in stand_ins.items() if k in fields})
+
+
+HEADS = [n for n in list_methods() if issubclass(get_method(n), HeadMethod)]
 
 
 def small_env(horizon: int = 5):
@@ -177,7 +181,7 @@ def test_missing_checkpoints_are_clear_errors():
         make_method("vision_only").make_policy(env)
     with pytest.raises(ValueError, match="set force_model_path"):
         make_method("fcvp").wrap_env(env)
-    for name in SETUPS:
+    for name in HEADS:
         with pytest.raises(ValueError, match="set checkpoint_path"):
             make_method(name).make_policy(env)
 
@@ -236,7 +240,15 @@ def test_registering_checks_the_entry():
         register_method("no_training")(NoTraining)
     with pytest.raises(TypeError, match="needs a Method dataclass"):
         register_method("not_a_dataclass")(NotADataclass)
-    assert "no_training" not in list_methods() and "not_a_dataclass" not in list_methods()
+
+    @dataclass
+    class UsesWithoutItsOption(Method):
+        training = Training(sims=(), data="none", sim_b_trajectories=0, uses=("force_model",))
+
+    with pytest.raises(TypeError, match="uses 'force_model'"):
+        register_method("uses_without_its_option")(UsesWithoutItsOption)
+    for name in ("no_training", "not_a_dataclass", "uses_without_its_option"):
+        assert name not in list_methods()
     unregister_method("never_registered")  # a no-op
 
 
@@ -337,3 +349,7 @@ def test_the_methods_table_lists_every_registered_method() -> None:
     table = methods_table()
     for name in list_methods():
         assert f"| {name} |" in table
+        trainer = f"`fcvp-rl train method={name}`"
+        assert (trainer in table) == get_method(name).has_trainer()
+    assert {n for n in list_methods() if get_method(n).has_trainer()} == {"vision_only", *HEADS}
+    assert "force_model" not in list_methods()  # a part, trained by fcvp-rl train-force-model

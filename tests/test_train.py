@@ -32,7 +32,7 @@ def test_train_runs_resumes_and_publishes(tmp_path: Path, method: str) -> None:
     assert card["method"] == method and card["wall_s"] > 0
     assert card["result"]["policy_from"] in (str(run / "dagger" / "best.pt"),
                                              str(run / "sac" / "best.pt"))  # fmt: skip
-    more = "scale.vision_only.dagger.iterations=3"
+    more = "method.budgets.smoke.dagger.iterations=3"
     done = _train(f"method={method}", *TINY, more, "resume=true", f"publish={tmp_path / 'pub'}",
                   f"hydra.run.dir={run}", cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
@@ -43,31 +43,51 @@ def test_train_runs_resumes_and_publishes(tmp_path: Path, method: str) -> None:
 
 
 def test_a_bad_config_key_and_an_unknown_method_are_clear_errors(tmp_path: Path) -> None:
-    done = _train(*TINY, "scale.vision_only.dagger.iteratons=3", cwd=tmp_path)
+    done = _train(*TINY, "+method.budgets.smoke.dagger.iteratons=3", cwd=tmp_path)
     assert done.returncode != 0 and "iteratons" in done.stderr
     done = _train(*TINY, "method=nope", cwd=tmp_path)
     assert done.returncode != 0 and "nope" in done.stderr
 
 
+@pytest.mark.parametrize("method", ["fcvp", "force_only", "vision_random"])
+def test_a_method_without_a_trainer_names_the_parts_to_train(tmp_path: Path, method) -> None:
+    done = _train(*TINY, f"method={method}", cwd=tmp_path)
+    assert done.returncode != 0 and "trains nothing of its own" in done.stderr
+    assert "train-force-model" in done.stderr
+
+
+def test_the_force_model_is_a_part_not_a_method(tmp_path: Path) -> None:
+    """``force_model`` is no method: neither ``train`` nor ``eval`` composes it."""
+    for command in ("train", "eval"):
+        args = [sys.executable, "-m", "fcvp_rl", command, "method=force_model"]
+        done = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+        assert done.returncode != 0 and "force_model" in done.stderr
+
+
 @pytest.mark.parametrize("scale", ["smoke", "cpu", "paper"])
-def test_every_scale_maps_onto_the_trainers_configs(scale: str) -> None:
-    """Each budget block of every scale builds its dataclass (a misspelt key would fail
-    only hours into a cpu or paper run otherwise)."""
+def test_every_budget_maps_onto_its_trainers_configs(scale: str) -> None:
+    """Each trained method's budget at every scale, and the force model's, builds its
+    dataclasses (a misspelt key would fail only hours into a cpu or paper run otherwise)."""
     from omegaconf import OmegaConf
 
     from fcvp_rl.algos.dagger import DAggerConfig
     from fcvp_rl.algos.force_model import ForceTrainConfig
     from fcvp_rl.algos.sac import SACConfig
+    from fcvp_rl.baselines import get_method, list_methods
     from fcvp_rl.envs.config import as_dataclass
-    from fcvp_rl.train import TRAINERS
 
-    cfg = OmegaConf.to_container(
-        OmegaConf.load(Path(__file__).parents[1] / "configs" / "scale" / f"{scale}.yaml")
+    configs = Path(__file__).parents[1] / "configs"
+    for name in list_methods():
+        budgets = OmegaConf.load(configs / "method" / f"{name}.yaml").get("budgets")
+        assert (budgets is not None) == get_method(name).has_trainer(), name
+        if budgets is not None:
+            assert scale in budgets, (name, scale)
+    vision = OmegaConf.to_container(
+        OmegaConf.load(configs / "method" / "vision_only.yaml").budgets[scale]
     )
-    assert set(TRAINERS) <= set(cfg) | {"name"}
-    vision = cfg["vision_only"]
     as_dataclass(DAggerConfig, vision["dagger"], "dagger")
     sac = {k: v for k, v in vision["sac"].items() if k != "frozen_encoder"}
     if sac.get("total_frames", 0):
         as_dataclass(SACConfig, sac, "sac")
-    as_dataclass(ForceTrainConfig, cfg["force_model"], "force_model")
+    force = OmegaConf.to_container(OmegaConf.load(configs / "force_model.yaml").budgets[scale])
+    as_dataclass(ForceTrainConfig, force, "force_model")

@@ -1,6 +1,6 @@
 # Multimodal Policy: SAC on the vision feature and the wrist force history, from the
 # shipped vision policy's weights, pretrained in sim A and fine-tuned in sim B with a
-# force penalty in the reward (fcvp_rl.finetune; budgets in configs/scale/<scale>.yaml).
+# force penalty in the reward (fcvp_rl.baselines.sim_b_heads; budgets below).
 #   fcvp-rl train method=multimodal env=sim_b method.policy_path=results/vision_only_cpu/policy.pt
 #   fcvp-rl eval method=multimodal method.policy_path=... method.checkpoint_path=<run>/policy.pt
 name: multimodal
@@ -10,3 +10,84 @@ head:                     # training: fcvp_rl.heads.HeadConfig (kind, widths and
   hidden: [256, 256]
   force_scale: 5.0        # N: forces are divided by this before the MLP (about tau)
 force_weight: 0.1         # training: reward penalty per newton above tau (the env's default is 0.05)
+# Budgets (fcvp-rl train method=multimodal scale=<name>; a stage is skipped at sac.total_frames 0):
+# per stage a horizon, a validation schedule of training bodies (every region x bodies x
+# garments; best head, early stopping) and fcvp_rl.algos.sac.SACConfig fields.
+# cpu: from the shipped vision policy's weights, fine-tuning stops when 3 validations in a
+# row (every 5000 frames) do not beat the best, or at 30000 frames: at most 200 sim-B
+# episodes of 150 steps (the paper's RL baselines used ~8000 per region). paper: ~8000
+# sim-B trajectories per region, 4.8M frames, stopped earlier after 10 validations
+# without a better one (every 100k frames); sim-A pretraining 1M frames.
+budgets:
+  smoke:
+    pretrain:               # sim A
+      horizon: 10
+      validation: &smoke_validation {bodies: [30], garments: [gown], horizon: 5}
+      sac: &smoke_sac
+        total_frames: 20
+        frames_per_batch: 10
+        init_random_frames: 10
+        batch_size: 8
+        updates_per_batch: 2
+        critic_warmup: 1
+        bc_weight: 1.0
+        buffer_size: 100
+        alpha_init: 0.01
+        eval_every: 20
+        checkpoint_every: 20
+        logger: csv
+    finetune:               # sim B
+      horizon: 10
+      validation: *smoke_validation
+      sac: *smoke_sac
+  cpu:
+    pretrain:               # sim A
+      horizon: 150
+      validation: &cpu_validation {bodies: [30, 35], garments: [gown, cardigan_2], horizon: 150}
+      sac: &cpu_sac
+        total_frames: 10000
+        frames_per_batch: 800      # 50 steps x 16 envs
+        init_random_frames: 0      # the head starts as pi_v: no uniform warm-up data
+        batch_size: 256
+        updates_per_batch: 200     # update-to-data ratio 0.25
+        critic_warmup: 1600        # 8 batches: the fresh critics learn before the pretrained actor moves
+        bc_weight: 2.0             # anchor: -log-likelihood of pi_v's action (a zero residual)
+        buffer_size: 100000
+        alpha_init: 0.01           # the rewards are ~0.1-0.5 per step
+        lr_actor: 1.0e-4
+        eval_every: 5000
+        patience: 3
+        checkpoint_every: 5000
+        logger: csv
+    finetune:               # sim B
+      horizon: 150
+      validation: *cpu_validation
+      sac:
+        <<: *cpu_sac
+        total_frames: 30000
+  paper:
+    pretrain:               # sim A
+      horizon: 150
+      validation: &paper_validation {bodies: [30, 31, 32, 33, 34, 35], garments: [gown, cardigan_1, cardigan_2, cardigan_3, cardigan_4], horizon: 150}
+      sac: &paper_sac
+        total_frames: 1000000
+        frames_per_batch: 2400
+        init_random_frames: 0
+        batch_size: 256
+        updates_per_batch: 600
+        critic_warmup: 5000
+        bc_weight: 0.0             # plain SAC: the budget is large enough to learn without an anchor
+        buffer_size: 1000000
+        storage: memmap
+        alpha_init: 0.01
+        lr_actor: 1.0e-4
+        eval_every: 100000
+        patience: 10
+        checkpoint_every: 100000
+        logger: csv
+    finetune:               # sim B
+      horizon: 150
+      validation: *paper_validation
+      sac:
+        <<: *paper_sac
+        total_frames: 4800000

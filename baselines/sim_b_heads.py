@@ -1,6 +1,8 @@
-"""``fcvp-rl train`` for the RL baselines that learn from sim-B interaction.
+"""The RL baselines that learn from sim-B interaction: :class:`HeadMethod` and its trainer.
 
-``multimodal``, ``force_residual`` and ``multimodal_safe_rl`` start from the shipped
+``multimodal``, ``force_residual`` and ``multimodal_safe_rl`` (one file each in
+``baselines/``, each a :class:`HeadMethod` that says its head kind, whether it is
+pretrained in sim A and whether it is constrained) start from the shipped
 vision policy ``pi_v`` and train a head (:mod:`fcvp_rl.heads`) over its frozen
 gripper-point feature and the wrist force history, with SAC
 (:func:`fcvp_rl.algos.sac.train_sac`) or SAC-Lagrangian (a cost critic on the env's
@@ -8,7 +10,8 @@ gripper-point feature and the wrist force history, with SAC
 (:class:`~fcvp_rl.transforms.vision.VisionFeatures`), so the replay buffer holds
 features: the frozen-encoder mode that makes RL affordable on a CPU.
 
-Stages, each a budget block of ``configs/scale/<scale>.yaml`` under the method's name:
+Stages, each a block of the method's budget (``budgets.<scale>`` of its
+``configs/method/<name>.yaml``):
 
 1. ``pretrain`` (multimodal, safe RL): SAC in sim A, training bodies;
    ``total_frames: 0`` skips it (the head then starts as ``pi_v`` itself).
@@ -30,22 +33,17 @@ Writes ``policy.pt`` (the fine-tuning's best head), ``pretrain/`` and ``finetune
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import torch
 from omegaconf import DictConfig, OmegaConf
+from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import Compose, EnvBase, TransformedEnv
 
-from fcvp_rl import splits
-from fcvp_rl.algos.sac import SACConfig, train_sac
-from fcvp_rl.checkpoint import load_checkpoint, load_state
-from fcvp_rl.envs import Episode, load_env_config, make_env_from_config
-from fcvp_rl.envs.config import as_dataclass
-from fcvp_rl.evaluate import evaluate, validation_options
-from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic
-from fcvp_rl.policies import load_policy, vision_net
-from fcvp_rl.stats import region_mean
+from fcvp_rl.baselines.registry import Method, budget
+from fcvp_rl.baselines.vision_only import ModeActor, load_actor
 from fcvp_rl.transforms.vision import (
     VISION_ACTION_KEY,
     AnchorAction,
@@ -55,12 +53,55 @@ from fcvp_rl.transforms.vision import (
 
 COST_VALUE_KEY = "state_action_cost_value"
 
-SETUPS = {
-    # method: (head kind, pretrained in sim A, constrained)
-    "multimodal": ("multimodal", True, False),
-    "force_residual": ("residual", False, False),
-    "multimodal_safe_rl": ("multimodal", True, True),
-}
+
+@dataclass
+class HeadMethod(Method):
+    """A head trained by :meth:`train` behind the frozen vision policy.
+
+    Subclasses set ``head_kind`` (``"multimodal"``: ``pi_v``'s output layer plus a force
+    branch; ``"residual"``: a residual on ``pi_v``'s action), ``pretrained`` (a sim-A
+    stage before sim B) and ``constrained`` (SAC-Lagrangian on the env's ``cost``).
+
+    Args:
+        policy_path: the vision policy checkpoint (``vision_only``'s ``policy.pt``).
+        checkpoint_path: the trained head (``policy.pt`` of ``fcvp-rl train
+            method=<name>``).
+    """
+
+    head_kind: ClassVar[str] = "multimodal"
+    pretrained: ClassVar[bool] = True
+    constrained: ClassVar[bool] = False
+    training_keys = ("head", "force_weight")
+
+    policy_path: str | None = None
+    checkpoint_path: str | None = None
+
+    residual_scale = None  # a residual method's reach; None: the head's action is executed
+
+    def wrap_env(self, env: EnvBase) -> EnvBase:
+        transforms = vision_transforms(load_actor(self.policy_path, env), self.residual_scale)
+        return TransformedEnv(env, transforms, auto_unwrap=False)
+
+    def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
+        if self.checkpoint_path is None:
+            raise ValueError(
+                f"set checkpoint_path: the head trained by fcvp-rl train method={self.name}"
+            )
+        from fcvp_rl.heads import load_head_actor
+
+        return ModeActor(load_head_actor(self.checkpoint_path, str(env.device)))
+
+    def used_sim_b_trajectories(self) -> int | None:
+        if self.checkpoint_path is None:
+            return None
+        from fcvp_rl.checkpoint import load_checkpoint
+
+        episodes = load_checkpoint(self.checkpoint_path, "sac")["meta"].get("episodes")
+        return None if episodes is None else int(episodes)
+
+    @classmethod
+    def train(cls, cfg: DictConfig, out: Path) -> dict[str, Any]:
+        return train_head(cfg, out, cls.head_kind, cls.pretrained, cls.constrained)
 
 
 def vision_transforms(actor, residual_scale: float | None = None, anchor: bool = False) -> Compose:
@@ -74,15 +115,25 @@ def vision_transforms(actor, residual_scale: float | None = None, anchor: bool =
     return Compose(*parts)
 
 
-def train_sim_b_baseline(cfg: DictConfig, out: Path) -> dict[str, Any]:
-    """Trains ``cfg.method`` (a key of :data:`SETUPS`); returns a summary."""
+def train_head(
+    cfg: DictConfig, out: Path, kind: str, pretrained: bool, constrained: bool
+) -> dict[str, Any]:
+    """Trains ``cfg.method``'s head (see :class:`HeadMethod`); returns a summary."""
+    from fcvp_rl import splits
+    from fcvp_rl.algos.sac import SACConfig, train_sac
+    from fcvp_rl.envs import Episode, load_env_config, make_env_from_config
+    from fcvp_rl.envs.config import as_dataclass
+    from fcvp_rl.evaluate import evaluate, validation_options
+    from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic
+    from fcvp_rl.policies import load_policy, vision_net
+    from fcvp_rl.stats import region_mean
+
     name = cfg.method.name
-    kind, pretrained, constrained = SETUPS[name]
     if cfg.env.physics.name != "sim_b":
         raise ValueError(f"{name} fine-tunes in sim B: pass env=sim_b (got {cfg.env.physics.name})")
     if cfg.method.policy_path is None:
         raise ValueError(f"{name} starts from the vision policy: set method.policy_path=...")
-    budget = OmegaConf.to_container(cfg.scale[name], resolve=True)
+    stages = budget(cfg)
     method = OmegaConf.to_container(cfg.method, resolve=True)
     pi_v = load_policy(method["policy_path"])
     net = vision_net(pi_v)
@@ -102,7 +153,9 @@ def train_sim_b_baseline(cfg: DictConfig, out: Path) -> dict[str, Any]:
         validation = block.pop("validation")
         horizon = int(block.pop("horizon", sim.get("horizon", 150)))
         if block:
-            raise ValueError(f"unknown key(s) {sorted(block)} in scale.{name}.{folder}")
+            raise ValueError(
+                f"unknown key(s) {sorted(block)} in method.budgets.{cfg.scale.name}.{folder}"
+            )
 
         def make_env() -> EnvBase:
             env = make_env_from_config(sim, num_envs=int(cfg.num_envs), horizon=horizon,
@@ -141,12 +194,12 @@ def train_sim_b_baseline(cfg: DictConfig, out: Path) -> dict[str, Any]:
 
     summary: dict[str, Any] = {}
     sim_b = OmegaConf.to_container(cfg.env, resolve=True)
-    if pretrained and int(budget["pretrain"]["sac"].get("total_frames", 0)) > 0:
+    if pretrained and int(stages["pretrain"]["sac"].get("total_frames", 0)) > 0:
         # sim A's physics, every other option the stage's (tau, history, the safety limit)
         sim_a = {**sim_b, "physics": load_env_config("sim_a")["physics"]}
-        summary["pretrain"] = stage(sim_a, budget["pretrain"], "pretrain")
+        summary["pretrain"] = stage(sim_a, stages["pretrain"], "pretrain")
         _load_best(actor, summary["pretrain"])
-    summary["finetune"] = stage(sim_b, budget["finetune"], "finetune")
+    summary["finetune"] = stage(sim_b, stages["finetune"], "finetune")
     best = summary["finetune"]["paths"]["best"] or summary["finetune"]["paths"]["last"]
     (out / "policy.pt").write_bytes(Path(best).read_bytes())
     summary["sim_b_trajectories"] = summary["finetune"]["episodes"]
@@ -156,9 +209,11 @@ def train_sim_b_baseline(cfg: DictConfig, out: Path) -> dict[str, Any]:
 
 def _load_best(actor, result: dict[str, Any]) -> None:
     """Puts a stage's best (else last) actor weights into ``actor``."""
+    from fcvp_rl.checkpoint import load_checkpoint, load_state
+
     path = result["paths"]["best"] or result["paths"]["last"]
     state = load_checkpoint(path, ("sac",))["state"]["actor"]
     load_state(actor, state, path)
 
 
-__all__ = ["SETUPS", "train_sim_b_baseline", "vision_transforms"]
+__all__ = ["COST_VALUE_KEY", "HeadMethod", "train_head", "vision_transforms"]
