@@ -77,6 +77,11 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         target="fcvp_rl.calibrate:run",
         help="The force threshold tau from collected sim-B data (a force percentile).",
     ),
+    "diagnose": Subcommand(
+        config_name="diagnose",
+        target="fcvp_rl.diagnose:run",
+        help="A force model against the simulator: rank correlation, feasibility, regret.",
+    ),
     "card": Subcommand(
         config_name="card",
         target="fcvp_rl.report:run_card",

@@ -1,0 +1,296 @@
+"""Counterfactual diagnostics of a force model: its predictions against the simulator's.
+
+At states sampled from the vision policy's rollouts (its mode, on a fixed schedule),
+``K`` candidates are drawn as :class:`~fcvp_rl.transforms.FCVPTransform` draws them,
+scored by the force model and executed by the oracle
+(:class:`~fcvp_rl.oracle.SimulatorForceModel`, the true next force). What decides
+FCVP's choice is how the model ranks and thresholds candidates of one state, not its
+L1 over a dataset, so per state: the Spearman rank correlation between predicted and
+true force; pooled: precision and recall of "feasible" (``<= tau``) against the truth;
+the regret of FCVP's choice on the model (its true force and its policy log-prob)
+against FCVP's choice on the truth; and L1. Two predictors that read no candidate are
+the baselines: persistence (the current force) and the mean (the true forces' mean
+over all rows); a constant ranks nothing, so its correlation is undefined (NaN).
+
+``fcvp-rl diagnose force_model=<ckpt>`` (:func:`run`) writes ``metrics.json``, a
+generated ``card.md`` and two plots (predicted against true force, the histogram of
+the per-state correlations).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from scipy.stats import spearmanr
+from tensordict import TensorDictBase
+from torch import Tensor
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from fcvp_rl.envs import DressingEnv
+from fcvp_rl.oracle import SimulatorForceModel
+from fcvp_rl.rollout import step_slots
+from fcvp_rl.transforms import FCVPTransform
+from fcvp_rl.transforms.fcvp import ForceModel
+
+PREDICTORS = ("model", "persistence", "mean")
+"""What :func:`scores` compares: the force model and its two baselines."""
+
+
+def sample_states(
+    env: DressingEnv,
+    actor,
+    force_model: ForceModel,
+    every: int = 10,
+    num_candidates: int = 16,
+    uniform_prob: float = 0.1,
+    seed: int = 0,
+    horizon: int | None = None,
+) -> dict[str, Tensor]:
+    """Runs ``actor``'s mode on ``env``; every ``every`` steps, scores ``K`` candidates.
+
+    Args:
+        env: the env on its schedule (one round: every slot from a reset).
+        actor: writes ``loc`` and ``scale`` (the vision actor).
+        force_model: the model under test (:class:`~fcvp_rl.transforms.fcvp.ForceModel`).
+        every: steps between two sampled states of a slot (the first at step 0).
+        num_candidates: ``K``.
+        uniform_prob: ``p`` of the candidate mixture, as FCVP's.
+        seed: seed of the candidates.
+        horizon: steps at most; ``None``: the env's.
+
+    Returns:
+        Rows, one per (sampled step, active slot): ``predicted``, ``true``,
+        ``log_prob`` ``(S, K)`` and ``current`` ``(S,)`` (the force at the state).
+    """
+    oracle = SimulatorForceModel(env)
+    scorer = FCVPTransform(force_model, tau=math.inf, num_candidates=num_candidates,
+                           uniform_prob=uniform_prob, seed=seed)  # fmt: skip
+    rows: dict[str, list[Tensor]] = {k: [] for k in ("predicted", "true", "log_prob", "current")}
+    step = 0
+
+    def act(td: TensorDictBase) -> TensorDictBase:
+        nonlocal step
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            td = actor(td)
+        td["action"] = td["loc"].tanh()
+        if step % every == 0:
+            decision = scorer.choose(td)
+            candidates = decision["candidates"][:, 0]
+            latent = oracle.encode(*(td[k] for k in oracle.in_keys[:3]))
+            true, _ = oracle.predict(latent, td["force_history"], candidates)
+            keep = ~td["done"].reshape(-1)  # a slot whose episode ended holds still
+            rows["predicted"].append(decision["candidate_force"][:, 0][keep])
+            rows["true"].append(true[keep])
+            rows["log_prob"].append(decision["candidate_log_prob"][:, 0][keep])
+            rows["current"].append(td["force"].reshape(-1)[keep])
+        step += 1
+        return td
+
+    for _ in step_slots(env, act, env.task_config.horizon if horizon is None else horizon):
+        pass
+    return {k: torch.cat(v).cpu().double() for k, v in rows.items()}
+
+
+def fcvp_choice(bound: Tensor, log_prob: Tensor, limit: float) -> Tensor:
+    """FCVP's pick per row ``(S,)``: the feasible (``bound <= limit``) candidate of highest
+    log-prob, else the one of lowest bound (as :class:`FCVPTransform` picks)."""
+    feasible = bound <= limit
+    best = log_prob.masked_fill(~feasible, -math.inf).argmax(-1)
+    return torch.where(feasible.any(-1), best, bound.argmin(-1))
+
+
+def scores(rows: Mapping[str, Tensor], tau: float) -> dict[str, dict[str, float]]:
+    """The diagnostics of :func:`sample_states`' rows, per predictor of :data:`PREDICTORS`.
+
+    Args:
+        rows: ``predicted``, ``true``, ``log_prob`` ``(S, K)`` and ``current`` ``(S,)``.
+        tau: the feasibility threshold.
+
+    Returns:
+        Per predictor: ``spearman_median``, ``spearman_mean`` (over states with a defined
+        correlation), ``spearman_defined`` (their share), ``precision``, ``recall``
+        (feasible at ``tau``, pooled; NaN when nothing is predicted or truly feasible),
+        ``l1``, ``regret_force`` (mean true force of its pick minus the oracle's pick's),
+        ``regret_log_prob`` (mean log-prob of the oracle's pick minus its pick's),
+        ``picked_infeasible`` (share of states whose pick is truly over ``tau`` where the
+        oracle's is not) and ``states``.
+
+    Examples:
+        >>> import torch
+        >>> true = torch.tensor([[1.0, 2.0, 3.0], [3.0, 1.0, 2.0]], dtype=torch.float64)
+        >>> rows = dict(predicted=true.clone(), true=true, log_prob=torch.zeros(2, 3,
+        ...             dtype=torch.float64), current=torch.tensor([2.0, 2.0]))
+        >>> s = scores(rows, tau=2.5)
+        >>> s["model"]["spearman_median"], s["model"]["precision"], s["model"]["regret_force"]
+        (1.0, 1.0, 0.0)
+        >>> import math; math.isnan(s["persistence"]["spearman_median"])
+        True
+    """
+    true, log_prob = rows["true"], rows["log_prob"]
+    S = true.shape[0]
+    predictions = {
+        "model": rows["predicted"],
+        "persistence": rows["current"].unsqueeze(-1).expand_as(true),
+        "mean": torch.full_like(true, float(true.mean())),
+    }
+    oracle_pick = fcvp_choice(true, log_prob, tau)
+    at = torch.arange(S)
+    out = {}
+    for name, pred in predictions.items():
+        rho = np.array([_spearman(p, t) for p, t in zip(pred.numpy(), true.numpy(), strict=True)])
+        defined = rho[~np.isnan(rho)]
+        pred_ok, true_ok = pred <= tau, true <= tau
+        both = float((pred_ok & true_ok).sum())
+        pick = fcvp_choice(pred, log_prob, tau)
+        over = (true[at, pick] > tau) & (true[at, oracle_pick] <= tau)
+        out[name] = {
+            "spearman_median": float(np.median(defined)) if len(defined) else math.nan,
+            "spearman_mean": float(defined.mean()) if len(defined) else math.nan,
+            "spearman_defined": len(defined) / S,
+            "precision": both / float(pred_ok.sum()) if pred_ok.any() else math.nan,
+            "recall": both / float(true_ok.sum()) if true_ok.any() else math.nan,
+            "l1": float((pred - true).abs().mean()),
+            "regret_force": float((true[at, pick] - true[at, oracle_pick]).mean()),
+            "regret_log_prob": float((log_prob[at, oracle_pick] - log_prob[at, pick]).mean()),
+            "picked_infeasible": float(over.double().mean()),
+            "states": S,
+        }
+    return out
+
+
+def _spearman(pred: np.ndarray, true: np.ndarray) -> float:
+    """Spearman's rho of one state's candidates; NaN when either side is constant."""
+    if np.ptp(pred) == 0 or np.ptp(true) == 0:
+        return math.nan
+    return float(spearmanr(pred, true).statistic)
+
+
+def card_markdown(result: Mapping[str, Any]) -> str:
+    """The generated part of the diagnostics card: what ran and the table."""
+    meta = result["meta"]
+    lines = [
+        f"# Force model diagnostics: {meta['force_model']}",
+        "",
+        f"Generated by `fcvp-rl diagnose` at commit {meta['git_commit']} in "
+        f"{meta['wall_time_s']} s: {meta['states']} states of the vision policy's rollouts "
+        f"({meta['physics']}, split {meta['split']}, size {meta['size']}, every "
+        f"{meta['every']} steps), K = {meta['num_candidates']} candidates each "
+        f"(p = {meta['uniform_prob']}), scored by the model and executed by the oracle; "
+        f"tau = {meta['tau']} N.",
+        "",
+        "| predictor | Spearman median | Spearman mean | defined | precision | recall | L1 (N) "
+        "| regret: force (N) | regret: log-prob | picked infeasible |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, s in result["scores"].items():
+        cells = [s["spearman_median"], s["spearman_mean"], s["spearman_defined"],
+                 s["precision"], s["recall"], s["l1"], s["regret_force"],
+                 s["regret_log_prob"], s["picked_infeasible"]]  # fmt: skip
+        lines.append(f"| {name} | " + " | ".join(f"{c:.3f}" for c in cells) + " |")
+    lines += ["", "![predicted against true](predicted_vs_true.png)",
+              "![per-state rank correlation](spearman_hist.png)", ""]  # fmt: skip
+    return "\n".join(lines)
+
+
+def write_plots(out: Path, rows: Mapping[str, Tensor]) -> list[Path]:
+    """``predicted_vs_true.png`` and ``spearman_hist.png`` in ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pred, true = rows["predicted"].numpy(), rows["true"].numpy()
+    paths = [out / "predicted_vs_true.png", out / "spearman_hist.png"]
+    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    ax.scatter(true.ravel(), pred.ravel(), s=3, alpha=0.3)
+    top = float(max(true.max(), pred.max(), 1e-6))
+    ax.plot([0, top], [0, top], "k--", lw=0.8)
+    ax.set(xlabel="true next force (N)", ylabel="predicted (N)", title="every candidate")
+    fig.tight_layout()
+    fig.savefig(paths[0], dpi=120)
+    plt.close(fig)
+    rho = [_spearman(p, t) for p, t in zip(pred, true, strict=True)]
+    fig, ax = plt.subplots(figsize=(4.5, 3.2))
+    ax.hist([r for r in rho if not math.isnan(r)], bins=20, range=(-1, 1))
+    ax.set(xlabel="Spearman rho, predicted against true", ylabel="states")
+    fig.tight_layout()
+    fig.savefig(paths[1], dpi=120)
+    plt.close(fig)
+    return paths
+
+
+def run(cfg, out: str | Path | None = None) -> dict[str, Any]:
+    """``fcvp-rl diagnose force_model=<ckpt>``: :func:`sample_states` on a schedule,
+    :func:`scores`, and the card, ``metrics.json`` and plots.
+
+    Args:
+        cfg: the composed ``configs/diagnose.yaml``.
+        out: the folder written; ``None``: hydra's run folder.
+
+    Returns:
+        What ``metrics.json`` holds: ``scores`` and ``meta``.
+    """
+    from omegaconf import OmegaConf
+
+    from fcvp_rl.baselines.fcvp import load_force_model
+    from fcvp_rl.baselines.vision_only import load_actor
+    from fcvp_rl.checkpoint import git_commit
+    from fcvp_rl.report import write_generated
+    from fcvp_rl.rollout import schedule_env, schedule_env_options
+    from fcvp_rl.splits import schedule
+
+    commit, start = git_commit(), time.perf_counter()
+    if out is None:
+        from hydra.core.hydra_config import HydraConfig
+
+        out = HydraConfig.get().runtime.output_dir
+    out = Path(out)
+    env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
+    options = {**schedule_env_options(env_cfg), "stop_at_limit": False,
+               **OmegaConf.to_container(cfg.options, resolve=True)}  # fmt: skip
+    episodes = schedule(cfg.split, cfg.size, regions=list(cfg.regions), garments=list(cfg.garments))
+    device = torch.device("cpu")
+    model = load_force_model(cfg.force_model, device)
+    batches = []
+    with torch.no_grad():
+        for first in range(0, len(episodes), cfg.num_envs):
+            chunk = episodes[first : first + cfg.num_envs]
+            env = schedule_env(env_cfg["physics"], chunk, len(chunk), int(cfg.seed), options)
+            actor = load_actor(cfg.policy, env)
+            batches.append(sample_states(env, actor, model, int(cfg.every), int(cfg.num_candidates),
+                                         float(cfg.uniform_prob), int(cfg.seed)))  # fmt: skip
+    rows = {k: torch.cat([b[k] for b in batches]) for k in batches[0]}
+    tau = float(env.task_config.tau if cfg.tau is None else cfg.tau)
+    meta = {
+        "force_model": str(cfg.force_model),
+        "policy": str(cfg.policy),
+        "physics": env_cfg["physics"]["name"],
+        "split": cfg.split,
+        "size": cfg.size,
+        "episodes": len(episodes),
+        "states": int(rows["true"].shape[0]),
+        "every": int(cfg.every),
+        "num_candidates": int(cfg.num_candidates),
+        "uniform_prob": float(cfg.uniform_prob),
+        "tau": tau,
+        "seed": int(cfg.seed),
+        "env_options": options,
+        "git_commit": commit,
+        "wall_time_s": round(time.perf_counter() - start, 1),
+    }
+    result = {"scores": scores(rows, tau), "meta": meta}
+    (out / "metrics.json").write_text(json.dumps(result, indent=2) + "\n")
+    write_plots(out, rows)
+    write_generated(out / "card.md", card_markdown(result))
+    print(card_markdown(result))
+    return result
+
+
+__all__ = ["PREDICTORS", "card_markdown", "fcvp_choice", "run", "sample_states", "scores"]
