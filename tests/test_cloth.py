@@ -33,7 +33,7 @@ from fcvp_rl.envs.cloth.scenes import (
     random_pin_motion,
     sleeve_on_bent_arm,
 )
-from fcvp_rl.envs.cloth.substeps import TorchBackend
+from fcvp_rl.envs.cloth.torch_backend import TorchBackend
 
 G = 9.81
 BACKENDS = ["torch", "cpp"]
@@ -515,20 +515,22 @@ def test_cpp_backend_steps_like_torch(case):
 def test_native_structs_must_match_the_cpp_ones(monkeypatch, change):
     import ctypes
 
-    from fcvp_rl.envs.cloth import native
+    from fcvp_rl.envs.cloth import cpp_backend
 
-    lib = native.library()  # loading checks the layout
-    assert lib.fcvp_cloth_layout().decode() == native._layout(native._Model, native._Step)
+    lib = cpp_backend.library()  # loading checks the layout
+    layout = cpp_backend._layout(cpp_backend._Model, cpp_backend._Step)
+    assert lib.fcvp_cloth_layout().decode() == layout
     # a one-sided change (fields in another order, one missing) fails loudly on loading,
     # and the solver does not fall back to torch on it
-    fields = list(native._Step._fields_)
+    fields = list(cpp_backend._Step._fields_)
     fields = [fields[1], fields[0], *fields[2:]] if change == "swap" else fields[:-1]
-    monkeypatch.setattr(native, "_Step", type("_Step", (ctypes.Structure,), {"_fields_": fields}))
-    monkeypatch.setattr(native, "_library", None)
-    with pytest.raises(native.NativeLayoutError, match="Step"):
-        native.library()
+    step = type("_Step", (ctypes.Structure,), {"_fields_": fields})
+    monkeypatch.setattr(cpp_backend, "_Step", step)
+    monkeypatch.setattr(cpp_backend, "_library", None)
+    with pytest.raises(cpp_backend.CppLayoutError, match="Step"):
+        cpp_backend.library()
     model = sleeve_on_bent_arm(num_envs=1, n_around=8, n_along=5).solver.model
-    with pytest.raises(native.NativeLayoutError):
+    with pytest.raises(cpp_backend.CppLayoutError):
         ClothSolver(model, backend="cpp")
 
 
@@ -536,16 +538,16 @@ def test_cpp_source_takes_the_shared_constants_from_python():
     import shutil
     import subprocess
 
-    from fcvp_rl.envs.cloth import native
+    from fcvp_rl.envs.cloth import cpp_backend
     from fcvp_rl.envs.cloth.constants import CPP_DEFINES, SIDE_PASSES
 
-    assert f"-DFCVP_SIDE_PASSES={SIDE_PASSES}" in native.FLAGS
-    assert all(f"-D{k}={v}" in native.FLAGS for k, v in CPP_DEFINES.items())
+    assert f"-DFCVP_SIDE_PASSES={SIDE_PASSES}" in cpp_backend.FLAGS
+    assert all(f"-D{k}={v}" in cpp_backend.FLAGS for k, v in CPP_DEFINES.items())
     compiler = shutil.which("g++") or shutil.which("c++")
     if compiler is None:
         pytest.skip("no C++ compiler")
     bare = subprocess.run(
-        [compiler, "-fsyntax-only", "-std=c++17", str(native.SOURCE)],
+        [compiler, "-fsyntax-only", "-std=c++17", str(cpp_backend.SOURCE)],
         capture_output=True,
         text=True,
     )
@@ -553,9 +555,9 @@ def test_cpp_source_takes_the_shared_constants_from_python():
 
 
 def test_cpp_backend_falls_back_to_torch_without_a_compiler(monkeypatch, tmp_path):
-    from fcvp_rl.envs.cloth import native
+    from fcvp_rl.envs.cloth import cpp_backend
 
-    monkeypatch.setattr(native, "_library", None)
+    monkeypatch.setattr(cpp_backend, "_library", None)
     monkeypatch.setenv("CXX", str(tmp_path / "no-such-compiler"))
     monkeypatch.setenv("FCVP_RL_CACHE", str(tmp_path))
     scene = sleeve_on_bent_arm(num_envs=1, n_around=8, n_along=5)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from fcvp_rl.baselines import list_methods
+from fcvp_rl.baselines import get_method, list_methods
 from fcvp_rl.report import FILES
 
 REPO = Path(__file__).resolve().parents[1]
@@ -45,7 +45,8 @@ def test_figure_smoke_trains_every_part_and_writes_every_artefact(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     defaults = ["fcvp", "vision_only", "vision_random", "force_only", "multimodal",
                 "force_residual", "multimodal_safe_rl"]  # fmt: skip
-    assert sorted(defaults) == list_methods()  # the figure's default list: every method
+    # the figure's default list: every method but the privileged (sim-only) upper bounds
+    assert sorted(defaults) == [n for n in list_methods() if not get_method(n).training.privileged]
     metrics = check_artefacts(run, defaults)
     meta = metrics["meta"]
     assert meta["train"] and meta["split"] == "heldout" and meta["physics"] == "sim_b"

@@ -1,5 +1,5 @@
 """Batched XPBD cloth: meshes, colliders, the solver and its forces, in torch (any
-device) and, for the CPU, the same substeps in C++ (:mod:`.native`).
+device) and, for the CPU, the same substeps in C++ (:mod:`.cpp_backend`).
 
 Free of dressing-specific code: garments, bodies and scenes build on it in
 :mod:`fcvp_rl.envs`.

@@ -1,8 +1,8 @@
 """The interface every cloth backend implements, and what they share.
 
 A backend steps a :class:`~fcvp_rl.envs.cloth.model.ClothModel` on checked inputs:
-:class:`~fcvp_rl.envs.cloth.substeps.TorchBackend` (any device, optionally
-compiled), :class:`~fcvp_rl.envs.cloth.native.NativeBackend` (the same substeps
+:class:`~fcvp_rl.envs.cloth.torch_backend.TorchBackend` (any device, optionally
+compiled), :class:`~fcvp_rl.envs.cloth.cpp_backend.CppBackend` (the same substeps
 in C++) and :class:`~fcvp_rl.envs.cloth.chunked.ChunkedBackend` (chunks of envs
 in threads, one backend each). :class:`~fcvp_rl.envs.cloth.ClothSolver` checks
 inputs and hands them to its backend.

@@ -33,7 +33,7 @@ class ChunkedBackend(Backend):
     Examples:
         >>> from fcvp_rl.envs.cloth import ClothModel, tube_mesh
         >>> from fcvp_rl.envs.cloth.backend import StepConfig
-        >>> from fcvp_rl.envs.cloth.substeps import TorchBackend
+        >>> from fcvp_rl.envs.cloth.torch_backend import TorchBackend
         >>> model = ClothModel.from_meshes(tube_mesh(0.06, 0.3, 12, 10), torch.arange(3),
         ...                                num_envs=5)
         >>> chunked = ChunkedBackend(model, 2, lambda m: TorchBackend(m, StepConfig()))

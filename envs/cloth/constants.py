@@ -1,6 +1,6 @@
 """Numerical constants that the torch substeps and the C++ substeps share.
 
-They live here once: :mod:`.native` hands :data:`CPP_DEFINES` to the C++ compiler
+They live here once: :mod:`.cpp_backend` hands :data:`CPP_DEFINES` to the C++ compiler
 as ``-D`` defines (part of the build's cache key), and ``csrc/substeps.cpp``
 refuses to build without them. Float constants reach the C++ as ``float``
 literals, the value torch uses when it casts a Python scalar against a float32

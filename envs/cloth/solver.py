@@ -24,8 +24,8 @@ Forces come from the corrections the solver applied, ``f = m dx / h^2``,
 averaged over the substeps of the step.
 
 The solver is a thin facade: it checks inputs and hands them to one backend
-(:mod:`.backend`): the torch substeps (:mod:`.substeps`, the reference, any
-device), the same substeps in C++ (:mod:`.native`; the tests compare the two), or
+(:mod:`.backend`): the torch substeps (:mod:`.torch_backend`, the reference, any
+device), the same substeps in C++ (:mod:`.cpp_backend`; the tests compare the two), or
 chunks of envs in threads (:mod:`.chunked`), one of those per chunk. The model
 and its tables are :mod:`.model`.
 """
@@ -38,13 +38,13 @@ import torch
 from tensordict import TensorDict
 from torch import Tensor
 
-from . import native
+from . import cpp_backend
 from .backend import Backend, StepConfig
 from .chunked import ChunkedBackend
 from .colliders import Colliders
 from .model import ClothModel
 from .rotations import quat_to_matrix
-from .substeps import TorchBackend
+from .torch_backend import TorchBackend
 
 
 class ClothSolver:
@@ -72,7 +72,7 @@ class ClothSolver:
             capsule thinner than the mesh spacing slips between particles. About
             2.5x the cost of a substep without it.
         backend: ``"torch"`` (any device; ``compile`` applies) or ``"cpp"``: the same
-            substeps in C++ (:mod:`~fcvp_rl.envs.cloth.native`, CPU only, built in
+            substeps in C++ (:mod:`~fcvp_rl.envs.cloth.cpp_backend`, CPU only, built in
             seconds on first use and cached), which tests exactly the faces that
             may cross an axis instead of
             :data:`~fcvp_rl.envs.cloth.constants.FACE_CANDIDATES` per env.
@@ -130,7 +130,7 @@ class ClothSolver:
             raise ValueError(f"need workers >= 1, got {workers}")
         if backend == "cpp":
             try:
-                native.library()
+                cpp_backend.library()
             except (RuntimeError, OSError) as err:
                 warnings.warn(
                     f"C++ cloth substeps unavailable ({err}); running torch",
@@ -141,7 +141,7 @@ class ClothSolver:
 
         def make(part: ClothModel) -> Backend:
             if backend == "cpp":
-                return native.NativeBackend(part, config)
+                return cpp_backend.CppBackend(part, config)
             return TorchBackend(part, config, compile, kernel_threads)
 
         self.model = model

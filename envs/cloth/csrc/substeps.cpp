@@ -1,5 +1,5 @@
 // The cloth solver's substeps in plain C++: the same physics as the torch backend
-// (substeps.py, TorchBackend._substep and _keep_sides), one chunk of envs per call.
+// (torch_backend.py, TorchBackend._substep and _keep_sides), one chunk of envs per call.
 //
 // Why: the torch substep is a few hundred small gathers and scatters; compiled, they
 // became one 16k-line kernel whose emulated vector gathers, bounds checks and 40
@@ -9,14 +9,14 @@
 //
 // Layout: every array is row-major and contiguous, float32 unless noted; particles
 // are (B, P, 3), flat index b * P + i; int arrays are int64. No allocation escapes a
-// call; the caller (native.py, through ctypes, which releases the GIL) owns all
+// call; the caller (cpp_backend.py, through ctypes, which releases the GIL) owns all
 // buffers, and checks fcvp_cloth_layout() against its own structs on loading.
 //
 // The constants the torch substeps share come from constants.py, as -D defines.
 
 #if !defined(FCVP_EPS) || !defined(FCVP_AXIS_EPS) || !defined(FCVP_PARALLEL_EPS) || \
     !defined(FCVP_TOUCH_DIST) || !defined(FCVP_SIDE_PASSES)
-#error "build through native.py, which passes constants.py's values as -D defines"
+#error "build through cpp_backend.py, which passes constants.py's values as -D defines"
 #endif
 
 #include <algorithm>
@@ -228,7 +228,7 @@ struct Step {
 
 namespace {
 
-// One letter per field type, as native.py spells its ctypes fields.
+// One letter per field type, as cpp_backend.py spells its ctypes fields.
 template <class T>
 struct Tag;
 template <>
@@ -637,7 +637,7 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
   }
 }
 
-// "Model(size):name@offset<tag>,...;Step(...):...", which native.py compares with its
+// "Model(size):name@offset<tag>,...;Step(...):...", which cpp_backend.py compares with its
 // ctypes structs: a field added, dropped, moved or retyped on one side fails loudly.
 const char* fcvp_cloth_layout() {
   static const std::string layout = [] {

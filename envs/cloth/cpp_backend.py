@@ -3,7 +3,7 @@ system's C++ compiler and called through ctypes, which releases the GIL.
 
 The build takes a few seconds and is cached per source and compiler flags under
 ``$FCVP_RL_CACHE`` (default ``~/.cache/fcvp_rl``); nothing is compiled per batch shape.
-The physics is the torch backend's (:mod:`.substeps`); the tests step both on the
+The physics is the torch backend's (:mod:`.torch_backend`); the tests step both on the
 same states and compare.
 """
 
@@ -48,7 +48,7 @@ _u8 = ctypes.POINTER(ctypes.c_uint8)
 _TAGS = {ctypes.c_int64: "q", ctypes.c_float: "f", _f: "F", _i64: "Q", _u8: "U"}
 
 
-class NativeLayoutError(Exception):
+class CppLayoutError(Exception):
     """The compiled structs differ from :class:`_Model` and :class:`_Step`: one side
     of the bridge changed without the other. Not a build failure, so the solver
     does not fall back to torch on it."""
@@ -131,19 +131,19 @@ def _layout(*structs: type[ctypes.Structure]) -> str:
 
 
 def _check_layout(lib: ctypes.CDLL) -> None:
-    """Raises :class:`NativeLayoutError` where the library's structs are not ours."""
+    """Raises :class:`CppLayoutError` where the library's structs are not ours."""
     lib.fcvp_cloth_layout.restype = ctypes.c_char_p
-    native = lib.fcvp_cloth_layout().decode()
+    built = lib.fcvp_cloth_layout().decode()
     ours = _layout(_Model, _Step)
-    if native != ours:
-        fields = (x.replace(";", ",").split(",") for x in (native, ours))
+    if built != ours:
+        fields = (x.replace(";", ",").split(",") for x in (built, ours))
         diff = [
             f"  C++ {c!r} != Python {p!r}"
             for c, p in itertools.zip_longest(*fields, fillvalue="-")
             if c != p
         ]
-        raise NativeLayoutError(
-            f"{SOURCE.name}'s Model/Step structs do not match native.py's ctypes structs "
+        raise CppLayoutError(
+            f"{SOURCE.name}'s Model/Step structs do not match cpp_backend.py's ctypes structs "
             "(change both together); first differences:\n" + "\n".join(diff[:5])
         )
 
@@ -158,7 +158,7 @@ def library() -> ctypes.CDLL:
     Raises:
         RuntimeError: when no C++ compiler is found or the build fails (its output
             is in the message).
-        NativeLayoutError: when the compiled structs differ from the ctypes ones.
+        CppLayoutError: when the compiled structs differ from the ctypes ones.
     """
     global _library
     with _lock:
@@ -195,7 +195,7 @@ def _ptr(t: Tensor, kind):
     return ctypes.cast(t.data_ptr(), kind)
 
 
-class NativeBackend(Backend):
+class CppBackend(Backend):
     """The substeps in C++ on the CPU: the model's tables laid out once for
     ``csrc/substeps.cpp``, each step one call for every substep.
 
@@ -211,7 +211,7 @@ class NativeBackend(Backend):
         >>> from fcvp_rl.envs.cloth import ClothModel, tube_mesh
         >>> model = ClothModel.from_meshes(tube_mesh(0.06, 0.3, 12, 10), torch.arange(3),
         ...                                num_envs=2)
-        >>> NativeBackend(model, StepConfig()).name
+        >>> CppBackend(model, StepConfig()).name
         'cpp'
     """
 

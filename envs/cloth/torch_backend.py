@@ -1,7 +1,7 @@
 """The cloth substeps in torch: the reference backend, on any device.
 
 Everything inside a substep is structure-of-arrays, ``(3, B, ...)``; each phase is
-a handful of batched gathers and scatters. :mod:`.native` runs the same substeps
+a handful of batched gathers and scatters. :mod:`.cpp_backend` runs the same substeps
 in C++, and the tests step both on the same states and compare.
 """
 
