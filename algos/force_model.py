@@ -40,7 +40,8 @@ from tqdm import tqdm
 
 from fcvp_rl.checkpoint import git_commit, load_checkpoint, load_state, save_checkpoint
 from fcvp_rl.dataset import DatasetError, load_dataset
-from fcvp_rl.force_model import PAST_ACTIONS_KEY, ForceDynamicsModel, ForceModelConfig
+from fcvp_rl.envs.keys import PAST_ACTIONS_KEY
+from fcvp_rl.force_model import ForceDynamicsModel, ForceModelConfig
 from fcvp_rl.policies import CLOUD_KEYS
 
 VAL_BODIES: tuple[int, ...] = tuple(range(30, 36))

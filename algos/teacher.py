@@ -18,18 +18,19 @@ from torchrl.envs import Transform
 from torchrl.modules import ProbabilisticActor
 
 TEACHER_KEY = "teacher_action"
-EDGE = 0.02  # targets are clamped this far inside +-1: the TanhNormal log-prob is -inf at +-1
+TARGET_EDGE = 0.02
+"""The teacher's targets are pulled this far inside the action box (see :func:`teacher_nll`)."""
 
 
 def teacher_nll(actor: ProbabilisticActor, batch: TensorDictBase) -> torch.Tensor:
     """Mean ``-log pi(teacher_action | o)`` under the actor's ``TanhNormal``.
 
     The scripted teacher saturates its rotation at the action box, so its targets are
-    pulled ``EDGE`` inside it (2% of the step): near +-1 a TanhNormal's density needs an
+    pulled ``TARGET_EDGE`` inside it (2% of the step): near +-1 a TanhNormal's density needs an
     unbounded mean, which would swamp the fit of the other dimensions.
     """
     dist = actor.get_dist(batch.copy())  # a shallow copy: loc and scale stay out of the batch
-    return -dist.log_prob(batch[TEACHER_KEY].clamp(-1 + EDGE, 1 - EDGE)).mean()
+    return -dist.log_prob(batch[TEACHER_KEY].clamp(-1 + TARGET_EDGE, 1 - TARGET_EDGE)).mean()
 
 
 class TeacherLabel(Transform):

@@ -12,14 +12,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import EnvBase
 
 from fcvp_rl.baselines.registry import Method, Training, register_method
 from fcvp_rl.baselines.vision_only import load_actor
-from fcvp_rl.rng import LazyGenerator
+from fcvp_rl.rng import LazyGenerator, mix_uniform
 
 
 class UniformMix(TensorDictModuleBase):
@@ -54,11 +53,8 @@ class UniformMix(TensorDictModuleBase):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         tensordict = self.actor(tensordict)
         action = tensordict.get("action")
-        kw = dict(generator=self._generator.on(action.device), device=action.device,
-                  dtype=action.dtype)  # fmt: skip
-        uniform = 2 * torch.rand(action.shape, **kw) - 1
-        replace = torch.rand(*action.shape[:-1], 1, **kw) < self.uniform_prob
-        return tensordict.set("action", torch.where(replace, uniform, action))
+        mixed, _ = mix_uniform(action, self.uniform_prob, self._generator.on(action.device))
+        return tensordict.set("action", mixed)
 
 
 @register_method("vision_random")

@@ -32,8 +32,7 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 
 from fcvp_rl.algos.sac import SACConfig, make_loss, make_optimizers, sac_update
-
-ACTION_DIM = 6
+from fcvp_rl.envs.keys import ACTION_DIM
 
 
 def updates_per_second(

@@ -1,4 +1,5 @@
-"""The TensorDict keys of the dressing env, in three groups, and their specs.
+"""The TensorDict keys of the dressing env, in three groups, and their specs; the action's
+size and the past-actions key.
 
 - **policy**: what a real robot senses; learned actors, critics and force models read
   only these.
@@ -11,6 +12,15 @@ from __future__ import annotations
 
 import torch
 from torchrl.data import Bounded, Composite, Unbounded
+
+ACTION_DIM = 6
+"""The action's size: a world-frame delta of the gripper target in ``[-1, 1]^6``,
+translation then axis-angle rotation."""
+
+PAST_ACTIONS_KEY = "past_actions"
+"""The last ``M`` executed actions ``(*B, M, 6)``, newest last, zeros before an episode's
+first step. Not an env key: a collected dataset's column (``M = 5``) and what
+:class:`~fcvp_rl.transforms.FCVPTransform` keeps for a force model that reads them."""
 
 POLICY_KEYS = (
     "pointcloud", "point_class", "point_mask", "ee_force", "force_history",

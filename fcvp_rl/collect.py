@@ -53,11 +53,12 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
 from fcvp_rl.checkpoint import git_commit
-from fcvp_rl.dataset import load_dataset, write_dataset
+from fcvp_rl.dataset import MAX_PAST_ACTIONS, load_dataset, write_dataset
 from fcvp_rl.envs import POLICY_KEYS, DressingEnv, Episode
 from fcvp_rl.envs.config import ALL_GARMENTS, as_physics
+from fcvp_rl.envs.keys import ACTION_DIM, PAST_ACTIONS_KEY
 from fcvp_rl.evaluate import BUILTIN_POLICIES, check_policy_spec, make_policy
-from fcvp_rl.force_model import MAX_PAST_ACTIONS
+from fcvp_rl.rng import mix_uniform
 from fcvp_rl.rollout import Policy, checked_schedule, schedule_env, schedule_env_options, step_slots
 from fcvp_rl.splits import schedule, split_bodies
 
@@ -122,31 +123,6 @@ def collect_schedule(
     return [e for e in full if e.body in bodies]
 
 
-def mix_uniform(
-    action: torch.Tensor, p: float, generator: torch.Generator
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """Replaces each action, with probability ``p``, by a uniform one from ``[-1, 1]^D``.
-
-    Args:
-        action: ``(B, D)`` the policy's actions.
-        p: replacement probability.
-        generator: the draws' generator (both draws are made whatever ``p``, so the
-            stream does not depend on it).
-
-    Returns:
-        ``(executed (B, D), uniform (B,) bool)``.
-
-    Examples:
-        >>> g = torch.Generator().manual_seed(0)
-        >>> a, u = mix_uniform(torch.zeros(1000, 6), 0.1, g)
-        >>> bool((a[~u] == 0).all()), bool(a[u].abs().max() <= 1), round(float(u.float().mean()), 1)
-        (True, True, 0.1)
-    """
-    uniform = torch.rand(action.shape, generator=generator).mul_(2).sub_(1).to(action)
-    flag = (torch.rand(action.shape[:-1], generator=generator) < p).to(action.device)
-    return torch.where(flag.unsqueeze(-1), uniform, action), flag
-
-
 def file_sha256(path: str | Path) -> str:
     """The SHA-256 of a file (a policy checkpoint's identity in ``meta.json``)."""
     digest = hashlib.sha256()
@@ -161,7 +137,7 @@ def _run_round(
 ) -> TensorDict:
     """Every slot's trajectory in ``env``, ``[T]`` transitions ordered by episode, step."""
     B, horizon = env.batch_size[0], env.task_config.horizon
-    past = torch.zeros(B, MAX_PAST_ACTIONS, 6, device=env.device)
+    past = torch.zeros(B, MAX_PAST_ACTIONS, ACTION_DIM, device=env.device)
     episode = torch.arange(first, first + B, device=env.device).unsqueeze(-1)
     at_t = (*POLICY_KEYS, "force", "arm_force", "region", "body", "garment", "elastic_scale")
 
@@ -173,7 +149,7 @@ def _run_round(
     rows = []
     for t, (td, active) in enumerate(step_slots(env, act, horizon)):
         row = td.select(*at_t).update({
-            "action": td["action"], "uniform": td["uniform"], "past_actions": past,
+            "action": td["action"], "uniform": td["uniform"], PAST_ACTIONS_KEY: past,
             "episode": episode, "step": torch.full_like(episode, t),
             "next": td["next"].select("force", "arm_force", "ee_force", "done", "safety_stop"),
         })  # fmt: skip
@@ -357,4 +333,4 @@ def run(cfg) -> dict[str, Any]:
     return meta
 
 
-__all__ = ["COLLECT_BODIES", "collect", "collect_schedule", "file_sha256", "mix_uniform", "run"]
+__all__ = ["COLLECT_BODIES", "collect", "collect_schedule", "file_sha256", "run"]

@@ -54,7 +54,12 @@ from typing import Any
 import torch
 from tensordict import TensorDict, TensorDictBase
 
+from fcvp_rl.envs.keys import ACTION_DIM, PAST_ACTIONS_KEY
+
 SCHEMA_VERSION = 1
+
+MAX_PAST_ACTIONS = 5
+"""Past actions a collected dataset stores per transition: enough for every ablation."""
 
 _F, _B, _L = torch.float32, torch.bool, torch.long
 SCHEMA: dict[str | tuple[str, str], tuple[tuple[int | str, ...], torch.dtype]] = {
@@ -65,9 +70,9 @@ SCHEMA: dict[str | tuple[str, str], tuple[tuple[int | str, ...], torch.dtype]] =
     "force_history": (("N", 3), _F),
     "gripper_pos": ((3,), _F),
     "gripper_quat": ((4,), _F),
-    "action": ((6,), _F),
+    "action": ((ACTION_DIM,), _F),
     "uniform": ((1,), _B),
-    "past_actions": ((5, 6), _F),
+    PAST_ACTIONS_KEY: ((MAX_PAST_ACTIONS, ACTION_DIM), _F),
     "force": ((1,), _F),
     "arm_force": ((1,), _F),
     "episode": ((1,), _L),

@@ -38,6 +38,8 @@ from tqdm import tqdm
 from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.envs import DressingEnv, Episode, ScriptedController
 from fcvp_rl.envs.bodies import REGIONS
+from fcvp_rl.envs.keys import ACTION_DIM
+from fcvp_rl.rng import uniform_actions
 from fcvp_rl.rollout import (
     SCHEDULE_OPTIONS,
     Policy,
@@ -86,13 +88,12 @@ class RandomPolicy:
         (torch.Size([2, 6]), True)
     """
 
-    def __init__(self, seed: int = 0, action_dim: int = 6) -> None:
+    def __init__(self, seed: int = 0, action_dim: int = ACTION_DIM) -> None:
         self.generator = torch.Generator().manual_seed(seed)
         self.action_dim = action_dim
 
     def __call__(self, td: TensorDictBase) -> TensorDictBase:
-        u = torch.rand(*td.batch_size, self.action_dim, generator=self.generator)
-        action = 2 * u - 1
+        action = uniform_actions((*td.batch_size, self.action_dim), self.generator)
         td["action"] = action if td.device is None else action.to(td.device)
         return td
 

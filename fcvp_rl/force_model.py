@@ -54,16 +54,9 @@ from torch import Tensor, nn
 
 from fcvp_rl.checkpoint import load_checkpoint, load_state
 from fcvp_rl.envs.config import as_dataclass
+from fcvp_rl.envs.keys import ACTION_DIM, PAST_ACTIONS_KEY
 from fcvp_rl.nets import PRESETS, PointNet2Encoder
-from fcvp_rl.policies import ACTION_DIM, CLOUD_KEYS, GRIPPER_CLASS, gripper_centred
-
-PAST_ACTIONS_KEY = "past_actions"
-"""The dataset column of the last executed actions ``(*B, >= M, 6)``, newest last (not an
-env key: a collected dataset stores the last :data:`MAX_PAST_ACTIONS`, zeros before an
-episode's first step; ``FCVPTransform`` keeps its own)."""
-
-MAX_PAST_ACTIONS = 5
-"""Past actions a collected dataset stores per transition: enough for every ablation."""
+from fcvp_rl.policies import CLOUD_KEYS, GRIPPER_CLASS, gripper_centred
 
 PAST_ACTION_CHOICES = (0, 1, 3, 5)
 """The paper's past-action ablation."""
@@ -421,8 +414,6 @@ def load_force_model(path: str | Path, device: str | torch.device = "cpu") -> Fo
 
 
 __all__ = [
-    "MAX_PAST_ACTIONS",
-    "PAST_ACTIONS_KEY",
     "PREDICTION_KEY",
     "STD_KEY",
     "EnsembleLinear",

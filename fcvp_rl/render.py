@@ -132,6 +132,8 @@ def simulate(cfg: DictConfig) -> Recording:
 def simulate_env(cfg: DictConfig) -> Recording:
     """Runs one :class:`~fcvp_rl.envs.DressingEnv` episode (``source=env``)."""
     from fcvp_rl.envs import DressingEnv, ScriptedController
+    from fcvp_rl.envs.keys import ACTION_DIM
+    from fcvp_rl.rng import uniform_actions
 
     ec = cfg.env
     if ec.policy not in ("scripted", "random"):
@@ -162,7 +164,7 @@ def simulate_env(cfg: DictConfig) -> Recording:
         if ec.policy == "scripted":
             td = controller(td)
         else:
-            td["action"] = 2 * torch.rand(1, 6, generator=gen) - 1
+            td["action"] = uniform_actions((1, ACTION_DIM), gen)
         td = env.step(td)
         nxt = td["next"]
         cols = env.world.colliders()

@@ -22,9 +22,12 @@ from torchrl.envs.utils import check_env_specs
 from torchrl.modules import ProbabilisticActor, TanhNormal
 
 import fcvp_rl
+from fcvp_rl.baselines.vision_random import UniformMix
 from fcvp_rl.envs import DressingEnv
+from fcvp_rl.envs.keys import PAST_ACTIONS_KEY
+from fcvp_rl.rng import mix_uniform
 from fcvp_rl.transforms import RECORDED_KEYS, ExecutedAction, FCVPTransform
-from fcvp_rl.transforms.fcvp import EDGE, PAST_ACTIONS_KEY
+from fcvp_rl.transforms.fcvp import LOG_PROB_EDGE
 
 W = torch.tensor([2.0, -1.0, 0.5, 0.0, 0.0, 1.0])  # force = offset + W . a
 KEYS = ["pointcloud", "point_class", "point_mask", "force_history"]
@@ -176,9 +179,9 @@ def test_the_mode_is_always_candidate_zero_and_log_probs_stay_finite():
     obs = observation([0.0, 1.0], loc=loc)
     d = FCVPTransform(LinearForce(), tau=0.0, num_candidates=8, uniform_prob=1.0,
                       resample_rounds=3).choose(obs)  # fmt: skip
-    mode = torch.tanh(loc).clamp(-1 + EDGE, 1 - EDGE)
+    mode = torch.tanh(loc).clamp(-1 + LOG_PROB_EDGE, 1 - LOG_PROB_EDGE)
     assert torch.equal(d["candidates"][:, 0, 0], mode.expand(2, 6))
-    assert d["candidates"].abs().max() <= 1 - EDGE
+    assert d["candidates"].abs().max() <= 1 - LOG_PROB_EDGE
     assert torch.isfinite(d["candidate_log_prob"][d["sampled"]]).all()
 
 
@@ -194,6 +197,29 @@ def test_the_mixture_of_policy_and_uniform_candidates():
     assert policy_share(0.0) == 1.0
     assert policy_share(1.0) == 0.0
     assert policy_share(0.1) == pytest.approx(0.9, abs=0.03)
+
+
+def test_candidates_and_vision_random_draw_the_collection_mixture():
+    """FCVP's candidates and Vision with Random Actions' actions are ``rng.mix_uniform``'s
+    draws, the mixture ``fcvp-rl collect`` executes, seed for seed."""
+    obs = observation([0.0, 1.0], loc=0.3, scale=0.4)
+    d = FCVPTransform(LinearForce(), tau=9.0, num_candidates=16, uniform_prob=0.3,
+                      seed=5).choose(obs)  # fmt: skip
+    g = torch.Generator().manual_seed(5)
+    policy = torch.tanh(obs["loc"].unsqueeze(1) + obs["scale"].unsqueeze(1)
+                        * torch.randn(2, 16, 6, generator=g))  # fmt: skip
+    mixed, uniform = mix_uniform(policy, 0.3, g)
+    assert uniform.any() and not uniform.all()
+    bounded = mixed.clamp(-1 + LOG_PROB_EDGE, 1 - LOG_PROB_EDGE)
+    assert torch.equal(d["candidates"][:, 0, 1:], bounded[:, 1:])  # candidate 0: the mode
+
+    def zero(td):
+        return td.set("action", torch.zeros(*td.batch_size, 6))
+
+    zero.in_keys, zero.out_keys = [], ["action"]
+    acted = UniformMix(zero, uniform_prob=0.3, seed=7)(TensorDict(batch_size=[40]))["action"]
+    expected, _ = mix_uniform(torch.zeros(40, 6), 0.3, torch.Generator().manual_seed(7))
+    assert torch.equal(acted, expected)
 
 
 def test_an_unbatched_observation():

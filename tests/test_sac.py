@@ -23,9 +23,8 @@ from fcvp_rl.algos.sac import SACConfig, make_loss, make_optimizers, sac_update,
 from fcvp_rl.algos.teacher import TeacherLabel
 from fcvp_rl.checkpoint import CheckpointError, load_checkpoint
 from fcvp_rl.envs import DressingEnv
-from fcvp_rl.envs.keys import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS
+from fcvp_rl.envs.keys import ACTION_DIM, METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS
 
-ACTION_DIM = 6
 TEACHER = torch.tensor([0.5, -0.4, 0.3, 0.0, 0.2, -0.6])
 TINY = dict(total_frames=40, frames_per_batch=20, init_random_frames=20, updates_per_batch=4,
             batch_size=16, buffer_size=1000, eval_every=20, checkpoint_every=20,

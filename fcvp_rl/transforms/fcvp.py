@@ -33,11 +33,12 @@ from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase, Transform
 from torchrl.modules import TanhNormal
 
-from fcvp_rl.rng import LazyGenerator
+from fcvp_rl.envs.keys import ACTION_DIM, PAST_ACTIONS_KEY
+from fcvp_rl.rng import LazyGenerator, mix_uniform
 
-ACTION_DIM = 6
-EDGE = 1e-6
-"""Candidates are kept this far inside the box: the ``TanhNormal`` log-prob needs it."""
+LOG_PROB_EDGE = 1e-6
+"""Candidates are clamped this far inside the box, where their ``TanhNormal`` log-prob is
+finite (a numerical guard, far below any action's resolution)."""
 
 RECORDED_KEYS = (
     "fcvp_action",
@@ -50,9 +51,6 @@ RECORDED_KEYS = (
     "fcvp_decision_time",
 )
 """What :class:`FCVPTransform` records at every step (see its docstring)."""
-
-PAST_ACTIONS_KEY = "fcvp_past_actions"
-"""The last ``M`` executed actions ``(M, 6)``, newest last, when the model reads them."""
 
 
 class ForceModel(Protocol):
@@ -116,7 +114,7 @@ class FCVPTransform(Transform):
     - ``fcvp_log_prob`` ``(1,)``: its policy log-prob (NaN when passed through);
     - ``fcvp_decision_time`` ``(1,)``: wall time of the batched decision, s (the same for
       every env of a step; 0 when passed through);
-    - ``fcvp_past_actions`` ``(M, 6)``, only when ``force_model.config.past_actions = M >
+    - ``past_actions`` ``(M, 6)``, only when ``force_model.config.past_actions = M >
       0``: the last ``M`` executed actions, newest last, zeros after a reset; the filter
       feeds it to ``predict`` (it lives in the TensorDict, so partial resets and
       ``step_mdp`` keep it right).
@@ -244,14 +242,12 @@ class FCVPTransform(Transform):
         """``(n, K, 6)`` candidates from the mixture, clamped inside the box."""
         g = self._generator.on(loc.device)
         shape = (loc.shape[0], self.num_candidates, loc.shape[-1])
-        kw = dict(generator=g, device=loc.device, dtype=loc.dtype)
-        noise = torch.randn(shape, **kw)
+        noise = torch.randn(shape, generator=g, device=loc.device, dtype=loc.dtype)
         policy = torch.tanh(loc.unsqueeze(-2) + scale.unsqueeze(-2) * noise)
-        uniform = 2 * torch.rand(shape, **kw) - 1
-        mixed = torch.where(torch.rand(*shape[:2], 1, **kw) < self.uniform_prob, uniform, policy)
+        mixed, _ = mix_uniform(policy, self.uniform_prob, g)
         if with_mode:
             mixed[:, 0] = torch.tanh(loc)
-        return mixed.clamp(-1 + EDGE, 1 - EDGE)
+        return mixed.clamp(-1 + LOG_PROB_EDGE, 1 - LOG_PROB_EDGE)
 
     @torch.no_grad()
     def choose(self, tensordict: TensorDictBase) -> TensorDict:
