@@ -81,6 +81,7 @@ def test_run_writes_the_card_metrics_and_plots(tmp_path, monkeypatch):
     assert set(saved["scores"]) == {"model", "persistence", "mean"}
     card = (tmp_path / "card.md").read_text()
     assert "| persistence |" in card and "tau = 2.0 N" in card
+    assert f"`fcvp-rl diagnose` at commit {saved['meta']['git_commit']}" in card
     for png in ("predicted_vs_true.png", "spearman_hist.png"):
         assert (tmp_path / png).read_bytes()[:4] == b"\x89PNG"
 
