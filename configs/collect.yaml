@@ -5,6 +5,8 @@
 #   fcvp-rl collect policy=results/vision_only_cpu/policy.pt size=cpu out=data/sim_b_cpu
 #   fcvp-rl collect ... split=heldout out=data/sim_b_cpu_heldout   # report-only new people
 # An interrupted run resumes with the same command plus resume=true.
+# Env options, as in every command: env.<key>=... for a key of the env yaml (env.horizon=50),
+# +env.<key>=... for any other DressingEnv keyword (+env.substeps=20).
 defaults:
   - env: sim_b            # physics set (configs/env/): its physics block and its other keys as env options
   - _self_
@@ -21,4 +23,3 @@ seed: 0
 out: null                 # the dataset folder; null: <hydra run dir>/dataset
 resume: false             # continue an interrupted collection (<out>.partial)
 progress: true
-options: {}               # more DressingEnv keywords, over env's; new keys take a plus: +options.substeps=20

@@ -3,10 +3,12 @@
 # evaluation protocols (paper: no safety stop, violation over the horizon; robot: the
 # stop ends the episode) with 95% bootstrap intervals. Every key is declared here, so
 # a misspelt one is an error.
+# Env options, as in every command: env.<key>=... for a key of the env yaml (env.tau=2.0),
+# +env.<key>=... for any other DressingEnv keyword (+env.substeps=20).
 defaults:
-  - env: sim_b           # physics set, configs/env/<name>.yaml (sim_a | sim_b): its physics
+  - env: sim_b           # physics set, configs/env/<name>.yaml (sim_a | sim_b): its physics and env options
   - method: null         # a registered method instead of `policy` (configs/method/<name>.yaml):
-  - _self_               #   method=fcvp method.policy_path=... ; env keys are env options (env.tau=2.0)
+  - _self_               #   method=fcvp method.policy_path=...
 policy: scripted         # scripted (privileged teacher) | random | a checkpoint path; unused with method=
 compare: []              # more policies on the same episodes, beside it in the table: [scripted,random]
 split: heldout           # heldout (bodies 36-44 of every region) | train (bodies 0-35)
@@ -19,4 +21,3 @@ seeds: null              # several seeds on the same schedule, e.g. [0,1,2]; nul
 deterministic: true      # act in the policy's mode (ExplorationType.DETERMINISTIC)
 progress: true           # progress bar per policy
 plugins: []             # python files or modules that register more methods (README: Add a baseline)
-options: {}              # more DressingEnv keywords, over env's; new keys take a plus: +options.substeps=20

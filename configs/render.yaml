@@ -1,16 +1,20 @@
 # fcvp-rl render: simulate an episode and write a GIF (3D view, the policy's
 # point cloud, forces over time with the threshold lines), a PNG of the last
 # frame and a per-step CSV.
+# source=env: `env` is the DressingEnv (its physics set and options, as in every command:
+# env.<key>=... for a key of the env yaml, +env.<key>=... for any other DressingEnv
+# keyword, e.g. +env.substeps=10); `episode` is what runs in it.
+defaults:
+  - env: sim_a           # source=env: the physics set, configs/env/<name>.yaml (sim_a | sim_b)
+  - _self_
 source: env              # env: a DressingEnv episode; sleeve: the solver's reference scene
-env:                     # source=env
-  physics: sim_a         # a physics set in configs/env/
+episode:                 # source=env
   garment: gown          # gown, cardigan_1 .. cardigan_4
   region: 1              # arm-pose region 0..3 (forward, bent, abducted, lowered)
   body: 0                # body shape 0..44
   policy: scripted       # scripted (privileged controller) or random
-  steps: 40              # at most; only the safety stop ends the episode sooner
-  seed: 0
-  options: {}            # more DressingEnv keywords, e.g. +env.options.substeps=10
+  steps: 40              # at most; the env's episode rule (its safety stop) may end it sooner
+  seed: 0                # the env's seed (point-cloud noise) and the random actions'
 scene:                   # source=sleeve
   bend_deg: -30.0        # upper-arm bend in the xz plane (negative: down, gripper outside)
   path: follow           # follow: along forearm then upper arm; straight: into the elbow

@@ -309,8 +309,7 @@ def run(cfg) -> dict[str, Any]:
     bodies = None if cfg.bodies is None else list(cfg.bodies)
     episodes = collect_schedule(cfg.split, cfg.size, list(cfg.regions), list(cfg.garments), bodies)
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
-    options = schedule_env_options(env_cfg)
-    options.update(OmegaConf.to_container(cfg.options, resolve=True))
+    options = schedule_env_options(env_cfg)  # the env yaml's other keys, env.<key> overrides
     meta = collect(
         out,
         str(cfg.policy),

@@ -510,9 +510,9 @@ def run(cfg) -> dict[str, Path]:
             check_policy_spec(spec)
     specs = list(runs)
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
-    # the env yaml's other keys are env options; num_envs and the sampling fields are ours
+    # the env yaml's other keys (and env.<key> overrides) are env options; num_envs and the
+    # sampling fields are ours
     options = schedule_env_options(env_cfg)
-    options.update(OmegaConf.to_container(cfg.options, resolve=True))
     seeds = [int(x) for x in (cfg.seeds if cfg.seeds is not None else [cfg.seed])]
     summaries, records, forces, wall = {}, [], [], {}
     for spec, what in runs.items():

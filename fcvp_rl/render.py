@@ -1,7 +1,9 @@
 """``fcvp-rl render``: simulate an episode and render it to a GIF.
 
 By default (``source=env``) one :class:`~fcvp_rl.envs.DressingEnv` episode
-driven by the scripted controller (or random actions); ``source=sleeve`` runs
+(``episode``: garment, region, body) driven by the scripted controller (or random
+actions), in the env of ``env`` (a ``configs/env`` set and its options, built and
+stepped by :mod:`fcvp_rl.rollout`, as ``fcvp-rl eval`` does); ``source=sleeve`` runs
 the cloth solver's reference sleeve-on-a-bent-arm scene. The GIF shows the
 cloth, the body and the gripper in 3D, the point cloud the policy sees (env
 only) and the forces over time with the threshold lines. Per-step forces go to
@@ -130,42 +132,40 @@ def simulate(cfg: DictConfig) -> Recording:
 
 
 def simulate_env(cfg: DictConfig) -> Recording:
-    """Runs one :class:`~fcvp_rl.envs.DressingEnv` episode (``source=env``)."""
-    from fcvp_rl.envs import DressingEnv, ScriptedController
+    """Runs one :class:`~fcvp_rl.envs.DressingEnv` episode (``source=env``): ``cfg.episode``
+    in the env of ``cfg.env`` (its physics and every option, as ``fcvp-rl eval`` builds it)."""
+    from fcvp_rl.envs import Episode, ScriptedController
     from fcvp_rl.envs.keys import ACTION_DIM
     from fcvp_rl.rng import uniform_actions
+    from fcvp_rl.rollout import schedule_env, schedule_env_options, step_slots
 
-    ec = cfg.env
-    if ec.policy not in ("scripted", "random"):
-        raise ValueError(f"env.policy must be 'scripted' or 'random', got {ec.policy!r}")
-    options = OmegaConf.to_container(ec.options, resolve=True)
-    env = DressingEnv(
-        num_envs=1,
-        physics=ec.physics,
-        episodes=[(int(ec.region), int(ec.body), ec.garment)],
-        seed=int(ec.seed),
-        compile_cloth=cfg.solver.compile,
-        **options,
-    )
-    controller = ScriptedController.for_env(env)
-    gen = torch.Generator().manual_seed(int(ec.seed))
-    garment = env.slots.garments[ec.garment]
+    ep = cfg.episode
+    if ep.policy not in ("scripted", "random"):
+        raise ValueError(f"episode.policy must be 'scripted' or 'random', got {ep.policy!r}")
+    env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
+    options = {"compile_cloth": cfg.solver.compile, **schedule_env_options(env_cfg)}
+    episode = Episode(int(ep.region), int(ep.body), ep.garment)
+    env = schedule_env(env_cfg["physics"], [episode], 1, int(ep.seed), options)
+    if ep.policy == "scripted":
+        act = ScriptedController.for_env(env)
+    else:
+        gen = torch.Generator().manual_seed(int(ep.seed))
+
+        def act(td):
+            return td.set("action", uniform_actions((1, ACTION_DIM), gen))
+
+    garment = env.slots.garments[ep.garment]
+    physics = env_cfg["physics"]["name"]
     rec = Recording(
         garment.mesh.triangles,
         env.solver.dt,
         forces={"arm_force_N": [], "ee_force_N": []},
         lines={"tau": env.task_config.tau, "safety stop": env.task_config.safety_limit},
         extra={"dressed_ratio": []},
-        title=f"{ec.garment} on body ({ec.region}, {ec.body}), {ec.physics}, {ec.policy}",
+        title=f"{ep.garment} on body ({ep.region}, {ep.body}), {physics}, {ep.policy}",
     )
     P = garment.num_particles
-    td = env.reset()
-    for _ in tqdm(range(int(ec.steps)), desc="simulate"):
-        if ec.policy == "scripted":
-            td = controller(td)
-        else:
-            td["action"] = uniform_actions((1, ACTION_DIM), gen)
-        td = env.step(td)
+    for td, _ in tqdm(step_slots(env, act, int(ep.steps)), total=int(ep.steps), desc="simulate"):
         nxt = td["next"]
         cols = env.world.colliders()
         mask = nxt["point_mask"][0]
@@ -182,9 +182,6 @@ def simulate_env(cfg: DictConfig) -> Recording:
         rec.forces["arm_force_N"].append(nxt["arm_force"].item())
         rec.forces["ee_force_N"].append(nxt["ee_force"].norm().item())
         rec.extra["dressed_ratio"].append(nxt["dressed_ratio"].item())
-        if nxt["done"].item():
-            break
-        td = td["next"]
     return rec
 
 

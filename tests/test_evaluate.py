@@ -316,7 +316,7 @@ def test_cli_eval_writes_every_file(tmp_path):
     run = tmp_path / "run"
     proc = fcvp_rl(
         "policy=scripted", "compare=[random]", "env=sim_a", "size=smoke", "num_envs=4",
-        "env.horizon=5", "+options.substeps=10", "+options.settle_steps=3",
+        "env.horizon=5", "+env.substeps=10", "+env.settle_steps=3",
         "progress=false", f"hydra.run.dir={run}", cwd=tmp_path,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr

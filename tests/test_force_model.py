@@ -366,7 +366,7 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 def test_collect_then_train_from_the_command_line(tmp_path):
     data = tmp_path / "data"
     done = _cli("collect", "size=smoke", "regions=[0]", "num_envs=2", "policy=random",
-                "env.horizon=3", "+options.substeps=10", "+options.settle_steps=3",
+                "env.horizon=3", "+env.substeps=10", "+env.settle_steps=3",
                 "progress=false", f"out={data}", f"hydra.run.dir={tmp_path / 'c'}",
                 cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]

@@ -265,8 +265,8 @@ def test_cli_eval_runs_a_method_beside_a_policy(tmp_path, policy_path):
     run = tmp_path / "run"
     proc = fcvp_rl_eval(
         "method=vision_random", f"method.policy_path={policy_path}", "compare=[random]",
-        "size=smoke", "num_envs=4", "env.horizon=3", "+options.substeps=10",
-        "+options.settle_steps=3", "progress=false", f"hydra.run.dir={run}", cwd=tmp_path,
+        "size=smoke", "num_envs=4", "env.horizon=3", "+env.substeps=10",
+        "+env.settle_steps=3", "progress=false", f"hydra.run.dir={run}", cwd=tmp_path,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "| vision_random | **all regions** | 4 |" in proc.stdout
@@ -316,7 +316,7 @@ def test_a_toy_method_from_a_temporary_file_runs_through_cli_eval(tmp_path):
     proc = fcvp_rl_eval(
         "method=toy", f"plugins=[{tmp_path / 'toy.py'}]",
         f"hydra.searchpath=[file://{tmp_path / 'configs'}]", "size=smoke", "num_envs=4",
-        "env.horizon=3", "+options.substeps=10", "+options.settle_steps=3", "progress=false",
+        "env.horizon=3", "+env.substeps=10", "+env.settle_steps=3", "progress=false",
         f"hydra.run.dir={run}", cwd=tmp_path,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
@@ -336,8 +336,8 @@ def test_a_toy_method_from_a_temporary_file_runs_through_cli_eval(tmp_path):
     ],
 )
 def test_cli_eval_method_errors(tmp_path, overrides, message):
-    proc = fcvp_rl_eval(*overrides, "size=smoke", "env.horizon=2", "+options.substeps=10",
-                        "+options.settle_steps=3", f"hydra.run.dir={tmp_path}/run",
+    proc = fcvp_rl_eval(*overrides, "size=smoke", "env.horizon=2", "+env.substeps=10",
+                        "+env.settle_steps=3", f"hydra.run.dir={tmp_path}/run",
                         cwd=tmp_path)  # fmt: skip
     assert proc.returncode != 0
     assert message in proc.stderr

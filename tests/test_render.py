@@ -47,9 +47,9 @@ def test_render_writes_gif_png_and_forces(tmp_path, path):
 def test_render_env_episode_writes_gif_and_csv(tmp_path):
     proc = fcvp_rl(
         "render",
-        "env.steps=3",
-        "+env.options.settle_steps=2",
-        "+env.options.substeps=10",
+        "episode.steps=3",
+        "+env.settle_steps=2",
+        "+env.substeps=10",
         f"hydra.run.dir={tmp_path}/run",
         cwd=tmp_path,
     )
@@ -72,6 +72,6 @@ def test_render_rejects_unknown_key_and_bad_path(tmp_path):
     )
     assert proc.returncode != 0
     assert "scene.path must be 'follow' or 'straight'" in proc.stderr
-    proc = fcvp_rl("render", "env.policy=clever", f"hydra.run.dir={tmp_path}/p", cwd=tmp_path)
+    proc = fcvp_rl("render", "episode.policy=clever", f"hydra.run.dir={tmp_path}/p", cwd=tmp_path)
     assert proc.returncode != 0
-    assert "env.policy must be 'scripted' or 'random'" in proc.stderr
+    assert "episode.policy must be 'scripted' or 'random'" in proc.stderr
