@@ -1,4 +1,4 @@
-"""The cloth solver's reference scenes, measured: the README's reference table.
+"""The cloth solver's reference scenes, measured: the reference table of docs/cloth.md.
 
 Each row is a scene of :mod:`fcvp_rl.envs.cloth.scenes` (what ``tests/test_cloth.py``
 asserts on) with the solver's defaults (``substeps=20``, ``iterations=1``, no

@@ -151,7 +151,7 @@ ELBOW_CASES = [
         marks=pytest.mark.xfail(
             strict=True,
             raises=AssertionError,
-            reason="known limit (README): pulled 5 cm/step into a 90 deg elbow, a particle "
+            reason="known limit (docs/cloth.md): pulled 5 cm/step into a 90 deg elbow, a particle "
             "gets inside the forearm from step 36 (358 N, 24x the env's safety stop), up to "
             "32 mm deep by step 60",
         ),
