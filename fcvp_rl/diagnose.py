@@ -12,6 +12,12 @@ against FCVP's choice on the truth; and L1. Two predictors that read no candidat
 the baselines: persistence (the current force) and the mean (the true forces' mean
 over all rows); a constant ranks nothing, so its correlation is undefined (NaN).
 
+The rollouts have no safety stop (the paper's protocol), so a slot caught in a snag goes
+on far past the safety limit (hundreds of N); those states swamp L1 and the mean, and a
+robot would have stopped before them. Every number is reported twice: over all states,
+and over the states before the slot's force first passed the safety limit (those of the
+robot protocol, whose episode ends there).
+
 ``fcvp-rl diagnose force_model=<ckpt>`` (:func:`run`) writes ``metrics.json``, a
 generated ``card.md`` and two plots (predicted against true force, the histogram of
 the per-state correlations).
@@ -68,16 +74,22 @@ def sample_states(
 
     Returns:
         Rows, one per (sampled step, active slot): ``predicted``, ``true``,
-        ``log_prob`` ``(S, K)`` and ``current`` ``(S,)`` (the force at the state).
+        ``log_prob`` ``(S, K)``, ``current`` ``(S,)`` (the force at the state) and
+        ``passed`` ``(S,)`` bool (the slot's force passed the safety limit at this state
+        or before).
     """
     oracle = SimulatorForceModel(env)
     scorer = FCVPTransform(force_model, tau=math.inf, num_candidates=num_candidates,
                            uniform_prob=uniform_prob, seed=seed)  # fmt: skip
-    rows: dict[str, list[Tensor]] = {k: [] for k in ("predicted", "true", "log_prob", "current")}
-    step = 0
+    keys = ("predicted", "true", "log_prob", "current", "passed")
+    rows: dict[str, list[Tensor]] = {k: [] for k in keys}
+    limit = float(oracle.env.task_config.safety_limit)
+    step, passed = 0, None
 
     def act(td: TensorDictBase) -> TensorDictBase:
-        nonlocal step
+        nonlocal step, passed
+        over = td["force"].reshape(-1) > limit
+        passed = over if passed is None else passed | over
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             td = actor(td)
         td["action"] = td["loc"].tanh()
@@ -91,12 +103,14 @@ def sample_states(
             rows["true"].append(true[keep])
             rows["log_prob"].append(decision["candidate_log_prob"][:, 0][keep])
             rows["current"].append(td["force"].reshape(-1)[keep])
+            rows["passed"].append(passed[keep])
         step += 1
         return td
 
     for _ in step_slots(env, act, env.task_config.horizon if horizon is None else horizon):
         pass
-    return {k: torch.cat(v).cpu().double() for k, v in rows.items()}
+    out = {k: torch.cat(v).cpu() for k, v in rows.items()}
+    return {k: v if v.dtype == torch.bool else v.double() for k, v in out.items()}
 
 
 def fcvp_choice(bound: Tensor, log_prob: Tensor, limit: float) -> Tensor:
@@ -176,6 +190,7 @@ def _spearman(pred: np.ndarray, true: np.ndarray) -> float:
 def card_markdown(result: Mapping[str, Any]) -> str:
     """The generated part of the diagnostics card: what ran and the table."""
     meta = result["meta"]
+    before = result.get("scores_before_limit")
     lines = [
         f"# Force model diagnostics: {meta['force_model']}",
         "",
@@ -187,41 +202,68 @@ def card_markdown(result: Mapping[str, Any]) -> str:
         f"(p = {meta['uniform_prob']}), scored by the model and executed by the oracle; "
         f"tau = {meta['tau']} N.",
         "",
-        "| predictor | Spearman median | Spearman mean | defined | precision | recall | L1 (N) "
-        "| regret: force (N) | regret: log-prob | picked infeasible |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        f"All {meta['states']} states:",
+        "",
+        *_table(result["scores"]),
     ]
-    for name, s in result["scores"].items():
-        cells = [s["spearman_median"], s["spearman_mean"], s["spearman_defined"],
-                 s["precision"], s["recall"], s["l1"], s["regret_force"],
-                 s["regret_log_prob"], s["picked_infeasible"]]  # fmt: skip
-        lines.append(f"| {name} | " + " | ".join(f"{c:.3f}" for c in cells) + " |")
+    if "states_before_limit" in meta:
+        lines += ["", f"The {meta['states_before_limit']} states before the slot's force "
+                  f"first passed the safety limit ({meta['safety_limit']} N; the robot "
+                  "protocol's states):", ""]  # fmt: skip
+        lines += _table(before) if before else ["(none)"]
     lines += ["", "![predicted against true](predicted_vs_true.png)",
               "![per-state rank correlation](spearman_hist.png)", ""]  # fmt: skip
     return "\n".join(lines)
 
 
-def write_plots(out: Path, rows: Mapping[str, Tensor]) -> list[Path]:
-    """``predicted_vs_true.png`` and ``spearman_hist.png`` in ``out``."""
+def _table(scored: Mapping[str, Mapping[str, float]]) -> list[str]:
+    lines = [
+        "| predictor | Spearman median | Spearman mean | defined | precision | recall | L1 (N) "
+        "| regret: force (N) | regret: log-prob | picked infeasible |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, s in scored.items():
+        cells = [s["spearman_median"], s["spearman_mean"], s["spearman_defined"],
+                 s["precision"], s["recall"], s["l1"], s["regret_force"],
+                 s["regret_log_prob"], s["picked_infeasible"]]  # fmt: skip
+        lines.append(f"| {name} | " + " | ".join(f"{c:.3f}" for c in cells) + " |")
+    return lines
+
+
+def write_plots(out: Path, rows: Mapping[str, Tensor], tau: float | None = None) -> list[Path]:
+    """``predicted_vs_true.png`` and ``spearman_hist.png`` in ``out``: the states before
+    the safety limit and those after it (``passed``) apart, on a symlog scale."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     pred, true = rows["predicted"].numpy(), rows["true"].numpy()
+    passed = rows["passed"].numpy() if "passed" in rows else np.zeros(len(true), dtype=bool)
+    groups = [(~passed, "before the safety limit"), (passed, "after it")]
     paths = [out / "predicted_vs_true.png", out / "spearman_hist.png"]
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
-    ax.scatter(true.ravel(), pred.ravel(), s=3, alpha=0.3)
+    for mask, label in groups:
+        if mask.any():
+            ax.scatter(true[mask].ravel(), pred[mask].ravel(), s=3, alpha=0.3, label=label)
     top = float(max(true.max(), pred.max(), 1e-6))
     ax.plot([0, top], [0, top], "k--", lw=0.8)
+    if tau is not None:
+        ax.axvline(tau, color="grey", lw=0.8, ls=":")
+        ax.axhline(tau, color="grey", lw=0.8, ls=":")
+    ax.set_xscale("symlog", linthresh=1.0)
+    ax.set_yscale("symlog", linthresh=1.0)
     ax.set(xlabel="true next force (N)", ylabel="predicted (N)", title="every candidate")
+    ax.legend(loc="upper left", fontsize=8, markerscale=3)
     fig.tight_layout()
     fig.savefig(paths[0], dpi=120)
     plt.close(fig)
-    rho = [_spearman(p, t) for p, t in zip(pred, true, strict=True)]
+    rho = np.array([_spearman(p, t) for p, t in zip(pred, true, strict=True)])
     fig, ax = plt.subplots(figsize=(4.5, 3.2))
-    ax.hist([r for r in rho if not math.isnan(r)], bins=20, range=(-1, 1))
+    data = [rho[mask & ~np.isnan(rho)] for mask, _ in groups]
+    ax.hist(data, bins=20, range=(-1, 1), stacked=True, label=[g[1] for g in groups])
     ax.set(xlabel="Spearman rho, predicted against true", ylabel="states")
+    ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     fig.savefig(paths[1], dpi=120)
     plt.close(fig)
@@ -272,6 +314,7 @@ def run(cfg, out: str | Path | None = None) -> dict[str, Any]:
                                          float(cfg.uniform_prob), int(cfg.seed)))  # fmt: skip
     rows = {k: torch.cat([b[k] for b in batches]) for k in batches[0]}
     tau = float(env.task_config.tau if cfg.tau is None else cfg.tau)
+    safe = ~rows["passed"]
     meta = {
         "force_model": str(cfg.force_model),
         "policy": str(cfg.policy),
@@ -280,6 +323,8 @@ def run(cfg, out: str | Path | None = None) -> dict[str, Any]:
         "size": cfg.size,
         "episodes": len(episodes),
         "states": int(rows["true"].shape[0]),
+        "states_before_limit": int(safe.sum()),
+        "safety_limit": float(env.task_config.safety_limit),
         "every": int(cfg.every),
         "num_candidates": int(cfg.num_candidates),
         "uniform_prob": float(cfg.uniform_prob),
@@ -290,9 +335,10 @@ def run(cfg, out: str | Path | None = None) -> dict[str, Any]:
         "git_commit": commit,
         "wall_time_s": round(time.perf_counter() - start, 1),
     }
-    result = {"scores": scores(rows, tau), "meta": meta}
+    before = scores({k: v[safe] for k, v in rows.items()}, tau) if safe.any() else {}
+    result = {"scores": scores(rows, tau), "scores_before_limit": before, "meta": meta}
     (out / "metrics.json").write_text(json.dumps(result, indent=2) + "\n")
-    write_plots(out, rows)
+    write_plots(out, rows, tau)
     write_generated(out / "card.md", card_markdown(result))
     print(card_markdown(result))
     return result

@@ -40,14 +40,16 @@ def toward(td):
     return td.set("loc", loc).set("scale", torch.full_like(loc, 0.5))
 
 
-def small_env() -> DressingEnv:
-    return DressingEnv(num_envs=2, garments=("gown",), regions=(0,), horizon=4, seed=1, **FAST)
+def small_env(**options) -> DressingEnv:
+    return DressingEnv(num_envs=2, garments=("gown",), regions=(0,), horizon=4, seed=1,
+                       **FAST, **options)  # fmt: skip
 
 
 def test_the_oracle_scored_as_a_model_is_perfect_and_a_constant_ranks_nothing():
     env = small_env()
     rows = sample_states(env, toward, SimulatorForceModel(env), every=2, num_candidates=6)
     assert rows["true"].shape == (4, 6) and rows["current"].shape == (4,)  # steps 0, 2
+    assert rows["passed"].dtype == torch.bool and not rows["passed"].any()  # far below 15 N
     assert torch.equal(rows["predicted"], rows["true"])
     tau = float(rows["true"].median())
     perfect = scores(rows, tau)["model"]
@@ -57,6 +59,14 @@ def test_the_oracle_scored_as_a_model_is_perfect_and_a_constant_ranks_nothing():
     assert math.isnan(flat["model"]["spearman_median"]) and flat["model"]["spearman_defined"] == 0
     # every candidate predicted feasible: the pick is the most likely, the oracle's no likelier
     assert flat["model"]["regret_log_prob"] <= 0 and flat["persistence"]["states"] == 4
+
+
+def test_a_state_after_the_safety_limit_is_marked_passed():
+    limit = 1e-6  # every touch of the arm passes it
+    env = small_env(tau=0.0, safety_limit=limit, stop_at_limit=False)  # no stop: 2 states a slot
+    rows = sample_states(env, toward, Constant(), every=2, num_candidates=2)
+    passed, over = rows["passed"].reshape(2, 2), (rows["current"] > limit).reshape(2, 2)
+    assert torch.equal(passed, over.cummax(0).values) and passed.any()  # stays passed
 
 
 def test_run_writes_the_card_metrics_and_plots(tmp_path, monkeypatch):
@@ -79,6 +89,8 @@ def test_run_writes_the_card_metrics_and_plots(tmp_path, monkeypatch):
     saved = json.loads((tmp_path / "metrics.json").read_text())
     assert saved["meta"]["states"] == result["meta"]["states"] > 0
     assert set(saved["scores"]) == {"model", "persistence", "mean"}
+    assert saved["scores_before_limit"] == saved["scores"]  # nothing near 15 N here
+    assert saved["meta"]["states_before_limit"] == saved["meta"]["states"]
     card = (tmp_path / "card.md").read_text()
     assert "| persistence |" in card and "tau = 2.0 N" in card
     assert f"`fcvp-rl diagnose` at commit {saved['meta']['git_commit']}" in card
