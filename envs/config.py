@@ -366,11 +366,33 @@ def as_physics(physics: str | Mapping | PhysicsConfig) -> PhysicsConfig:
 
 
 def load_env_config(name: str) -> dict:
-    """The packaged env config ``configs/env/<name>.yaml`` as a dict."""
+    """The packaged env config ``configs/env/<name>.yaml`` as a dict, composed as hydra
+    composes ``env=<name>``: the yamls of its defaults list (``_common``: what the sets
+    share) and its own keys (``_self_``) merged in that order.
+
+    Raises:
+        ValueError: for a name that is not a packaged physics set (``_``-prefixed yamls
+            are shared parts, not sets).
+    """
     folder = importlib.resources.files("fcvp_rl.configs") / "env"
     names = sorted(
-        p.name.removesuffix(".yaml") for p in folder.iterdir() if p.name.endswith(".yaml")
+        p.name.removesuffix(".yaml")
+        for p in folder.iterdir()
+        if p.name.endswith(".yaml") and not p.name.startswith("_")
     )
     if name not in names:
         raise ValueError(f"unknown physics set {name!r}; packaged: {names}")
-    return OmegaConf.to_container(OmegaConf.create((folder / f"{name}.yaml").read_text()))
+    return OmegaConf.to_container(_compose_env_config(folder, name), throw_on_missing=True)
+
+
+def _compose_env_config(folder, name: str):
+    """``<folder>/<name>.yaml`` with its defaults list resolved (entries: yamls of the same
+    folder and ``_self_``, which hydra appends when it is not listed)."""
+    own = OmegaConf.create((folder / f"{name}.yaml").read_text())
+    defaults = list(own.pop("defaults", []))
+    if "_self_" not in defaults:
+        defaults.append("_self_")
+    if not all(isinstance(d, str) for d in defaults):
+        raise ValueError(f"configs/env/{name}.yaml: defaults may only name yamls of configs/env")
+    return OmegaConf.merge(*(own if d == "_self_" else _compose_env_config(folder, d)
+                             for d in defaults))  # fmt: skip
