@@ -23,18 +23,19 @@ from fcvp_rl.transforms import FCVPTransform, ForceModel
 
 
 def load_force_model(path: str | Path, device: torch.device) -> ForceModel:
-    """A trained force dynamics model (``fcvp_rl.force_model.load_force_model``).
+    """A trained force dynamics model (``fcvp_rl.models.force_model.load_force_model``).
 
     Raises:
-        ImportError: when this install has no ``fcvp_rl.force_model`` yet.
+        ImportError: when this install has no ``fcvp_rl.models.force_model`` yet.
     """
     try:
-        from fcvp_rl.force_model import load_force_model as load
+        from fcvp_rl.models.force_model import load_force_model as load
     except ModuleNotFoundError as err:
-        if err.name != "fcvp_rl.force_model":
+        if err.name != "fcvp_rl.models.force_model":
             raise
         raise ImportError(
-            "the fcvp method loads its force model with fcvp_rl.force_model.load_force_model, "
+            "the fcvp method loads its force model with "
+            "fcvp_rl.models.force_model.load_force_model, "
             "which this install does not have"
         ) from err
     return load(path, device=device)

@@ -1,7 +1,7 @@
 """FCVP with the oracle force model: the true next force of every candidate (privileged).
 
 The vision policy ``pi_v`` behind :class:`~fcvp_rl.transforms.FCVPTransform`, as in
-``fcvp``, with :class:`~fcvp_rl.oracle.SimulatorForceModel` in place of the learned force
+``fcvp``, with :class:`~fcvp_rl.models.oracle.SimulatorForceModel` in place of the learned force
 model: each candidate is executed in a shadow copy of the simulator, from the slot's
 state, and its true force (the largest over ``lookahead`` steps, the policy's mode after
 the candidate) is held to ``tau``. It reads simulator state, so it runs in simulation
@@ -18,7 +18,7 @@ from torchrl.envs import EnvBase, TransformedEnv
 from fcvp_rl.baselines.fcvp import env_tau
 from fcvp_rl.baselines.registry import Method, Training, register_method
 from fcvp_rl.baselines.vision_only import ModeActor, load_actor
-from fcvp_rl.oracle import SimulatorForceModel
+from fcvp_rl.models.oracle import SimulatorForceModel
 from fcvp_rl.transforms import FCVPTransform
 
 
@@ -35,7 +35,7 @@ class FCVPOracle(Method):
         lookahead: ``H``: a candidate's force is the largest over its step and ``H - 1``
             steps of the policy's mode after it (1: the next force, as FCVP's model).
         shadow_slots: slots of the shadow env; ``None``: ``num_envs x num_candidates``
-            (:class:`~fcvp_rl.oracle.SimulatorForceModel`).
+            (:class:`~fcvp_rl.models.oracle.SimulatorForceModel`).
     """
 
     training = Training(

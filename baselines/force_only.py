@@ -64,7 +64,6 @@ from fcvp_rl.baselines.registry import Method, Training, register_method
 from fcvp_rl.rng import LazyGenerator
 from fcvp_rl.transforms import ForceModel
 
-ACTION_DIM = 6
 ARM_CLASS = 1
 """``point_class`` column of the arm points."""
 

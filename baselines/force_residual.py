@@ -3,7 +3,7 @@ trained in sim B on top of the frozen vision policy.
 
 The env executes ``clip(pi_v's mode + residual_scale * delta, -1, 1)``
 (:class:`~fcvp_rl.transforms.vision.ResidualAction`), where ``delta`` is the head's
-action (:mod:`fcvp_rl.heads`, ``"residual"``: the feature, the force history and
+action (:mod:`fcvp_rl.models.heads`, ``"residual"``: the feature, the force history and
 ``pi_v``'s action in, a zero residual to start). ``fcvp-rl train method=force_residual
 env=sim_b`` trains it (:func:`~fcvp_rl.baselines.sim_b_heads.train_head`).
 """

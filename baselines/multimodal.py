@@ -1,7 +1,7 @@
 """Multimodal Policy (the paper's Sec. V-A): SAC on vision and force, pretrained in sim A,
 fine-tuned in sim B with a force penalty in its reward.
 
-The policy is a head (:mod:`fcvp_rl.heads`, ``"multimodal"``) over the frozen vision
+The policy is a head (:mod:`fcvp_rl.models.heads`, ``"multimodal"``) over the frozen vision
 policy's gripper-point feature and the wrist force history; it starts as ``pi_v``
 itself and learns how the force should change the action
 (``fcvp-rl train method=multimodal env=sim_b``: :func:`~fcvp_rl.baselines.sim_b_heads.train_head`).

@@ -1,7 +1,7 @@
 """Multimodal Safe RL (the paper's Sec. V-A): SAC-Lagrangian on vision and force, with the
 force violation as the constrained cost; pretrained in sim A, fine-tuned in sim B.
 
-The same head as Multimodal (:mod:`fcvp_rl.heads`), trained with
+The same head as Multimodal (:mod:`fcvp_rl.models.heads`), trained with
 :class:`~fcvp_rl.algos.sac_lagrangian.SACLagrangianLoss`: a cost critic on the env's
 ``cost`` (``max(0, f - tau)``) and a learned multiplier that holds the expected cost
 under ``cost_limit`` newtons per step. ``fcvp-rl train method=multimodal_safe_rl

@@ -3,7 +3,7 @@
 ``multimodal``, ``force_residual`` and ``multimodal_safe_rl`` (one file each in
 ``baselines/``, each a :class:`HeadMethod` that says its head kind, whether it is
 pretrained in sim A and whether it is constrained) start from the shipped
-vision policy ``pi_v`` and train a head (:mod:`fcvp_rl.heads`) over its frozen
+vision policy ``pi_v`` and train a head (:mod:`fcvp_rl.models.heads`) over its frozen
 gripper-point feature and the wrist force history, with SAC
 (:func:`fcvp_rl.algos.sac.train_sac`) or SAC-Lagrangian (a cost critic on the env's
 ``cost``). The PointNet++ runs once per env step inside the env
@@ -87,7 +87,7 @@ class HeadMethod(Method):
             raise ValueError(
                 f"set checkpoint_path: the head trained by fcvp-rl train method={self.name}"
             )
-        from fcvp_rl.heads import load_head_actor
+        from fcvp_rl.models.heads import load_head_actor
 
         return ModeActor(load_head_actor(self.checkpoint_path, str(env.device)))
 
@@ -124,8 +124,8 @@ def train_head(
     from fcvp_rl.envs import Episode, load_env_config, make_env_from_config
     from fcvp_rl.envs.config import as_dataclass
     from fcvp_rl.evaluate import evaluate, validation_options
-    from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic
-    from fcvp_rl.policies import load_policy, vision_net
+    from fcvp_rl.models.heads import HeadConfig, make_head_actor, make_head_critic
+    from fcvp_rl.models.policies import load_policy, vision_net
     from fcvp_rl.stats import region_mean
 
     name = cfg.method.name

@@ -11,7 +11,7 @@ reporting only), then optional SAC fine-tuning (BC term on the teacher's labels;
 frozen-encoder mode trains the output layer and a critic on the gripper-point feature).
 Writes ``policy.pt`` (the better of the two stages' best actors), ``dagger/`` and
 ``sac/`` (checkpoints, buffers, CSV logs) to the run folder. The actor's widths are the
-yaml's ``net`` block (:class:`~fcvp_rl.policies.PolicyConfig`), the budgets its
+yaml's ``net`` block (:class:`~fcvp_rl.models.policies.PolicyConfig`), the budgets its
 ``budgets.<scale>``.
 """
 
@@ -43,7 +43,7 @@ def load_actor(path: str | Path | None, env: EnvBase) -> ProbabilisticActor:
         raise ValueError(
             "set policy_path: the vision policy checkpoint (fcvp-rl train's policy.pt)"
         )
-    from fcvp_rl.policies import load_policy  # the PointNet++ stack, only when acting
+    from fcvp_rl.models.policies import load_policy  # the PointNet++ stack, only when acting
 
     return load_policy(path, device=str(env.device))
 
@@ -96,7 +96,7 @@ class VisionOnly(Method):
         from fcvp_rl.envs import ScriptedController, make_env_from_config
         from fcvp_rl.envs.config import as_dataclass
         from fcvp_rl.evaluate import evaluate, validation_options
-        from fcvp_rl.policies import (
+        from fcvp_rl.models.policies import (
             PolicyConfig,
             check_policy_inputs,
             make_actor,
@@ -172,7 +172,7 @@ def _fine_tune(cfg, sac: dict, policy, start: Path, make_env, teacher, validate,
     from fcvp_rl.algos.sac import SACConfig, train_sac
     from fcvp_rl.algos.teacher import TeacherLabel
     from fcvp_rl.envs.config import as_dataclass
-    from fcvp_rl.policies import frozen_heads, load_policy, make_critic, policy_config_dict
+    from fcvp_rl.models.policies import frozen_heads, load_policy, make_critic, policy_config_dict
 
     frozen = bool(sac.pop("frozen_encoder", False))
     sac_cfg = as_dataclass(SACConfig, {**sac, "seed": int(cfg.seed)}, "sac")

@@ -1,7 +1,7 @@
 """FCVP's decision time per step against the number of candidates K, at B = 1 and 16 envs.
 
 The force model is a stand-in of realistic cost, the paper's ``d_psi``: a
-:class:`~fcvp_rl.nets.PointNet2Encoder` (``cpu`` or ``paper`` preset) encodes the cloud
+:class:`~fcvp_rl.models.nets.PointNet2Encoder` (``cpu`` or ``paper`` preset) encodes the cloud
 once per env, then an MLP over ``[latent, force history, action]`` (hidden 256, 256)
 predicts the next force of every candidate. ``--split`` also times the same MLP with its
 first layer split: the latent-and-history part computed once per env, only the action part
@@ -26,7 +26,7 @@ from timing import median_ms
 from torch import nn
 
 from fcvp_rl.envs import DressingEnv
-from fcvp_rl.nets import PointNet2Encoder
+from fcvp_rl.models.nets import PointNet2Encoder
 from fcvp_rl.transforms import FCVPTransform
 
 LATENT, HIDDEN, HISTORY = 256, (256, 256), 5

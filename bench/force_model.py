@@ -23,7 +23,7 @@ import torch
 from timing import median_ms
 
 from fcvp_rl.envs import DressingEnv
-from fcvp_rl.force_model import ForceDynamicsModel, ForceModelConfig
+from fcvp_rl.models.force_model import ForceDynamicsModel, ForceModelConfig
 
 KS = (16, 64, 256, 1024)
 

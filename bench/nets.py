@@ -69,7 +69,7 @@ def peak_rss_mb() -> float:
 
 
 def bench_preset(preset: str, cloud_path: str, repeat: int, max_seconds: float) -> None:
-    from fcvp_rl.nets import PointNet2Encoder, PointNet2Seg
+    from fcvp_rl.models.nets import PointNet2Encoder, PointNet2Seg
 
     cloud = torch.load(cloud_path)
     xyz, cls, mask = cloud["pointcloud"], cloud["point_class"], cloud["point_mask"]

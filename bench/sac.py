@@ -128,7 +128,7 @@ def env_batch(batch_size: int) -> TensorDict:
 
 def vision(batch_size: int, critic: str = "latent") -> tuple:
     """The vision actor (cpu preset) and a PointNet++ critic, end to end."""
-    from fcvp_rl.policies import PolicyConfig, make_actor, make_critic
+    from fcvp_rl.models.policies import PolicyConfig, make_actor, make_critic
 
     config = PolicyConfig(critic=critic)
     return make_actor(config), make_critic(config), env_batch(batch_size)
@@ -141,7 +141,7 @@ def vision_pointwise(batch_size: int) -> tuple:
 
 def vision_frozen(batch_size: int) -> tuple:
     """Frozen-encoder mode: the actor's output layer and a critic on the stored feature."""
-    from fcvp_rl.policies import frozen_heads, make_actor
+    from fcvp_rl.models.policies import frozen_heads, make_actor
 
     encoder, head, critic = frozen_heads(make_actor())
     batch = env_batch(batch_size)
@@ -152,10 +152,10 @@ def vision_frozen(batch_size: int) -> tuple:
 
 
 def head(batch_size: int, kind: str = "multimodal", constrained: bool = False) -> tuple:
-    """A sim-B baseline's head (``fcvp_rl.heads``) on stored vision features and force
+    """A sim-B baseline's head (``fcvp_rl.models.heads``) on stored vision features and force
     history; with ``constrained``, SAC-Lagrangian's cost critic too."""
-    from fcvp_rl.heads import HeadConfig, make_head_actor, make_head_critic
-    from fcvp_rl.policies import make_actor, vision_net
+    from fcvp_rl.models.heads import HeadConfig, make_head_actor, make_head_critic
+    from fcvp_rl.models.policies import make_actor, vision_net
 
     net = vision_net(make_actor())
     config = HeadConfig(kind=kind, feature_dim=net.net.feature_dim)
@@ -178,7 +178,7 @@ def head(batch_size: int, kind: str = "multimodal", constrained: bool = False) -
 def dagger_updates_per_second(batch_size: int, n: int) -> float:
     """DAgger's maximum-likelihood updates per second on the vision actor."""
     from fcvp_rl.algos.teacher import teacher_nll
-    from fcvp_rl.policies import make_actor
+    from fcvp_rl.models.policies import make_actor
 
     actor, batch = make_actor(), env_batch(batch_size)
     optim = torch.optim.Adam(actor.parameters(), lr=3e-4)

@@ -16,7 +16,7 @@ progress: true            # tqdm bars
 data: null                # the training dataset: a folder written by fcvp-rl collect (sim B, training bodies)
 heldout_data: null        # a dataset of held-out bodies (collect split=heldout), scored at the end only
 publish: null             # a folder to copy force_model.pt, train.json and the CSV log to
-model:                    # fcvp_rl.force_model.ForceModelConfig
+model:                    # fcvp_rl.models.force_model.ForceModelConfig
   preset: cpu             # PointNet++ encoder widths: cpu (narrow) or paper (the prior work's)
   latent: 128             # cloud latent width
   history: 5              # N, the force history length: must match the data's (the env's history)
@@ -26,7 +26,7 @@ model:                    # fcvp_rl.force_model.ForceModelConfig
   target: absolute        # absolute (f_{t+1}) | delta (f_{t+1} - f_t; needs force_key ee_force)
   force_key: arm_force    # the constrained force the data's `force` is: must match the data
 val_bodies: [30, 31, 32, 33, 34, 35]   # training bodies whose rows validate (early stopping); 36-44 stay held out
-budgets:                  # fcvp_rl.algos.force_model.ForceTrainConfig per scale
+budgets:                  # fcvp_rl.algos.force_regression.ForceTrainConfig per scale
   smoke:
     epochs: 2
     batch_size: 8

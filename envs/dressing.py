@@ -25,7 +25,7 @@ from .config import (
     split_options,
 )
 from .garments import _frame_quat, garment_placement
-from .keys import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, observation_spec
+from .keys import ACTION_DIM, METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, observation_spec
 from .pointcloud import PointCloudSensor, assemble_cloud, sample_capsule_surface
 from .scene_batch import HAND, SceneBatch
 from .settled import SettledCache, fingerprint, settle
@@ -176,7 +176,7 @@ class DressingEnv(EnvBase):
         self.observation_spec = observation_spec(
             B, self.num_points, self.sensor_config.history, dev
         )
-        self.action_spec = Bounded(-1, 1, shape=(B, 6), dtype=torch.float32, device=dev)
+        self.action_spec = Bounded(-1, 1, shape=(B, ACTION_DIM), dtype=torch.float32, device=dev)
         self.reward_spec = Unbounded(shape=(B, 1), dtype=torch.float32, device=dev)
         flag = Categorical(2, shape=(B, 1), dtype=torch.bool, device=dev)
         self.done_spec = Composite(
@@ -275,9 +275,9 @@ class DressingEnv(EnvBase):
     # ------------------------------------------------------------------ step
 
     def _check_action(self, action: torch.Tensor) -> torch.Tensor:
-        if action.shape != (self.num_envs, 6):
+        if action.shape != (self.num_envs, ACTION_DIM):
             raise ValueError(
-                f"action must have shape ({self.num_envs}, 6), got {tuple(action.shape)}"
+                f"action must have shape ({self.num_envs}, {ACTION_DIM}), got {tuple(action.shape)}"
             )
         bad = ~torch.isfinite(action).all(-1)
         if bool(bad.any()):

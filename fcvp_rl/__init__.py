@@ -4,10 +4,10 @@ A point-cloud SAC policy trained in one simulator, a force dynamics model learne
 in a second one, and a random-shooting action filter that keeps the predicted
 force under a threshold, on a batched XPBD cloth solver inside SAPIEN scenes.
 
-Subpackages: :mod:`fcvp_rl.envs` (the dressing simulation), :mod:`fcvp_rl.nets`
+Subpackages: :mod:`fcvp_rl.envs` (the dressing simulation), :mod:`fcvp_rl.models.nets`
 (PointNet++), :mod:`fcvp_rl.algos` (learning algorithms), :mod:`fcvp_rl.transforms`
 (the FCVP action filter), :mod:`fcvp_rl.baselines` (the compared methods); modules
-:mod:`fcvp_rl.policies` (the vision actor and critics), :mod:`fcvp_rl.force_model`,
+:mod:`fcvp_rl.models.policies` (the vision actor and critics), :mod:`fcvp_rl.models.force_model`,
 :mod:`fcvp_rl.evaluate`, :mod:`fcvp_rl.report` (the comparison's table and plots),
 :mod:`fcvp_rl.collect` and :mod:`fcvp_rl.splits`. The ``fcvp-rl`` command line
 lives in :mod:`fcvp_rl.cli`.
@@ -25,7 +25,7 @@ __version__ = "0.1.0"
 
 _LAZY = {
     "FCVPTransform": "fcvp_rl.transforms",
-    "ForceDynamicsModel": "fcvp_rl.force_model",
+    "ForceDynamicsModel": "fcvp_rl.models.force_model",
 }
 """Public name -> the module that defines it, imported when the name is first read."""
 

@@ -130,7 +130,7 @@ def make_policy(spec: str, env: DressingEnv, seed: int = 0) -> Policy:
     Args:
         spec: ``"scripted"`` (the privileged :class:`~fcvp_rl.envs.ScriptedController`,
             scaled to ``env``), ``"random"`` (:class:`RandomPolicy`), or a checkpoint
-            file loaded by ``fcvp_rl.policies.load_policy`` (a ``TensorDictModule``
+            file loaded by ``fcvp_rl.models.policies.load_policy`` (a ``TensorDictModule``
             reading only the env's policy keys).
         env: the env it acts in.
         seed: seed of the random policy.
@@ -141,7 +141,7 @@ def make_policy(spec: str, env: DressingEnv, seed: int = 0) -> Policy:
     Raises:
         FileNotFoundError: for a checkpoint path that does not exist.
         ValueError: for an unknown name.
-        ImportError: for a checkpoint when ``fcvp_rl.policies`` is not installed.
+        ImportError: for a checkpoint when ``fcvp_rl.models.policies`` is not installed.
     """
     check_policy_spec(spec)
     if spec == "scripted":
@@ -149,12 +149,12 @@ def make_policy(spec: str, env: DressingEnv, seed: int = 0) -> Policy:
     if spec == "random":
         return RandomPolicy(seed)
     try:  # imported here: the policy module is optional for the built-ins
-        from fcvp_rl.policies import load_policy
+        from fcvp_rl.models.policies import load_policy
     except ModuleNotFoundError as err:
-        if err.name != "fcvp_rl.policies":
+        if err.name != "fcvp_rl.models.policies":
             raise
         raise ImportError(
-            f"loading the checkpoint {spec!r} needs fcvp_rl.policies.load_policy, "
+            f"loading the checkpoint {spec!r} needs fcvp_rl.models.policies.load_policy, "
             "which this install does not have"
         ) from err
     return load_policy(spec, device=str(env.device))

@@ -56,9 +56,9 @@ def run_force_model(cfg: DictConfig) -> None:
 
 def train_force_model_part(cfg: DictConfig, out: Path) -> dict[str, Any]:
     """The force dynamics model on ``cfg.data``; returns the trainer's summary."""
-    from fcvp_rl.algos.force_model import ForceTrainConfig, train_force_model
+    from fcvp_rl.algos.force_regression import ForceTrainConfig, train_force_model
     from fcvp_rl.envs.config import as_dataclass
-    from fcvp_rl.force_model import ForceModelConfig
+    from fcvp_rl.models.force_model import ForceModelConfig
 
     if cfg.data is None:
         raise ValueError("train-force-model needs data=<a dataset folder from fcvp-rl collect>")

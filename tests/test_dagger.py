@@ -13,7 +13,7 @@ from fcvp_rl.algos.dagger import DAggerConfig, collect, train_dagger
 from fcvp_rl.algos.teacher import TEACHER_KEY, teacher_nll
 from fcvp_rl.checkpoint import load_checkpoint
 from fcvp_rl.envs import POLICY_KEYS, DressingEnv
-from fcvp_rl.policies import PolicyConfig, make_actor, policy_config_dict
+from fcvp_rl.models.policies import PolicyConfig, make_actor, policy_config_dict
 
 FAST = {"settle_steps": 3, "substeps": 10, "garments": ("gown",), "horizon": 8}
 

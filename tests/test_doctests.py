@@ -14,7 +14,7 @@ import pytest
 
 PACKAGES = (
     "fcvp_rl",
-    "fcvp_rl.nets",
+    "fcvp_rl.models.nets",
     "fcvp_rl.transforms",
     "fcvp_rl.envs",
     "fcvp_rl.envs.cloth",

@@ -214,12 +214,12 @@ def test_make_policy_errors_and_checkpoint_loading(tmp_path, monkeypatch):
     assert isinstance(make_policy("random", env), RandomPolicy)
     ckpt = tmp_path / "actor.pt"
     ckpt.write_bytes(b"")
-    monkeypatch.setitem(sys.modules, "fcvp_rl.policies", None)  # not written yet
-    with pytest.raises(ImportError, match="needs fcvp_rl.policies.load_policy"):
+    monkeypatch.setitem(sys.modules, "fcvp_rl.models.policies", None)  # not written yet
+    with pytest.raises(ImportError, match="needs fcvp_rl.models.policies.load_policy"):
         make_policy(str(ckpt), env)
-    fake = types.ModuleType("fcvp_rl.policies")
+    fake = types.ModuleType("fcvp_rl.models.policies")
     fake.load_policy = lambda path, device: ("loaded", path, device)
-    monkeypatch.setitem(sys.modules, "fcvp_rl.policies", fake)
+    monkeypatch.setitem(sys.modules, "fcvp_rl.models.policies", fake)
     assert make_policy(str(ckpt), env) == ("loaded", str(ckpt), "cpu")
 
 

@@ -15,7 +15,7 @@ from tensordict import MemoryMappedTensor, TensorDict
 from torchrl.envs import TransformedEnv
 
 from fcvp_rl import collect as collect_module
-from fcvp_rl.algos.force_model import ForceTrainConfig, train_force_model
+from fcvp_rl.algos.force_regression import ForceTrainConfig, train_force_model
 from fcvp_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from fcvp_rl.collect import collect, collect_schedule
 from fcvp_rl.dataset import (
@@ -26,8 +26,13 @@ from fcvp_rl.dataset import (
     write_dataset,
 )
 from fcvp_rl.envs import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, DressingEnv
-from fcvp_rl.force_model import ForceDynamicsModel, ForceModelConfig, load_force_model
-from fcvp_rl.policies import PolicyConfig, check_policy_inputs, make_actor, policy_config_dict
+from fcvp_rl.models.force_model import ForceDynamicsModel, ForceModelConfig, load_force_model
+from fcvp_rl.models.policies import (
+    PolicyConfig,
+    check_policy_inputs,
+    make_actor,
+    policy_config_dict,
+)
 from fcvp_rl.train import train_force_model_part
 from fcvp_rl.transforms import FCVPTransform
 

@@ -13,13 +13,13 @@ from fcvp_rl.algos.sac import SACConfig, make_loss, make_optimizers, sac_update
 from fcvp_rl.baselines.sim_b_heads import vision_transforms
 from fcvp_rl.checkpoint import CheckpointError, save_checkpoint
 from fcvp_rl.envs import DressingEnv
-from fcvp_rl.heads import (
+from fcvp_rl.models.heads import (
     HeadConfig,
     load_head_actor,
     make_head_actor,
     make_head_critic,
 )
-from fcvp_rl.policies import make_actor, vision_net
+from fcvp_rl.models.policies import make_actor, vision_net
 from fcvp_rl.transforms.vision import EXECUTED_KEY, ResidualAction
 
 FAST = dict(settle_steps=3, substeps=10, garments=("gown",))

@@ -34,8 +34,8 @@ from fcvp_rl.baselines.vision_random import UniformMix
 from fcvp_rl.checkpoint import save_checkpoint
 from fcvp_rl.envs import DressingEnv
 from fcvp_rl.evaluate import evaluate
-from fcvp_rl.heads import HeadConfig, make_head_actor
-from fcvp_rl.policies import PolicyConfig, make_actor, policy_config_dict, vision_net
+from fcvp_rl.models.heads import HeadConfig, make_head_actor
+from fcvp_rl.models.policies import PolicyConfig, make_actor, policy_config_dict, vision_net
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "method"
 FAST = dict(settle_steps=3, substeps=10)

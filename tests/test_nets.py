@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from fcvp_rl.nets import (
+from fcvp_rl.models.nets import (
     PRESETS,
     PointNet2Encoder,
     PointNet2Seg,

@@ -13,7 +13,7 @@ from torchrl.envs import TransformedEnv
 from torchrl.modules import TanhNormal
 
 from fcvp_rl.envs import DressingEnv
-from fcvp_rl.oracle import SimulatorForceModel
+from fcvp_rl.models.oracle import SimulatorForceModel
 from fcvp_rl.transforms import FCVPTransform
 
 FAST = dict(settle_steps=3, substeps=10)
@@ -122,7 +122,7 @@ def test_the_oracle_checks_its_use():
 def test_the_fcvp_oracle_method_looks_ahead_with_the_policys_mode(tmp_path):
     from fcvp_rl.baselines import make_method
     from fcvp_rl.checkpoint import save_checkpoint
-    from fcvp_rl.policies import PolicyConfig, make_actor, policy_config_dict
+    from fcvp_rl.models.policies import PolicyConfig, make_actor, policy_config_dict
 
     torch.manual_seed(0)
     path = tmp_path / "policy.pt"

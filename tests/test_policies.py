@@ -9,7 +9,7 @@ from tensordict import TensorDict
 
 from fcvp_rl.checkpoint import CheckpointError, save_checkpoint
 from fcvp_rl.envs import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, DressingEnv
-from fcvp_rl.policies import (
+from fcvp_rl.models.policies import (
     PolicyConfig,
     check_policy_inputs,
     frozen_heads,

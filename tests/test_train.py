@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from fcvp_rl.checkpoint import load_checkpoint
-from fcvp_rl.policies import load_policy
+from fcvp_rl.models.policies import load_policy
 
 TINY = ["scale=smoke", "num_envs=2", "+env.substeps=10", "+env.settle_steps=3", "progress=false"]
 
@@ -71,7 +71,7 @@ def test_every_budget_maps_onto_its_trainers_configs(scale: str) -> None:
     from omegaconf import OmegaConf
 
     from fcvp_rl.algos.dagger import DAggerConfig
-    from fcvp_rl.algos.force_model import ForceTrainConfig
+    from fcvp_rl.algos.force_regression import ForceTrainConfig
     from fcvp_rl.algos.sac import SACConfig
     from fcvp_rl.baselines import get_method, list_methods
     from fcvp_rl.envs.config import as_dataclass

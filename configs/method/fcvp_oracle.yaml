@@ -1,6 +1,6 @@
 # FCVP with the oracle force model (privileged, sim only): the vision policy (vision_only's)
 # behind FCVP's filter, each candidate executed in a shadow copy of the simulator and its
-# true force held to tau (fcvp_rl.oracle.SimulatorForceModel): the upper bound of a better
+# true force held to tau (fcvp_rl.models.oracle.SimulatorForceModel): the upper bound of a better
 # force model at the same K.
 #   fcvp-rl eval method=fcvp_oracle method.policy_path=... env=sim_b
 name: fcvp_oracle

@@ -6,7 +6,7 @@ name: force_residual
 policy_path: null         # the vision policy pi_v (policy.pt of fcvp-rl train method=vision_only)
 checkpoint_path: null     # acting: the trained residual head (policy.pt of fcvp-rl train method=force_residual)
 residual_scale: 0.5       # the residual's reach per action component
-head:                     # training: fcvp_rl.heads.HeadConfig
+head:                     # training: fcvp_rl.models.heads.HeadConfig
   hidden: [256, 256]
   force_scale: 5.0        # N
   init_scale: 0.1         # the residual's initial spread (before the tanh)

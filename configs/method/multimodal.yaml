@@ -6,7 +6,7 @@
 name: multimodal
 policy_path: null         # the vision policy pi_v (policy.pt of fcvp-rl train method=vision_only)
 checkpoint_path: null     # acting: the trained head (policy.pt of fcvp-rl train method=multimodal)
-head:                     # training: fcvp_rl.heads.HeadConfig (kind, widths and history come from pi_v and the env)
+head:                     # training: fcvp_rl.models.heads.HeadConfig (kind, widths and history come from pi_v and the env)
   hidden: [256, 256]
   force_scale: 5.0        # N: forces are divided by this before the MLP (about tau)
 force_weight: 0.1         # training: reward penalty per newton above tau (the env's default is 0.05)

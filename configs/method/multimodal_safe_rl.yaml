@@ -5,7 +5,7 @@
 name: multimodal_safe_rl
 policy_path: null         # the vision policy pi_v (policy.pt of fcvp-rl train method=vision_only)
 checkpoint_path: null     # acting: the trained head (policy.pt of fcvp-rl train method=multimodal_safe_rl)
-head:                     # training: fcvp_rl.heads.HeadConfig
+head:                     # training: fcvp_rl.models.heads.HeadConfig
   hidden: [256, 256]
   force_scale: 5.0        # N
 # Budgets (fcvp-rl train method=multimodal_safe_rl scale=<name>; a stage is skipped at sac.total_frames 0):

@@ -2,7 +2,7 @@
 # (TanhNormal over the 6D action), trained in sim A. On a CPU: DAgger from the scripted
 # privileged teacher, then (budget permitting) SAC fine-tuning with a BC term.
 name: vision_only
-net:                      # fcvp_rl.policies.PolicyConfig: the actor and critic the trainer builds
+net:                      # fcvp_rl.models.policies.PolicyConfig: the actor and critic the trainer builds
   preset: cpu             # PointNet++ widths: cpu (narrow) or paper (the prior work's)
   min_scale: 0.01         # floor of the action scale
   init_scale: 0.3         # the scale an untrained actor starts near

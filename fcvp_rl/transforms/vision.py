@@ -22,7 +22,7 @@ from torchrl.envs import Transform
 from torchrl.modules import ProbabilisticActor
 
 from fcvp_rl.algos.teacher import TEACHER_KEY
-from fcvp_rl.policies import CLOUD_KEYS, frozen_heads, vision_net
+from fcvp_rl.models.policies import CLOUD_KEYS, frozen_heads, vision_net
 
 FEATURE_KEY = "actor_feature"
 VISION_ACTION_KEY = "vision_action"
@@ -33,7 +33,7 @@ class VisionFeatures(Transform):
     """Writes the frozen vision actor's gripper-point feature and mode action.
 
     Args:
-        actor: the vision actor (:func:`fcvp_rl.policies.load_policy`); frozen here, and
+        actor: the vision actor (:func:`fcvp_rl.models.policies.load_policy`); frozen here, and
             run under ``torch.no_grad()`` in eval mode.
         feature_key: where the feature ``(F,)`` goes.
         action_key: where ``pi_v``'s mode action ``tanh(loc)`` ``(6,)`` goes.
@@ -41,7 +41,7 @@ class VisionFeatures(Transform):
     Examples:
         >>> from torchrl.envs import TransformedEnv
         >>> from fcvp_rl.envs import DressingEnv
-        >>> from fcvp_rl.policies import make_actor
+        >>> from fcvp_rl.models.policies import make_actor
         >>> env = TransformedEnv(DressingEnv(num_envs=2, settle_steps=2),
         ...                      VisionFeatures(make_actor()))
         >>> td = env.reset()

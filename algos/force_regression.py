@@ -41,8 +41,8 @@ from tqdm import tqdm
 from fcvp_rl.checkpoint import git_commit, load_checkpoint, load_state, save_checkpoint
 from fcvp_rl.dataset import DatasetError, load_dataset
 from fcvp_rl.envs.keys import PAST_ACTIONS_KEY
-from fcvp_rl.force_model import ForceDynamicsModel, ForceModelConfig
-from fcvp_rl.policies import CLOUD_KEYS
+from fcvp_rl.models.force_model import ForceDynamicsModel, ForceModelConfig
+from fcvp_rl.models.policies import CLOUD_KEYS
 
 VAL_BODIES: tuple[int, ...] = tuple(range(30, 36))
 """Training bodies whose rows validate (early stopping), never train."""
@@ -212,7 +212,7 @@ def train_force_model(
     resume: bool = False,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Fits a :class:`~fcvp_rl.force_model.ForceDynamicsModel` (see the module docstring).
+    """Fits a :class:`~fcvp_rl.models.force_model.ForceDynamicsModel` (see the module docstring).
 
     Args:
         cfg: budgets and rates.

@@ -35,7 +35,7 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from fcvp_rl.checkpoint import CheckpointError, load_checkpoint, load_state
 from fcvp_rl.envs.config import as_dataclass
 from fcvp_rl.envs.keys import ACTION_DIM
-from fcvp_rl.policies import GripperPointNet
+from fcvp_rl.models.policies import GripperPointNet
 from fcvp_rl.transforms.vision import FEATURE_KEY, VISION_ACTION_KEY
 
 KINDS = ("multimodal", "residual")

@@ -6,7 +6,7 @@ critics' and the force model's. Both take the env's ``pointcloud``, ``point_clas
 ``point_mask`` and an optional precomputed :meth:`~PointNet2Encoder.geometry`.
 """
 
-from fcvp_rl.nets.pointnet2 import (
+from fcvp_rl.models.nets.pointnet2 import (
     PRESETS,
     FeaturePropagation,
     GlobalSetAbstraction,

@@ -20,7 +20,7 @@ padded rows and other clouds into the statistics, and actors run at batch 1.
 
 Examples:
     >>> import torch
-    >>> from fcvp_rl.nets import PointNet2Encoder, PointNet2Seg
+    >>> from fcvp_rl.models.nets import PointNet2Encoder, PointNet2Seg
     >>> xyz, cls = torch.rand(2, 385, 3), torch.eye(3)[torch.randint(3, (2, 385))]
     >>> mask = torch.ones(2, 385, dtype=torch.bool)
     >>> actor = PointNet2Seg(in_features=3, out_features=12)

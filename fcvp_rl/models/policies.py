@@ -29,7 +29,7 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from fcvp_rl.checkpoint import load_checkpoint, load_state
 from fcvp_rl.envs.config import as_dataclass
 from fcvp_rl.envs.keys import ACTION_DIM, POLICY_KEYS
-from fcvp_rl.nets import PointNet2Encoder, PointNet2Seg
+from fcvp_rl.models.nets import PointNet2Encoder, PointNet2Seg
 
 CLOUD_KEYS = ("pointcloud", "point_class", "point_mask")
 GRIPPER_CLASS = 2  # point_class column of the gripper point

@@ -55,8 +55,8 @@ from torch import Tensor, nn
 from fcvp_rl.checkpoint import load_checkpoint, load_state
 from fcvp_rl.envs.config import as_dataclass
 from fcvp_rl.envs.keys import ACTION_DIM, PAST_ACTIONS_KEY
-from fcvp_rl.nets import PRESETS, PointNet2Encoder
-from fcvp_rl.policies import CLOUD_KEYS, GRIPPER_CLASS, gripper_centred
+from fcvp_rl.models.nets import PRESETS, PointNet2Encoder
+from fcvp_rl.models.policies import CLOUD_KEYS, GRIPPER_CLASS, gripper_centred
 
 PAST_ACTION_CHOICES = (0, 1, 3, 5)
 """The paper's past-action ablation."""
@@ -256,7 +256,7 @@ class ForceDynamicsModel(nn.Module):
             pointcloud: ``(B, Np, 3)``; point_class: ``(B, Np, 3)``; point_mask: ``(B, Np)``.
 
         Returns:
-            :meth:`fcvp_rl.nets.PointNet2Encoder.geometry`, batch ``[B]``.
+            :meth:`fcvp_rl.models.nets.PointNet2Encoder.geometry`, batch ``[B]``.
         """
         xyz = self._centred(pointcloud, point_class, point_mask)
         return self.encoder.geometry(xyz, point_mask)
@@ -400,7 +400,7 @@ def load_force_model(path: str | Path, device: str | torch.device = "cpu") -> Fo
     """The force dynamics model stored in a ``force_model`` checkpoint, in eval mode.
 
     Args:
-        path: a checkpoint written by :func:`fcvp_rl.algos.force_model.train_force_model`
+        path: a checkpoint written by :func:`fcvp_rl.algos.force_regression.train_force_model`
             (``force_model.pt``, ``best.pt`` or ``last.pt``).
         device: where the model goes.
 
