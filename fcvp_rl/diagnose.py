@@ -3,7 +3,7 @@
 At states sampled from the vision policy's rollouts (its mode, on a fixed schedule),
 ``K`` candidates are drawn as :class:`~fcvp_rl.transforms.FCVPTransform` draws them,
 scored by the force model and executed by the oracle
-(:class:`~fcvp_rl.oracle.SimulatorForceModel`, the true next force). What decides
+(:class:`~fcvp_rl.models.oracle.SimulatorForceModel`, the true next force). What decides
 FCVP's choice is how the model ranks and thresholds candidates of one state, not its
 L1 over a dataset, so per state: the Spearman rank correlation between predicted and
 true force; pooled: precision and recall of "feasible" (``<= tau``) against the truth;
@@ -41,7 +41,7 @@ from torch import Tensor
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from fcvp_rl.envs import DressingEnv
-from fcvp_rl.oracle import SimulatorForceModel
+from fcvp_rl.models.oracle import SimulatorForceModel
 from fcvp_rl.rollout import step_slots
 from fcvp_rl.transforms import FCVPTransform
 from fcvp_rl.transforms.fcvp import ForceModel

@@ -13,7 +13,7 @@ from omegaconf import OmegaConf
 
 from fcvp_rl.diagnose import run, sample_states, scores
 from fcvp_rl.envs import DressingEnv
-from fcvp_rl.oracle import SimulatorForceModel
+from fcvp_rl.models.oracle import SimulatorForceModel
 
 FAST = dict(settle_steps=3, substeps=10)
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "diagnose.yaml"
@@ -71,7 +71,7 @@ def test_a_state_after_the_safety_limit_is_marked_passed():
 
 def test_run_writes_the_card_metrics_and_plots(tmp_path, monkeypatch):
     from fcvp_rl.checkpoint import save_checkpoint
-    from fcvp_rl.policies import PolicyConfig, make_actor, policy_config_dict
+    from fcvp_rl.models.policies import PolicyConfig, make_actor, policy_config_dict
 
     torch.manual_seed(0)
     policy = tmp_path / "policy.pt"
