@@ -4,7 +4,7 @@
 # the oracle (the true next force); writes metrics.json, card.md and two plots to hydra's
 # run folder. Every key is declared here, so a misspelt one is an error.
 defaults:
-  - env: sim_b           # physics set, configs/env/<name>.yaml: its physics and env options
+  - env: sim_b           # physics set, configs/env/<name>.yaml: its physics and env options (env.tau=2.0, +env.substeps=20)
   - _self_
 force_model: ???         # the force dynamics model checkpoint under test
 policy: results/vision_only_cpu/policy.pt   # the vision policy whose rollouts give the states
@@ -18,4 +18,3 @@ num_candidates: 16       # K: candidates per state, each executed by the oracle
 uniform_prob: 0.1        # p of the candidate mixture, as FCVP's
 tau: null                # feasibility threshold; null: the env's own (env.tau)
 seed: 0                  # env seed (point cloud noise) and the candidates' seed
-options: {}              # more DressingEnv keywords, over env's; new keys take a plus: +options.substeps=20

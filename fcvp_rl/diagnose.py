@@ -299,8 +299,7 @@ def run(cfg, out: str | Path | None = None) -> dict[str, Any]:
         command = " ".join([command, *sys.argv[1:]])  # fcvp_rl.cli: the overrides as typed
     out = Path(out)
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
-    options = {**schedule_env_options(env_cfg), "stop_at_limit": False,
-               **OmegaConf.to_container(cfg.options, resolve=True)}  # fmt: skip
+    options = {**schedule_env_options(env_cfg), "stop_at_limit": False}
     episodes = schedule(cfg.split, cfg.size, regions=list(cfg.regions), garments=list(cfg.garments))
     device = torch.device("cpu")
     model = load_force_model(cfg.force_model, device)

@@ -80,9 +80,9 @@ def test_run_writes_the_card_metrics_and_plots(tmp_path, monkeypatch):
     monkeypatch.setattr("fcvp_rl.baselines.fcvp.load_force_model", lambda path, device: Constant())
     cfg = OmegaConf.merge(
         OmegaConf.load(CONFIG),
-        {"env": {"physics": {"name": "sim_b"}, "tau": 2.0}, "force_model": "stand-in.pt",
-         "policy": str(policy), "garments": ["gown"], "regions": [0], "num_envs": 2,
-         "every": 3, "num_candidates": 4, "options": dict(FAST, horizon=4)},
+        {"env": {"physics": {"name": "sim_b"}, "tau": 2.0, "horizon": 4, **FAST},
+         "force_model": "stand-in.pt", "policy": str(policy), "garments": ["gown"],
+         "regions": [0], "num_envs": 2, "every": 3, "num_candidates": 4},
     )  # fmt: skip
     del cfg["defaults"]
     result = run(cfg, out=tmp_path)
