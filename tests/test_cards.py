@@ -1,6 +1,7 @@
 """The committed results agree with the data they were generated from: every card's
 generated part is what ``fcvp-rl card`` writes from its ``metrics.json`` (a figure) or
-its ``train.json``, logs and ``policy.pt`` (a published head run), its
+its ``train.json``, logs and ``policy.pt`` (a published head run) or what
+``fcvp_rl.diagnose.card_markdown`` writes from a diagnostics folder's ``metrics.json``, its
 hand-written discussion cites only numbers of the generated part, and the README's
 copy of the comparison tables is the committed figure's."""
 
@@ -13,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from fcvp_rl.cards import head_card
+from fcvp_rl.diagnose import card_markdown as diagnose_card
 from fcvp_rl.report import DISCUSSION, FILES, README_BLOCK, card_markdown, readme_tables
 
 REPO = Path(__file__).resolve().parents[1]
@@ -25,20 +27,30 @@ NUMBER = re.compile(r"(?<![\w.])\d+\.\d+%?|(?<![\w.])\d+%")
 
 
 def test_the_figure_and_head_cards_are_generated():
-    for name in ("figure", "multimodal", "force_residual", "multimodal_safe_rl"):
+    for name in (
+        "figure",
+        "multimodal",
+        "force_residual",
+        "multimodal_safe_rl",
+        "force_model_diagnostics",
+    ):
         assert REPO / "results" / f"{name}_cpu" in GENERATED, name
 
 
 @pytest.mark.parametrize("folder", GENERATED, ids=lambda p: p.relative_to(REPO).as_posix())
 def test_card_matches_its_data_and_cites_only_generated_numbers(folder):
+    regenerate = f"fcvp-rl card folder={folder.relative_to(REPO)}"
     if (folder / "train.json").is_file():
         expected = head_card(folder)
     else:
-        expected = card_markdown(json.loads((folder / FILES["metrics"]).read_text()))
+        metrics = json.loads((folder / FILES["metrics"]).read_text())
+        if "scores" in metrics:  # fcvp-rl diagnose: its own card, from its metrics.json
+            expected = diagnose_card(metrics)
+            regenerate = "fcvp_rl.report.write_generated(card, fcvp_rl.diagnose.card_markdown(...))"
+        else:
+            expected = card_markdown(metrics)
     generated, discussion = (folder / FILES["card"]).read_text().split(DISCUSSION, 1)
-    assert generated.rstrip() == expected.rstrip(), (
-        f"regenerate it: fcvp-rl card folder={folder.relative_to(REPO)}"
-    )
+    assert generated.rstrip() == expected.rstrip(), f"regenerate it: {regenerate}"
     cited = set(NUMBER.findall(CODE.sub("", discussion)))  # a config value in `...` is no result
     missing = sorted(n for n in cited if n not in set(NUMBER.findall(generated)))
     assert not missing, f"the discussion cites numbers the generated part does not have: {missing}"

@@ -1,0 +1,3 @@
+- force_model=results/fcvp_cpu/force_model/force_model.pt
+- size=cpu
+- num_candidates=64
