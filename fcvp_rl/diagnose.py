@@ -253,6 +253,8 @@ def write_plots(out: Path, rows: Mapping[str, Tensor], tau: float | None = None)
         ax.axhline(tau, color="grey", lw=0.8, ls=":")
     ax.set_xscale("symlog", linthresh=1.0)
     ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_xlim(left=0)  # forces are >= 0: no empty negative half
+    ax.set_ylim(bottom=0)
     ax.set(xlabel="true next force (N)", ylabel="predicted (N)", title="every candidate")
     ax.legend(loc="upper left", fontsize=8, markerscale=3)
     fig.tight_layout()
