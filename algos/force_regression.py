@@ -5,6 +5,11 @@ The loss is the paper's: the squared error of the predicted next force,
 units of the training target's spread), minimised with Adam on minibatches drawn from
 the memory-mapped dataset (:mod:`fcvp_rl.dataset`, written by ``fcvp-rl collect``).
 
+With ``lookahead = H > 1`` (:class:`~fcvp_rl.models.force_model.ForceModelConfig`) the
+target of the row at step ``t`` is ``max(f_{t+1} .. f_{t+H})`` over the same trajectory,
+truncated at its end (:func:`lookahead_targets`): the same data, no new collection; every
+L1 error and yardstick below is then against that target.
+
 Rows split by **body**, never by step, so validation measures new people: the rows
 of ``val_bodies`` (training bodies 30-35 by default) validate, the rest train. The
 held-out bodies 36-44 stay out of training and model selection altogether: a dataset
@@ -124,6 +129,41 @@ def split_rows(
     return train, val
 
 
+def lookahead_targets(data: TensorDictBase, horizon: int) -> torch.Tensor:
+    """The training target of every row: the maximum of ``f_{t+1} .. f_{t+H}``.
+
+    Row ``t``'s ``("next", "force")`` is ``f_{t+1}``, so the target is the maximum of that
+    column over the rows ``t .. t+H-1`` that are the same trajectory's next steps (same
+    ``episode``, consecutive ``step``): a trajectory's last rows take the maximum of what
+    is left of it. ``H = 1`` is the column itself.
+
+    Args:
+        data: transitions ordered by trajectory, then step (as ``fcvp-rl collect`` writes).
+        horizon: ``H >= 1``.
+
+    Returns:
+        ``(T,)`` float, newtons.
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> td = TensorDict({("next", "force"): torch.tensor([[1.0], [3.0], [2.0], [5.0]]),
+        ...                  "episode": torch.tensor([[0], [0], [0], [1]]),
+        ...                  "step": torch.tensor([[0], [1], [2], [0]])}, batch_size=[4])
+        >>> lookahead_targets(td, 2)
+        tensor([3., 3., 2., 5.])
+    """
+    if horizon < 1:
+        raise ValueError(f"lookahead must be >= 1, got {horizon}")
+    nxt = data[_TARGET].reshape(-1)
+    episode, step = data["episode"].reshape(-1), data["step"].reshape(-1)
+    target = nxt.clone()
+    for k in range(1, horizon):
+        # row i + k is step t + k of row i's trajectory
+        ahead = (episode[k:] == episode[:-k]) & (step[k:] == step[:-k] + k)
+        target[:-k] = torch.where(ahead, torch.maximum(target[:-k], nxt[k:]), target[:-k])
+    return target
+
+
 def _rows(data: TensorDictBase, index: torch.Tensor) -> TensorDictBase:
     """The columns a model reads, for ``index`` (reads only those rows of a memmap)."""
     return data.select(*_READ, strict=False)[index]
@@ -154,8 +194,9 @@ def l1_error(
     index: torch.Tensor,
     batch_size: int = 256,
     geometry: TensorDictBase | None = None,
+    target: torch.Tensor | None = None,
 ) -> float:
-    """Mean ``|predicted - f_{t+1}|`` over the rows ``index`` (the ensemble mean), N.
+    """Mean ``|predicted - target|`` over the rows ``index`` (the ensemble mean), N.
 
     Args:
         model: the model (put in eval mode here).
@@ -163,30 +204,39 @@ def l1_error(
         index: rows to score.
         batch_size: rows per forward pass.
         geometry: :func:`row_geometry` of ``data``, or None to compute it per batch.
+        target: ``(T,)`` every row's target (:func:`lookahead_targets`), or None for
+            ``f_{t+1}``.
     """
     model.eval()
+    if target is None:
+        target = data[_TARGET].reshape(-1)
     total = 0.0
     for start in range(0, len(index), batch_size):
         idx = index[start : start + batch_size]
         rows = _rows(data, idx)
         pred = _members(model, rows, None if geometry is None else geometry[idx]).mean(0)
-        total += float((pred - rows[_TARGET].reshape(-1)).abs().sum())
+        total += float((pred - target[idx]).abs().sum())
     return total / len(index)
 
 
-def reference_l1(data: TensorDictBase, index: torch.Tensor, mean: float) -> dict[str, float]:
-    """L1 errors of two yardsticks: ``f_t`` itself (persistence) and a constant ``mean``."""
-    target = data[_TARGET][index].reshape(-1)
+def reference_l1(
+    data: TensorDictBase, index: torch.Tensor, mean: float, target: torch.Tensor | None = None
+) -> dict[str, float]:
+    """L1 errors of two yardsticks: ``f_t`` itself (persistence) and a constant ``mean``,
+    against ``target`` (``(T,)``, every row's; None for ``f_{t+1}``)."""
+    target = (data[_TARGET].reshape(-1) if target is None else target)[index]
     return {
         "persistence": float((data["force"][index].reshape(-1) - target).abs().mean()),
         "train_mean": float((target - mean).abs().mean()),
     }
 
 
-def _normalization(model: ForceDynamicsModel, data: TensorDictBase, rows: torch.Tensor):
+def _normalization(
+    model: ForceDynamicsModel, data: TensorDictBase, rows: torch.Tensor, target: torch.Tensor
+):
     """The force-history scale and the regression target's offset and scale, train rows."""
     history = data["force_history"][rows]
-    target = data[_TARGET][rows].reshape(-1)
+    target = target[rows]
     if model.config.target == "delta":
         target = target - history[:, -1].norm(dim=-1)
     return (max(float(history.std()), 1e-3), float(target.mean()),
@@ -226,9 +276,10 @@ def train_force_model(
         progress: show a tqdm bar.
 
     Returns:
-        ``epochs`` (run), ``updates``, ``stopped_early``, ``best_epoch``, ``l1`` (N:
-        ``train``, ``val``, ``heldout`` when given), ``reference_l1`` (the yardsticks
-        per split), ``rows`` per split, ``wall_s`` and the checkpoint paths.
+        ``lookahead`` (``H`` of the targets), ``epochs`` (run), ``updates``,
+        ``stopped_early``, ``best_epoch``, ``l1`` (N: ``train``, ``val``, ``heldout`` when
+        given), ``reference_l1`` (the yardsticks per split), ``rows`` per split,
+        ``wall_s`` and the checkpoint paths.
 
     Raises:
         fcvp_rl.dataset.DatasetError: a bad dataset, or one that does not fit the model.
@@ -239,9 +290,10 @@ def train_force_model(
     data, meta = load_dataset(data_path)
     _check_fit(model_config, meta, data_path)
     train_rows, val_rows = split_rows(data, val_bodies)
+    target = lookahead_targets(data, model_config.lookahead)
     torch.manual_seed(cfg.seed)
     model = ForceDynamicsModel(model_config)
-    model.set_normalization(*_normalization(model, data, train_rows))
+    model.set_normalization(*_normalization(model, data, train_rows, target))
     optim = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     gen = torch.Generator().manual_seed(cfg.seed)
     config = {
@@ -290,7 +342,7 @@ def train_force_model(
             idx = order[u * cfg.batch_size : (u + 1) * cfg.batch_size]
             rows = _rows(data, idx)
             pred = _members(model, rows, None if geometry is None else geometry[idx])
-            error = (pred - rows[_TARGET].reshape(1, -1)) / model.target_scale
+            error = (pred - target[idx].reshape(1, -1)) / model.target_scale
             loss = error.square().mean()
             if not torch.isfinite(loss):
                 raise FloatingPointError(f"force model loss is {loss.item()} at epoch {epoch}")
@@ -300,7 +352,7 @@ def train_force_model(
             optim.step()
             losses.append(loss.item())
             state["updates"] += 1
-        val_l1 = l1_error(model, data, val_rows, cfg.eval_batch_size, geometry)
+        val_l1 = l1_error(model, data, val_rows, cfg.eval_batch_size, geometry, target)
         state["epoch"] = epoch + 1
         logs = {"loss": sum(losses) / len(losses), "val_l1": val_l1}
         state["history"].append({"epoch": epoch + 1, **logs})
@@ -317,18 +369,22 @@ def train_force_model(
     bar.close()
     best = load_checkpoint(out / "best.pt", "force_model")
     load_state(model, best["state"]["model"], out / "best.pt")
-    mean = float(data[_TARGET][train_rows].mean())
-    splits = {"train": (data, train_rows, geometry), "val": (data, val_rows, geometry)}
+    mean = float(target[train_rows].mean())
+    splits = {"train": (data, train_rows, geometry, target),
+              "val": (data, val_rows, geometry, target)}  # fmt: skip
     if heldout_path is not None:
         held, held_meta = load_dataset(heldout_path)
         _check_fit(model_config, held_meta, heldout_path)
-        splits["heldout"] = (held, torch.arange(held.batch_size[0]), None)
-    l1 = {k: l1_error(model, d, i, cfg.eval_batch_size, g) for k, (d, i, g) in splits.items()}
-    reference = {k: reference_l1(d, i, mean) for k, (d, i, _) in splits.items()}
-    rows = {k: len(i) for k, (_, i, _) in splits.items()}
+        held_target = lookahead_targets(held, model_config.lookahead)
+        splits["heldout"] = (held, torch.arange(held.batch_size[0]), None, held_target)
+    l1 = {k: l1_error(model, d, i, cfg.eval_batch_size, g, y)
+          for k, (d, i, g, y) in splits.items()}  # fmt: skip
+    reference = {k: reference_l1(d, i, mean, y) for k, (d, i, _, y) in splits.items()}
+    rows = {k: len(i) for k, (_, i, _, _) in splits.items()}
     final = checkpoint("force_model", l1=l1, reference_l1=reference, rows=rows,
                        stopped_early=state["bad_epochs"] >= cfg.patience)  # fmt: skip
     return {
+        "lookahead": model_config.lookahead,
         "epochs": state["epoch"],
         "updates": state["updates"],
         "stopped_early": state["bad_epochs"] >= cfg.patience,
@@ -347,6 +403,7 @@ __all__ = [
     "VAL_BODIES",
     "ForceTrainConfig",
     "l1_error",
+    "lookahead_targets",
     "reference_l1",
     "row_geometry",
     "split_rows",

@@ -81,7 +81,7 @@ def train_force_model_part(cfg: DictConfig, out: Path) -> dict[str, Any]:
     shutil.copyfile(summary["force_model"], out / "force_model.pt")
     summary["artifact"] = str(out / "force_model.pt")
     l1 = ", ".join(f"{k} {v:.4f}" for k, v in summary["l1"].items())
-    print(f"force model L1 error (N): {l1}")
+    print(f"force model (lookahead H = {summary['lookahead']}) L1 error (N): {l1}")
     return summary
 
 

@@ -15,7 +15,11 @@ from tensordict import MemoryMappedTensor, TensorDict
 from torchrl.envs import TransformedEnv
 
 from fcvp_rl import collect as collect_module
-from fcvp_rl.algos.force_regression import ForceTrainConfig, train_force_model
+from fcvp_rl.algos.force_regression import (
+    ForceTrainConfig,
+    lookahead_targets,
+    train_force_model,
+)
 from fcvp_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from fcvp_rl.collect import collect, collect_schedule
 from fcvp_rl.dataset import (
@@ -274,6 +278,63 @@ def test_the_data_must_fit_the_model(tmp_path):
         train_force_model(ForceTrainConfig(), ForceModelConfig(history=3), data, tmp_path / "m")
     with pytest.raises(DatasetError, match="val_bodies"):
         train_force_model(ForceTrainConfig(), SMALL, data, tmp_path / "m", val_bodies=[35])
+
+
+def _trajectories(forces: list[list[float]]) -> TensorDict:
+    """Rows of consecutive trajectories whose next forces are ``forces`` (one list each)."""
+    T = sum(map(len, forces))
+    td = example_transitions(T, num_points=32)
+    td.update({k: v.expand(T, *v.shape[1:]) for k, v in _clouds(1).items()})
+    td["next", "force"] = torch.tensor([f for fs in forces for f in fs]).unsqueeze(-1)
+    td["episode"] = torch.cat([torch.full((len(fs),), e) for e, fs in enumerate(forces)])[:, None]
+    td["step"] = torch.cat([torch.arange(len(fs)) for fs in forces]).unsqueeze(-1)
+    td["body"] = torch.cat([torch.full((len(fs),), 30 * (e % 2)) for e, fs in enumerate(forces)])[
+        :, None
+    ]
+    return td
+
+
+def test_lookahead_targets_are_the_max_over_the_next_steps_of_the_same_trajectory():
+    td = _trajectories([[1.0, 4.0, 2.0, 0.5, 3.0], [7.0, 1.0], [2.0, 6.0, 1.0]])
+    expected = {
+        2: [4.0, 4.0, 2.0, 3.0, 3.0, 7.0, 1.0, 6.0, 6.0, 1.0],
+        3: [4.0, 4.0, 3.0, 3.0, 3.0, 7.0, 1.0, 6.0, 6.0, 1.0],
+        9: [4.0, 4.0, 3.0, 3.0, 3.0, 7.0, 1.0, 6.0, 6.0, 1.0],
+    }
+    for H, want in expected.items():
+        assert lookahead_targets(td, H).tolist() == want, H
+    # H = 1 is the paper's target, bit for bit, on real-valued forces too
+    td["next", "force"] = torch.randn(10, 1, generator=torch.Generator().manual_seed(0))
+    assert torch.equal(lookahead_targets(td, 1), td["next", "force"].reshape(-1))
+    # a gap in the steps (a row left out) ends the look ahead as a new trajectory would
+    gap = td[[0, 1, 3, 4]]
+    assert lookahead_targets(gap, 2)[1] == gap["next", "force"][1, 0]
+    with pytest.raises(ValueError, match="lookahead"):
+        ForceModelConfig(lookahead=0)
+
+
+def test_a_looking_ahead_model_trains_on_its_targets_and_keeps_its_horizon(tmp_path):
+    forces = torch.rand(8, 6, generator=torch.Generator().manual_seed(2)) * 4
+    path = write_dataset(tmp_path / "d", [_trajectories(forces.tolist())],
+                         {"force_key": "arm_force"})  # fmt: skip
+    config = ForceModelConfig(**{**SMALL.to_dict(), "lookahead": 3})
+    cfg = ForceTrainConfig(epochs=1, batch_size=8, updates_per_epoch=1, patience=1, logger="")
+    out = train_force_model(cfg, config, path, tmp_path / "m", progress=False)
+    assert out["lookahead"] == 3 and load_force_model(out["force_model"]).config == config
+    assert load_checkpoint(out["force_model"], "force_model")["config"]["model"]["lookahead"] == 3
+    data, _ = load_dataset(path)
+    target = lookahead_targets(data, 3)
+    train = data["body"].reshape(-1) != 30
+    mean = float(target[train].mean())
+    assert out["reference_l1"]["val"]["train_mean"] == pytest.approx(
+        float((target[~train] - mean).abs().mean())
+    )
+    assert (
+        out["reference_l1"]["val"]
+        != train_force_model(cfg, SMALL, path, tmp_path / "one", progress=False)["reference_l1"][
+            "val"
+        ]
+    )
 
 
 # ---------------------------------------------------------------------------- collection

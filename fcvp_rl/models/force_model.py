@@ -83,6 +83,11 @@ class ForceModelConfig:
             ``f_{t+1} - f_t``; only with ``force_key="ee_force"``).
         force_key: the constrained force the model predicts, the env's ``force_key``
             of the training data: ``"arm_force"`` or ``"ee_force"`` (its norm).
+        lookahead: ``H``, the steps the prediction covers: the model is trained on the
+            maximum force over ``f_{t+1} .. f_{t+H}`` of the same trajectory (1 is the
+            paper's next force). Only the targets change, so a filter reads an ``H > 1``
+            model as it reads a one-step one: it then keeps the candidates whose predicted
+            ``H``-step maximum stays under ``tau``.
 
     Examples:
         >>> ForceModelConfig().target, ForceModelConfig(past_actions=3).past_actions
@@ -101,6 +106,7 @@ class ForceModelConfig:
     hidden: tuple[int, ...] = (256, 256)
     target: str = "absolute"
     force_key: str = "arm_force"
+    lookahead: int = 1
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
@@ -109,7 +115,7 @@ class ForceModelConfig:
         if self.past_actions not in PAST_ACTION_CHOICES:
             raise ValueError(f"past_actions must be one of {PAST_ACTION_CHOICES}, "
                              f"got {self.past_actions}")  # fmt: skip
-        for name in ("latent", "history", "ensemble"):
+        for name in ("latent", "history", "ensemble", "lookahead"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if not self.hidden or min(self.hidden) < 1:
