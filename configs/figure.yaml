@@ -21,6 +21,8 @@ checkpoints:              # train=false: the trained parts (paths relative to th
   multimodal_safe_rl: results/multimodal_safe_rl_cpu/policy.pt
 plugins: []               # python files or modules that register more methods (README: Add a baseline)
 method_options: {}        # per-method options over their yaml: +method_options.fcvp.num_candidates=256
+variants: {}              # more rows: a method run again with other options, row -> {method: <name>, options}:
+                          #   +variants.fcvp_oracle_h3={method:fcvp_oracle,lookahead:3}
 stage_overrides: []       # train=true: overrides for every training stage, e.g. ["env.horizon=20"]
 resume: false             # train=true: skip finished stages, continue an interrupted one (same hydra.run.dir)
 split: heldout            # heldout (reported) | train (bodies 0-35, for tuning)

@@ -19,6 +19,14 @@ resolved config.
   every stage (``env.horizon=...``). ``resume=true`` (same ``hydra.run.dir``) skips the
   finished stages and continues an interrupted one from its checkpoints.
 
+``variants`` adds rows that run a method again with other options: row name ->
+``{method: <registered name>, <option>: <value>, ...}``, e.g.
+``+variants.fcvp_h3={method:fcvp,force_model_path:results/force_model_h3_cpu/force_model.pt}``.
+A variant is built as its method is (the method's yaml, then ``method_options`` of its
+method, then the variant's options; its trained parts filled in the same way), evaluated
+on the same schedule and reported as a row of its own; its method's ``Training`` (what it
+trained on, whether it is privileged) is the row's.
+
 A trained part a method uses (``Training.uses``) is passed to it by option name
 (:data:`~fcvp_rl.baselines.PART_OPTIONS`): ``policy_path`` (``vision_only``'s policy)
 and ``force_model_path`` (the force model), and ``checkpoint_path`` takes the method's
@@ -78,10 +86,36 @@ def _config_folders() -> list:
     return folders or [packaged]
 
 
+def _variants(cfg: DictConfig) -> dict[str, Any]:
+    """``cfg.variants`` as plain data (``{}`` when a config has none)."""
+    variants = cfg.get("variants")
+    return {} if variants is None else OmegaConf.to_container(variants, resolve=True)
+
+
+def figure_rows(cfg: DictConfig) -> dict[str, tuple[str, dict[str, Any]]]:
+    """Every row of the figure: row name -> (registered method, its options over the
+    method's yaml): ``cfg.methods`` (no options of their own), then ``cfg.variants``.
+
+    Raises:
+        ValueError: a variant without a ``method``, or named as a method or another row.
+    """
+    rows: dict[str, tuple[str, dict[str, Any]]] = {str(n): (str(n), {}) for n in cfg.methods}
+    for row, spec in _variants(cfg).items():
+        spec = dict(spec or {})
+        if "method" not in spec:
+            raise ValueError(f"variant {row!r} needs a method: {{method: <registered name>, ...}}")
+        if row in rows:
+            raise ValueError(f"variant {row!r} has the name of a row of methods")
+        rows[row] = (str(spec.pop("method")), spec)
+    return rows
+
+
 def build_methods(
     cfg: DictConfig, parts: dict[str, str | None], seed: int | None = None
 ) -> dict[str, Any]:
-    """Every method of ``cfg.methods``, its trained parts filled in from ``parts``.
+    """Every row of the figure (:func:`figure_rows`), its trained parts filled in from
+    ``parts``: each the method's yaml, ``method_options`` of that method, then the
+    variant's own options.
 
     Args:
         cfg: the figure's config.
@@ -90,6 +124,9 @@ def build_methods(
         seed: the seed of the methods' own sampling (``${seed}`` in their yaml);
             ``None``: ``cfg.seed``.
 
+    Returns:
+        Row name -> its method, in the order of ``methods``, then ``variants``.
+
     Raises:
         ValueError: an unknown method or option (before anything is evaluated).
     """
@@ -97,18 +134,22 @@ def build_methods(
 
     load_plugins(list(cfg.plugins))
     overrides = OmegaConf.to_container(cfg.method_options, resolve=True)
-    unknown = sorted(set(overrides) - set(cfg.methods))
+    rows = figure_rows(cfg)
+    unknown = sorted(set(overrides) - {method for method, _ in rows.values()})
     if unknown:
-        raise ValueError(f"method_options names {unknown}, which methods does not list")
+        raise ValueError(f"method_options names {unknown}, which methods does not list "
+                         "(nor any variant)")  # fmt: skip
     methods = {}
-    for name in cfg.methods:
+    for row, (name, extra) in rows.items():
         fields = {f.name for f in dataclasses.fields(get_method(name))}
         seeded = int(cfg.seed if seed is None else seed)
-        options = {**method_config(name, seeded), **overrides.get(name, {})}
+        options = {**method_config(name, seeded), **overrides.get(name, {}), **extra}
+        if options.pop("name") != name:
+            raise ValueError(f"row {row!r}: a variant's method is given by method, not name")
         for part, option in (*PART_OPTIONS.items(), (name, "checkpoint_path")):
             if option in fields and options.get(option) is None:
                 options[option] = parts.get(part)
-        methods[name] = make_method(options)
+        methods[row] = make_method({"name": name, **options})
     return methods
 
 
@@ -146,7 +187,8 @@ def plan_stages(cfg: DictConfig, root: Path) -> list[Stage]:
     (``fcvp-rl train method=<name> env=<its last sim>``, its used parts as options)."""
     from fcvp_rl.baselines import PART_OPTIONS, get_method
 
-    classes = [get_method(name) for name in cfg.methods]
+    names = dict.fromkeys(method for method, _ in figure_rows(cfg).values())
+    classes = [get_method(name) for name in names]
     trained = [cls for cls in classes if cls.has_trainer()]
     needed = {part for cls in classes for part in cls.training.uses}
     if "force_model" in needed or any(cls.name == "vision_only" for cls in trained):
@@ -263,7 +305,8 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         wall[name] = round(time.perf_counter() - start, 1)
         log.info("%s: %d episodes in %.0f s", name, len(records), wall[name])
         trajectories = method.used_sim_b_trajectories()
-        results[name] = MethodResult(records, forces, trajectories)
+        privileged = type(method).training.privileged
+        results[name] = MethodResult(records, forces, trajectories, privileged=privileged)
     meta = {
         "command": " ".join(["fcvp-rl figure", *sys.argv[1:]]),
         "commit": commit,
@@ -278,6 +321,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         "horizon": env_cfg.get("horizon"),
         "train": bool(cfg.train),
         "parts": parts,
+        "variants": _variants(cfg),
         "stages": commands,
         "eval_wall_s": wall,
         "wall_s": round(time.perf_counter() - started, 1),
@@ -290,4 +334,4 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     return paths
 
 
-__all__ = ["build_methods", "method_config", "run", "train_parts"]
+__all__ = ["build_methods", "figure_rows", "method_config", "run", "train_parts"]

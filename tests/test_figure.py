@@ -197,3 +197,69 @@ def test_figure_rejects_bad_methods_before_any_work(tmp_path, overrides, message
                           cwd=tmp_path)  # fmt: skip
     assert proc.returncode != 0 and message in proc.stderr
     assert not (tmp_path / "run" / "train").exists()
+
+
+def _figure_cfg(*overrides: str):
+    from hydra import compose, initialize_config_module
+
+    with initialize_config_module(config_module="fcvp_rl.configs", version_base="1.3"):
+        return compose("figure", overrides=list(overrides))
+
+
+def test_variants_are_rows_of_their_method_with_other_options():
+    from fcvp_rl.figure import build_methods, plan_stages
+
+    cfg = _figure_cfg(
+        "methods=[fcvp,fcvp_oracle]",
+        "+method_options.fcvp.num_candidates=16",
+        "+variants.fcvp_h3={method:fcvp,force_model_path:h3.pt}",
+        "+variants.fcvp_oracle_h3={method:fcvp_oracle,lookahead:3,num_candidates:8}",
+    )
+    parts = {"vision_only": "pi.pt", "force_model": "h1.pt"}
+    methods = build_methods(cfg, parts, seed=2)
+    assert list(methods) == ["fcvp", "fcvp_oracle", "fcvp_h3", "fcvp_oracle_h3"]
+    assert [type(m).name for m in methods.values()] == ["fcvp", "fcvp_oracle"] * 2
+    fcvp, h3 = methods["fcvp"], methods["fcvp_h3"]
+    assert (fcvp.force_model_path, h3.force_model_path) == ("h1.pt", "h3.pt")
+    assert fcvp.num_candidates == h3.num_candidates == 16  # method_options reach its variants
+    assert h3.policy_path == "pi.pt" and h3.seed == 2  # parts and the seed as for its method
+    oracle = methods["fcvp_oracle_h3"]
+    assert (oracle.lookahead, oracle.num_candidates, methods["fcvp_oracle"].lookahead) == (3, 8, 1)
+    assert type(oracle).training.privileged and not type(h3).training.privileged
+    stages = plan_stages(_figure_cfg("methods=[vision_only]", "+variants.f={method:fcvp}"), Path())
+    assert [stage.name for stage in stages] == ["vision_only", "collect", "force_model"]
+
+
+@pytest.mark.parametrize(
+    "variant, message",
+    [
+        ("+variants.x={method:fcpv}", "unknown method 'fcpv'"),
+        ("+variants.x={method:fcvp,kapa:1}", "unknown key(s) ['kapa'] for method 'fcvp'"),
+        ("+variants.x={force_model_path:a.pt}", "needs a method"),
+        ("+variants.fcvp={method:fcvp}", "the name of a row"),
+        ("+variants.x={method:fcvp,name:force_only}", "given by method"),
+    ],
+)
+def test_bad_variants_are_rejected_when_the_rows_are_built(variant, message):
+    from fcvp_rl.figure import build_methods
+
+    with pytest.raises(ValueError) as err:
+        build_methods(_figure_cfg("methods=[fcvp]", variant), {})
+    assert message in str(err.value)
+
+
+def test_a_variant_row_of_a_privileged_method_is_marked_in_the_table_and_card(tmp_path):
+    run = tmp_path / "run"
+    proc = fcvp_rl_figure("scale=smoke", "train=false", "methods=[vision_only]", "paper=false",
+                          "+variants.oracle_h2={method:fcvp_oracle,lookahead:2,num_candidates:2}",
+                          *TINY, f"hydra.run.dir={run}", cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert list(metrics["methods"]) == ["vision_only", "oracle_h2"]
+    row = metrics["methods"]["oracle_h2"]
+    assert row["label"] == "oracle_h2 (privileged)" and row["privileged"]
+    assert not metrics["methods"]["vision_only"]["privileged"]
+    assert "| oracle_h2 (privileged) |" in (run / "table.md").read_text()
+    card = (run / "card.md").read_text()
+    assert "**Variant** `oracle_h2`: `fcvp_oracle` with lookahead = 2" in card
+    assert "**Privileged** (oracle_h2 (privileged))" in card
