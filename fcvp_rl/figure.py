@@ -249,18 +249,35 @@ def _interrupted(root: Path, name: str) -> bool:
     return any((root / name).rglob("last.pt"))
 
 
+ENVLESS = ("train-force-model",)
+"""Stage commands without an env or env slots: they learn from a dataset."""
+
+
+def _applicable(overrides: list[str], command: str) -> list[str]:
+    """The stage overrides a command takes: all, but for :data:`ENVLESS` ones those of
+    the env (``env.<key>``, ``+env.<key>``) and of its slots (``num_envs``)."""
+    if command not in ENVLESS:
+        return overrides
+
+    def of_env(override: str) -> bool:
+        key = override.lstrip("+~").split("=", 1)[0]
+        return key.startswith("env.") or key == "num_envs"
+
+    return [o for o in overrides if not of_env(o)]
+
+
 def train_parts(cfg: DictConfig, out: Path) -> tuple[dict[str, str], list[str]]:
     """Trains what the selected methods need (:func:`plan_stages`), each stage a
     subprocess; returns the parts (``vision_only``, ``force_model``, ``<method>``) and the
     commands run."""
     root, extra = out / "train", [str(o) for o in cfg.stage_overrides]
     root.mkdir(parents=True, exist_ok=True)
-    common = [f"seed={cfg.seed}", "progress=false", *extra]
+    common = [f"seed={cfg.seed}", "progress=false"]
     commands = []
     stages = plan_stages(cfg, root)
     for stage in tqdm(stages, desc="train", disable=not cfg.progress):
         budgets = [] if stage.args[0] == "collect" else [f"scale={cfg.scale.name}"]
-        args = [*stage.args, *budgets, *common]
+        args = [*stage.args, *budgets, *common, *_applicable(extra, stage.args[0])]
         if cfg.resume and stage.done.is_file():
             log.info("resume: %s is done (%s)", stage.name, stage.done)
             continue
