@@ -122,10 +122,10 @@ def train_head(
     from fcvp_rl import splits
     from fcvp_rl.algos.sac import SACConfig, train_sac
     from fcvp_rl.envs import Episode, load_env_config, make_env_from_config
-    from fcvp_rl.envs.config import as_dataclass
     from fcvp_rl.evaluate import evaluate, validation_options
     from fcvp_rl.models.heads import HeadConfig, make_head_actor, make_head_critic
     from fcvp_rl.models.policies import load_policy, vision_net
+    from fcvp_rl.schemas import structured
     from fcvp_rl.stats import region_mean
 
     name = cfg.method.name
@@ -149,7 +149,7 @@ def train_head(
 
     def stage(sim: dict, block: dict, folder: str) -> dict[str, Any]:
         block = dict(block)
-        frames_cfg = as_dataclass(SACConfig, {**block.pop("sac"), "seed": int(cfg.seed)}, "sac")
+        frames_cfg = structured(SACConfig, {**block.pop("sac"), "seed": int(cfg.seed)}, "sac")
         validation = block.pop("validation")
         horizon = int(block.pop("horizon", sim.get("horizon", 150)))
         if block:

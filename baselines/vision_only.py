@@ -94,7 +94,6 @@ class VisionOnly(Method):
         from fcvp_rl import splits
         from fcvp_rl.algos.dagger import DAggerConfig, train_dagger
         from fcvp_rl.envs import ScriptedController, make_env_from_config
-        from fcvp_rl.envs.config import as_dataclass
         from fcvp_rl.evaluate import evaluate, validation_options
         from fcvp_rl.models.policies import (
             PolicyConfig,
@@ -102,11 +101,12 @@ class VisionOnly(Method):
             make_actor,
             policy_config_dict,
         )
+        from fcvp_rl.schemas import structured
         from fcvp_rl.stats import region_mean
 
         env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
         stages = budget(cfg)
-        dagger = as_dataclass(DAggerConfig, {**stages["dagger"], "seed": int(cfg.seed)}, "dagger")
+        dagger = structured(DAggerConfig, {**stages["dagger"], "seed": int(cfg.seed)}, "dagger")
         policy = PolicyConfig.from_dict(OmegaConf.to_container(cfg.method.net, resolve=True))
         torch.manual_seed(int(cfg.seed))
 
@@ -171,11 +171,11 @@ def _fine_tune(cfg, sac: dict, policy, start: Path, make_env, teacher, validate,
 
     from fcvp_rl.algos.sac import SACConfig, train_sac
     from fcvp_rl.algos.teacher import TeacherLabel
-    from fcvp_rl.envs.config import as_dataclass
     from fcvp_rl.models.policies import frozen_heads, load_policy, make_critic, policy_config_dict
+    from fcvp_rl.schemas import structured
 
     frozen = bool(sac.pop("frozen_encoder", False))
-    sac_cfg = as_dataclass(SACConfig, {**sac, "seed": int(cfg.seed)}, "sac")
+    sac_cfg = structured(SACConfig, {**sac, "seed": int(cfg.seed)}, "sac")
     actor = load_policy(start).train()
 
     def make_sac_env():

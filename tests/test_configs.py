@@ -2,7 +2,7 @@
 ``configs/method/<name>.yaml``) map onto :class:`~fcvp_rl.algos.sac.SACConfig` the way the
 trainers read them: composed by hydra (``fcvp-rl train scale=... method=...``),
 :func:`~fcvp_rl.baselines.budget` resolved to plain data, the non-SACConfig keys popped
-and checked by ``as_dataclass``. A misspelt key
+and checked by :func:`~fcvp_rl.schemas.structured`. A misspelt key
 would otherwise fail only when its stage starts, hours into a cpu or paper run (or never,
 for a stage that is off)."""
 
@@ -17,7 +17,7 @@ from omegaconf import DictConfig
 from fcvp_rl.algos.sac import SACConfig
 from fcvp_rl.baselines import budget, get_method, list_methods
 from fcvp_rl.baselines.sim_b_heads import HeadMethod
-from fcvp_rl.envs.config import as_dataclass
+from fcvp_rl.schemas import structured
 
 SCALES = ("smoke", "cpu", "paper")
 HEADS = tuple(n for n in list_methods() if issubclass(get_method(n), HeadMethod))
@@ -44,11 +44,11 @@ def sac_configs(cfg: DictConfig) -> dict[str, SACConfig]:
     if name == "vision_only":
         sac = dict(stages["sac"])
         sac.pop("frozen_encoder", None)
-        return {"sac": as_dataclass(SACConfig, {**sac, "seed": seed}, "sac")}
+        return {"sac": structured(SACConfig, {**sac, "seed": seed}, "sac")}
     out = {}
     for stage in ("pretrain", "finetune") if get_method(name).pretrained else ("finetune",):
         block = dict(stages[stage])
-        out[stage] = as_dataclass(SACConfig, {**block.pop("sac"), "seed": seed}, "sac")
+        out[stage] = structured(SACConfig, {**block.pop("sac"), "seed": seed}, "sac")
         block.pop("validation")
         block.pop("horizon", None)
         assert not block, f"unknown key(s) {sorted(block)} in budgets.{cfg.scale.name}.{stage}"

@@ -74,7 +74,7 @@ def test_every_budget_maps_onto_its_trainers_configs(scale: str) -> None:
     from fcvp_rl.algos.force_regression import ForceTrainConfig
     from fcvp_rl.algos.sac import SACConfig
     from fcvp_rl.baselines import get_method, list_methods
-    from fcvp_rl.envs.config import as_dataclass
+    from fcvp_rl.schemas import structured
 
     configs = Path(__file__).parents[1] / "configs"
     for name in list_methods():
@@ -85,9 +85,9 @@ def test_every_budget_maps_onto_its_trainers_configs(scale: str) -> None:
     vision = OmegaConf.to_container(
         OmegaConf.load(configs / "method" / "vision_only.yaml").budgets[scale]
     )
-    as_dataclass(DAggerConfig, vision["dagger"], "dagger")
+    structured(DAggerConfig, vision["dagger"], "dagger")
     sac = {k: v for k, v in vision["sac"].items() if k != "frozen_encoder"}
     if sac.get("total_frames", 0):
-        as_dataclass(SACConfig, sac, "sac")
+        structured(SACConfig, sac, "sac")
     force = OmegaConf.to_container(OmegaConf.load(configs / "force_model.yaml").budgets[scale])
-    as_dataclass(ForceTrainConfig, force, "force_model")
+    structured(ForceTrainConfig, force, "force_model")
