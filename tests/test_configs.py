@@ -91,3 +91,11 @@ def test_the_smoke_safe_rl_block_keeps_its_anchored_values() -> None:
         assert configs[stage].cost_limit == pytest.approx(0.02)
         assert configs[stage].total_frames == plain[stage].total_frames == 20
         assert configs[stage].critic_warmup == plain[stage].critic_warmup == 1
+
+
+def test_a_wrongly_typed_budget_value_raises() -> None:
+    """Budgets are typed (hydra structured configs): a value of the wrong type is an error
+    naming its key, not a crash hours later."""
+    cfg = _compose("smoke", "multimodal", "method.budgets.smoke.finetune.sac.total_frames=lots")
+    with pytest.raises(ValueError, match="total_frames"):
+        sac_configs(cfg)
