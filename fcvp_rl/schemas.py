@@ -62,7 +62,7 @@ def structured(cls: type[T], values: Mapping[str, Any], what: str) -> T:
     try:
         return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), dict(values)))
     except (ConfigKeyError, ValidationError) as err:
-        raise ValueError(f"{what}: {str(err).splitlines()[0]}") from err
+        raise ValueError(f"{what}.{err.key}: {str(err).splitlines()[0]}") from err
 
 
 __all__ = ["SCHEMAS", "structured"]
