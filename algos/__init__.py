@@ -7,6 +7,6 @@ and a label transform) and :mod:`~fcvp_rl.algos.force_regression` (supervised tr
 the force dynamics model) and :mod:`~fcvp_rl.algos.sac_lagrangian` (SAC-Lagrangian as a
 TorchRL ``LossModule``; :func:`~fcvp_rl.algos.sac.train_sac` trains with it when given a
 cost critic). Residual-policy SAC is SAC on a residual head behind
-:class:`~fcvp_rl.transforms.vision.ResidualAction` (:mod:`fcvp_rl.finetune`). See
+:class:`~fcvp_rl.transforms.vision.ResidualAction` (:mod:`fcvp_rl.baselines.sim_b_heads`). See
 docs/architecture.md.
 """
