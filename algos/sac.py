@@ -88,6 +88,11 @@ class SACConfig:
         lagrange_init: SAC-Lagrangian's initial multiplier.
         lr_lagrange: Adam learning rate of the log-multiplier.
         lr_cost_critic: Adam learning rate of the cost critics.
+        lagrange_max: an upper bound on the multiplier (a bounded multiplier); ``None``:
+            none.
+        multiplier: ``"gradient"`` (the learned, log-parameterised multiplier) or
+            ``"pid"`` (Stooke et al.'s PID Lagrangian with gains ``pid_kp``, ``pid_ki``,
+            ``pid_kd``; :class:`~fcvp_rl.algos.sac_lagrangian.SACLagrangianLoss`).
 
     Examples:
         >>> cfg = SACConfig(total_frames=2_000, frames_per_batch=100, init_random_frames=200)
@@ -121,7 +126,16 @@ class SACConfig:
     cost_limit: float = 0.0
     lagrange_init: float = 1.0
     lr_lagrange: float = 1e-3
+    lagrange_max: float | None = None
+    multiplier: str = "gradient"
+    pid_kp: float = 0.0
+    pid_ki: float = 0.0
+    pid_kd: float = 0.0
     lr_cost_critic: float = 3e-4
+
+    def __post_init__(self) -> None:
+        if self.multiplier not in ("gradient", "pid"):
+            raise ValueError(f"multiplier must be 'gradient' or 'pid', got {self.multiplier!r}")
 
 
 def make_loss(
@@ -161,8 +175,10 @@ def make_loss(
         from fcvp_rl.algos.sac_lagrangian import SACLagrangianLoss, discounted_cost_limit
 
         limit = discounted_cost_limit(cfg.cost_limit, cfg.gamma)
+        pid = (cfg.pid_kp, cfg.pid_ki, cfg.pid_kd) if cfg.multiplier == "pid" else None
         loss = SACLagrangianLoss(actor, qvalue, cost_critic, cost_limit=limit,
                                  lagrange_init=cfg.lagrange_init,
+                                 lagrange_max=cfg.lagrange_max, pid=pid,
                                  **common)  # fmt: skip
     loss.make_value_estimator(gamma=cfg.gamma)
     return loss.to(cfg.device)
@@ -177,10 +193,11 @@ def make_optimizers(cfg: SACConfig, loss: SACLoss) -> dict[str, torch.optim.Adam
     }
     if not cfg.fixed_alpha:
         optimizers["alpha"] = torch.optim.Adam([loss.log_alpha], cfg.lr_alpha)
-    if hasattr(loss, "log_lagrange"):
+    if hasattr(loss, "cost_network_params"):
         optimizers["cost_critic"] = torch.optim.Adam(
             loss.cost_network_params.values(True, True), cfg.lr_cost_critic
         )
+    if hasattr(loss, "log_lagrange"):  # a PID multiplier has nothing to optimise
         optimizers["lagrange"] = torch.optim.Adam([loss.log_lagrange], cfg.lr_lagrange)
     return optimizers
 

@@ -22,10 +22,16 @@ Q nets, no value net), so everything SACLoss does is kept: the reward TD target 
 * the multiplier, log-parameterised: ``lambda = exp(log_lagrange)``, trained on
   ``loss_lagrange = -lambda * (Qc(s, a~pi).detach() - cost_limit)`` (batch mean).
 
-This is the plain log-parameterised Lagrangian (gradient descent-ascent on
-``log_lagrange``), not the PID Lagrangian of FSRL / Stooke et al. (2020), which adds
-proportional and derivative terms on the constraint violation to damp the multiplier's
-oscillations.
+By default this is the plain log-parameterised Lagrangian (gradient descent-ascent on
+``log_lagrange``). With ``pid=(kp, ki, kd)`` the multiplier follows the PID Lagrangian
+of Stooke et al. (2020), as FSRL and OmniSafe use it, updated from the same estimate at
+every forward pass: ``I = max(0, I + ki * (J - d))``, ``lambda = max(0, kp * P + I +
+kd * max(0, J_s - J_s'))``, where ``P`` is an exponential moving average of ``J - d``
+and ``J_s``, ``J_s'`` are this and the previous pass's moving average of ``J``
+(``pid_ema`` their smoothing). The proportional and derivative terms react to the
+violation and its growth before the integral has wound up, which damps the plain
+Lagrangian's overshoot (a multiplier that grows for as long as the cost stays high,
+then holds the policy long after it has come down).
 
 Why the multiplier reads ``Qc(s, a~pi)`` rather than episode costs: the replay buffer's
 episodes were collected by older policies, whereas ``Qc`` at the current policy's action
@@ -135,7 +141,13 @@ class SACLagrangianLoss(SACLoss):
         num_cost_nets: number of cost critics. Defaults to ``2``.
         lagrange_init: initial multiplier, ``> 0``. Defaults to ``1.0``.
         lagrange_max: upper clamp on the multiplier (applied to ``log_lagrange`` in
-            place, as SACLoss clamps ``log_alpha``); ``None`` (default) for none.
+            place, as SACLoss clamps ``log_alpha``, or to the PID multiplier); ``None``
+            (default) for none.
+        pid: ``(kp, ki, kd)``: the PID Lagrangian instead of the learned one (module
+            docstring); the integral starts at ``lagrange_init``. There is then no
+            ``log_lagrange`` to optimise and ``loss_lagrange`` is zero. ``None``
+            (default): the log-parameterised multiplier.
+        pid_ema: the PID terms' moving-average factor in ``[0, 1)``. Defaults to ``0.95``.
         normalize_actor_loss: divide the actor loss by ``1 + lambda``, which keeps its
             scale bounded as the multiplier grows. Defaults to ``False``, where the
             reward part is SACLoss's actor loss exactly.
@@ -247,6 +259,8 @@ class SACLagrangianLoss(SACLoss):
         num_cost_nets: int = 2,
         lagrange_init: float = 1.0,
         lagrange_max: float | None = None,
+        pid: tuple[float, float, float] | None = None,
+        pid_ema: float = 0.95,
         normalize_actor_loss: bool = False,
         cost_aggregation: str = "mean",
         cost_loss_function: str = "l2",
@@ -264,6 +278,10 @@ class SACLagrangianLoss(SACLoss):
             raise ValueError(
                 f"lagrange_max ({lagrange_max}) must be >= lagrange_init ({lagrange_init})"
             )
+        if pid is not None and (len(pid) != 3 or min(pid) < 0):
+            raise ValueError(f"pid must be three gains (kp, ki, kd) >= 0, got {pid}")
+        if not 0 <= pid_ema < 1:
+            raise ValueError(f"pid_ema must be in [0, 1), got {pid_ema}")
         if cost_aggregation not in _AGGREGATIONS:
             raise ValueError(
                 f"cost_aggregation must be one of {_AGGREGATIONS}, got {cost_aggregation!r}"
@@ -290,10 +308,20 @@ class SACLagrangianLoss(SACLoss):
 
         device = self.log_alpha.device
         self.register_buffer("cost_limit", torch.tensor(float(cost_limit), device=device))
-        self.register_parameter(
-            "log_lagrange",
-            torch.nn.Parameter(torch.tensor(math.log(lagrange_init), device=device)),
-        )
+        self.pid = None if pid is None else tuple(float(k) for k in pid)
+        self.pid_ema = float(pid_ema)
+        self.lagrange_max = lagrange_max
+        if self.pid is None:
+            self.register_parameter(
+                "log_lagrange",
+                torch.nn.Parameter(torch.tensor(math.log(lagrange_init), device=device)),
+            )
+        else:  # the PID state: integral, smoothed violation and cost, and the multiplier
+            zero = torch.zeros((), device=device)
+            self.register_buffer("pid_integral", torch.tensor(float(lagrange_init), device=device))
+            self.register_buffer("pid_violation", zero.clone())
+            self.register_buffer("pid_cost", torch.full((), math.nan, device=device))
+            self.register_buffer("pid_lagrange", torch.tensor(float(lagrange_init), device=device))
         if lagrange_max is not None:
             self.register_buffer(
                 "max_log_lagrange", torch.tensor(math.log(lagrange_max), device=device)
@@ -357,6 +385,8 @@ class SACLagrangianLoss(SACLoss):
     @property
     def _lagrange(self) -> Tensor:
         """The multiplier, detached (after clamping ``log_lagrange`` to ``lagrange_max``)."""
+        if self.pid is not None:
+            return self.pid_lagrange.clone()
         if self.max_log_lagrange is not None:
             self.log_lagrange.data.clamp_(max=self.max_log_lagrange)
         with torch.no_grad():
@@ -497,10 +527,30 @@ class SACLagrangianLoss(SACLoss):
         No priority weights: the constraint is on the policy's cost from the buffer's
         states, not on the TD-error-weighted ones.
         """
+        if self.pid is not None:
+            self._pid_update(cost_value.detach().mean())
+            return torch.zeros((), device=cost_value.device)
         if self.max_log_lagrange is not None:
             self.log_lagrange.data.clamp_(max=self.max_log_lagrange)
         loss = -self.log_lagrange.exp() * (cost_value.detach() - self.cost_limit)
         return self._reduce_loss(loss, tensordict=tensordict)
+
+    @torch.no_grad()
+    def _pid_update(self, cost: Tensor) -> None:
+        """One PID step of the multiplier from this batch's estimate ``J`` (module
+        docstring); the first pass has no derivative."""
+        kp, ki, kd = self.pid
+        a = self.pid_ema
+        violation = cost - self.cost_limit
+        self.pid_integral.copy_((self.pid_integral + ki * violation).clamp(min=0))
+        self.pid_violation.mul_(a).add_((1 - a) * violation)
+        smoothed = cost if self.pid_cost.isnan() else a * self.pid_cost + (1 - a) * cost
+        rise = (smoothed - self.pid_cost).clamp(min=0) if not self.pid_cost.isnan() else 0.0
+        self.pid_cost.copy_(smoothed)
+        lagrange = (kp * self.pid_violation + self.pid_integral + kd * rise).clamp(min=0)
+        if self.lagrange_max is not None:
+            lagrange = lagrange.clamp(max=self.lagrange_max)
+        self.pid_lagrange.copy_(lagrange)
 
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:

@@ -472,3 +472,48 @@ def test_separate_losses_leaves_parameters_shared_with_the_actor_to_the_actor():
     with torch.no_grad():  # an actor step moves the cost net's copy of the shared layer too
         embed.weight.add_(1.0)
     torch.testing.assert_close(shared[("module", "embed", "weight")][0], embed.weight.detach())
+
+
+def test_the_pid_multiplier_rises_over_the_limit_falls_under_and_is_bounded():
+    """Stooke et al.'s PID Lagrangian: no log-multiplier to learn; the integral winds up
+    while the estimate is over the limit and down (never below 0) under it; the
+    proportional term reacts at once; ``lagrange_max`` bounds it."""
+
+    def run(cost: float, **kwargs) -> list[float]:
+        loss, _ = make_loss(cost_limit=1.0, lagrange_init=1.0, **kwargs)
+        assert not hasattr(loss, "log_lagrange")
+        batch = make_batch(cost=cost, terminated=True)
+        opt = torch.optim.Adam(loss.cost_network_params.values(True, True), lr=5e-2)
+        values = []
+        for _ in range(60):
+            out = loss(batch)
+            assert out["loss_lagrange"].item() == 0.0
+            opt.zero_grad()
+            out["loss_cost_qvalue"].backward()
+            opt.step()
+            values.append(out["lagrange"].item())
+        return values
+
+    over = run(5.0, pid=(0.5, 0.1, 0.1))
+    assert over[-1] > over[20] > 2.0 * over[0]  # the integral winds up while over the limit
+    under = run(0.0, pid=(0.5, 0.1, 0.1))
+    assert under[-1] == 0.0 and min(under) >= 0.0
+    bounded = run(5.0, pid=(0.5, 0.1, 0.1), lagrange_max=1.5)
+    assert max(bounded) == pytest.approx(1.5)
+    with pytest.raises(ValueError, match="three gains"):
+        make_loss(pid=(1.0, -1.0, 0.0))
+
+
+def test_sacconfig_selects_the_multiplier_and_its_optimisers():
+    from fcvp_rl.algos.sac import SACConfig, make_optimizers
+    from fcvp_rl.algos.sac import make_loss as make_sac_loss
+
+    actor, qvalue = make_actor(), make_critic("state_action_value")
+    for multiplier, learned in (("gradient", True), ("pid", False)):
+        cfg = SACConfig(cost_limit=0.02, multiplier=multiplier, pid_kp=1.0, pid_ki=0.1,
+                        lagrange_max=10.0)  # fmt: skip
+        loss = make_sac_loss(cfg, actor, qvalue, cost_critic=make_critic("state_action_cost_value"))
+        assert ("lagrange" in make_optimizers(cfg, loss)) == learned
+        assert "cost_critic" in make_optimizers(cfg, loss) and loss.lagrange_max == 10.0
+    with pytest.raises(ValueError, match="multiplier"):
+        SACConfig(multiplier="pdi")
