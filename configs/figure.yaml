@@ -23,6 +23,7 @@ plugins: []               # python files or modules that register more methods (
 method_options: {}        # per-method options over their yaml: +method_options.fcvp.num_candidates=256
 variants: {}              # more rows: a method run again with other options, row -> {method: <name>, options}:
                           #   +variants.fcvp_oracle_h3={method:fcvp_oracle,lookahead:3}
+study: null               # a study's plot (fcvp-rl figure +study=<name>, configs/study/): curves of rows against an option
 stage_overrides: []       # train=true: overrides for every training stage, e.g. ["env.horizon=20"] (the force model's stage takes those that are not env options)
 resume: false             # train=true: skip finished stages, continue an interrupted one (same hydra.run.dir)
 split: heldout            # heldout (reported) | train (bodies 0-35, for tuning)

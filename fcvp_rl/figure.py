@@ -302,6 +302,11 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     episodes = schedule(cfg.split, size)
     parts = {k: _resolve(v) for k, v in cfg.checkpoints.items()}
     build_methods(cfg, parts)  # a bad method name or option fails before any training
+    study = None if cfg.study is None else OmegaConf.to_container(cfg.study, resolve=True)
+    if study is not None:
+        from fcvp_rl.study import check_study
+
+        check_study(study, list(figure_rows(cfg)))
     commands: list[str] = []
     if cfg.train:
         trained, commands = train_parts(cfg, out)
@@ -344,6 +349,10 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         "wall_s": round(time.perf_counter() - started, 1),
     }
     paths = write_figure(out, results, meta, PAPER_SIM2SIM if cfg.paper else None)
+    if study is not None:
+        from fcvp_rl.study import write_study
+
+        paths.update(write_study(out, study))
     paths["config"] = out / "config.yaml"
     paths["config"].write_text(OmegaConf.to_yaml(cfg, resolve=True))
     print(paths["table"].read_text())

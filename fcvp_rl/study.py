@@ -1,0 +1,116 @@
+"""The paper's studies as figure presets: ``fcvp-rl figure +study=<name>``.
+
+A study is a config of the ``study`` group (``configs/study/<name>.yaml``, merged into
+``configs/figure.yaml``): what it evaluates (``methods`` and ``variants``, rows of the
+figure, on the figure's protocol: both protocols, intervals, seeds), and under
+``study:`` what it plots: ``curves``, each an option that the rows vary (``x``, one
+value per row of ``rows``), and ``metrics``, summary entries of ``metrics.json``
+(``paper.force_violation``, ``fcvp.infeasible_ratio``, ...) drawn against it.
+:func:`write_study` writes ``study.md`` (every curve's points with their 95% intervals)
+and ``study.png`` (one panel per curve and metric) from the figure's ``metrics.json``,
+beside the figure's own files.
+
+Examples:
+    >>> metrics = {"methods": {"a": {"summary": {"all": {"paper": {
+    ...     "dressed_ratio": {"value": 0.8, "ci": [0.7, 0.9]}}}}}}}
+    >>> study = {"name": "toy", "curves": {"K": {"x": [16], "rows": ["a"]}},
+    ...          "metrics": ["paper.dressed_ratio"]}
+    >>> print(study_markdown(metrics, study).splitlines()[-1])
+    | K | 16 | a | 0.8000 [0.7000, 0.9000] |
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from fcvp_rl.stats import cell
+
+
+def point(metrics: Mapping[str, Any], row: str, metric: str) -> Mapping[str, Any]:
+    """The ``{"value", "ci"}`` summary of ``metric`` (``<group>.<name>``) for ``row``,
+    across regions.
+
+    Raises:
+        ValueError: a row or metric that ``metrics`` does not have.
+    """
+    if row not in metrics["methods"]:
+        raise ValueError(f"study row {row!r} is no row of the figure: {sorted(metrics['methods'])}")
+    group, _, name = metric.partition(".")
+    summary = metrics["methods"][row]["summary"]["all"]
+    if name not in summary.get(group, {}):
+        raise ValueError(f"row {row!r} has no {metric!r} (groups: {sorted(summary)})")
+    return summary[group][name]
+
+
+def check_study(study: Mapping[str, Any], rows: list[str]) -> None:
+    """Raises ``ValueError`` for a curve whose ``x`` and ``rows`` differ in length or that
+    names a row the figure does not run (before any work)."""
+    for curve, spec in study["curves"].items():
+        if len(spec["x"]) != len(spec["rows"]):
+            raise ValueError(f"study curve {curve!r}: {len(spec['x'])} x values for"
+                             f" {len(spec['rows'])} rows")  # fmt: skip
+        missing = sorted(set(spec["rows"]) - set(rows))
+        if missing:
+            raise ValueError(f"study curve {curve!r} names rows {missing} the figure lacks")
+
+
+def study_markdown(metrics: Mapping[str, Any], study: Mapping[str, Any]) -> str:
+    """Every curve's points: ``| curve | x | row | metric [95% interval] ... |``."""
+    names = list(study["metrics"])
+    lines = [f"# Study `{study['name']}`", "",
+             "Mean [95% bootstrap interval] across regions, per row of the figure.", "",
+             f"| curve | x | row | {' | '.join(names)} |",
+             "|---|---|---|" + "---|" * len(names)]  # fmt: skip
+    for curve, spec in study["curves"].items():
+        for x, row in zip(spec["x"], spec["rows"], strict=True):
+            cells = [cell(point(metrics, row, metric), digits=4) for metric in names]
+            lines.append(f"| {curve} | {x} | {row} | {' | '.join(cells)} |")
+    return "\n".join(lines)
+
+
+def plot_study(metrics: Mapping[str, Any], study: Mapping[str, Any], path: Path) -> None:
+    """One panel per curve (rows of panels) and metric (columns), with interval bars."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    curves, names = list(study["curves"].items()), list(study["metrics"])
+    fig, axes = plt.subplots(len(curves), len(names), squeeze=False,
+                             figsize=(3.2 * len(names), 2.8 * len(curves)))  # fmt: skip
+    for i, (curve, spec) in enumerate(curves):
+        for j, metric in enumerate(names):
+            points = [point(metrics, row, metric) for row in spec["rows"]]
+            values = [p["value"] for p in points]
+            low = [v - p["ci"][0] for v, p in zip(values, points, strict=True)]
+            high = [p["ci"][1] - v for v, p in zip(values, points, strict=True)]
+            ax = axes[i][j]
+            ax.errorbar(spec["x"], values, yerr=[low, high], marker="o", capsize=3)
+            if (
+                len(set(spec["x"])) > 1
+                and min(spec["x"]) > 0
+                and max(spec["x"]) / min(spec["x"]) >= 16
+            ):
+                ax.set_xscale("log", base=2)
+            ax.set_xlabel(curve)
+            ax.set_ylabel(metric)
+    fig.suptitle(f"study {study['name']}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def write_study(folder: str | Path, study: Mapping[str, Any]) -> dict[str, Path]:
+    """``study.md`` and ``study.png`` from the figure's ``metrics.json`` in ``folder``."""
+    folder = Path(folder)
+    metrics = json.loads((folder / "metrics.json").read_text())
+    paths = {"study": folder / "study.md", "study_plot": folder / "study.png"}
+    paths["study"].write_text(study_markdown(metrics, study) + "\n")
+    plot_study(metrics, study, paths["study_plot"])
+    return paths
+
+
+__all__ = ["check_study", "plot_study", "point", "study_markdown", "write_study"]

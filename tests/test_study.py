@@ -1,0 +1,49 @@
+"""``fcvp-rl figure +study=<name>``: a study's rows run on the figure's protocol and its
+curves are written (``study.md``, ``study.png``) from ``metrics.json``."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from omegaconf import OmegaConf
+
+from fcvp_rl.study import check_study, study_markdown
+
+TINY = ["env.horizon=4", "+env.settle_steps=3", "num_envs=4", "progress=false"]
+
+
+def test_the_system_study_runs_at_smoke_size_and_writes_its_curves(tmp_path):
+    run = tmp_path / "run"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", "+study=system",
+                           "size=smoke", "train=false", *TINY, f"hydra.run.dir={run}"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study)
+    metrics = json.loads((run / "metrics.json").read_text())
+    rows = {r for curve in study["curves"].values() for r in curve["rows"]}
+    assert rows == set(metrics["methods"])  # every row of every curve ran, nothing else
+    table = (run / "study.md").read_text()
+    assert table == study_markdown(metrics, study) + "\n"  # generated from metrics.json
+    assert table.count("\n| K |") == 4 and table.count("\n| margin (N) |") == 3
+    assert (run / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for row in rows:  # the FCVP system metrics reach every row
+        assert set(metrics["methods"][row]["summary"]["all"]["fcvp"]) >= {
+            "infeasible_ratio",
+            "decision_time_s",
+        }
+
+
+def test_a_study_naming_missing_rows_fails_before_any_work():
+    study = {"name": "x", "curves": {"K": {"x": [16, 64], "rows": ["fcvp_k16", "fcvp"]}},
+             "metrics": ["paper.dressed_ratio"]}  # fmt: skip
+    with pytest.raises(ValueError, match=r"names rows \['fcvp_k16'\]"):
+        check_study(study, ["fcvp"])
+    study["curves"]["K"]["x"] = [16]
+    with pytest.raises(ValueError, match="1 x values for 2 rows"):
+        check_study(study, ["fcvp", "fcvp_k16"])
