@@ -1,0 +1,7 @@
+- methods=[vision_only,fcvp,fcvp_oracle]
+- +variants.fcvp_h3={method:fcvp,force_model_path:results/force_model_h3_cpu/force_model.pt}
+- +variants.fcvp_oracle_h3={method:fcvp_oracle,lookahead:3}
+- +method_options.fcvp_oracle.num_candidates=3
+- seeds=[0]
+- paper=false
+- progress=false
