@@ -1,0 +1,6 @@
+- methods=[fcvp]
+- +variants.fcvp_h3={method:fcvp,force_model_path:results/force_model_h3_cpu/force_model.pt}
+- +method_options.fcvp.num_candidates=3
+- seeds=[0]
+- paper=false
+- progress=false
