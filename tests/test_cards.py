@@ -66,3 +66,17 @@ def test_readme_tables_are_the_committed_figures():
     assert block.strip() == readme_tables(metrics).strip(), (
         f"regenerate it: fcvp-rl card folder={folder} readme=README.md"
     )
+
+
+STUDIES = sorted(p.parent for p in (REPO / "results").rglob("study.md"))
+
+
+@pytest.mark.parametrize("folder", STUDIES, ids=lambda p: p.relative_to(REPO).as_posix())
+def test_a_studys_curves_are_generated_from_its_metrics(folder):
+    from omegaconf import OmegaConf
+
+    from fcvp_rl.study import study_markdown
+
+    study = OmegaConf.to_container(OmegaConf.load(folder / "config.yaml").study)
+    metrics = json.loads((folder / FILES["metrics"]).read_text())
+    assert (folder / "study.md").read_text() == study_markdown(metrics, study) + "\n"

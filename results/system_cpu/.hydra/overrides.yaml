@@ -1,0 +1,2 @@
+- +study=system
+- progress=false
