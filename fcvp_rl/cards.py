@@ -1,11 +1,13 @@
-"""Generated cards for trained sim-B heads: ``card.md``'s numbers from the run's files.
+"""Generated cards for published training runs: ``card.md``'s numbers from the run's files.
 
 :func:`head_card` renders what a published head run (``fcvp-rl train ... publish=<folder>``)
 measured, from its ``train.json``, its validation logs (``logs/<stage>/logs/scalars/
 eval/*.csv``) and the meta of its ``policy.pt``: the command, commit and wall time, each
-stage's validation table and the shipped checkpoint. :func:`write_head_card` writes it
-above the card's hand-written discussion (after :data:`fcvp_rl.report.DISCUSSION`),
-which it keeps.
+stage's validation table and the shipped checkpoint. :func:`force_model_card` renders a
+published ``fcvp-rl train-force-model`` run from its ``train.json``: the L1 errors against
+persistence and the training mean per split. :func:`train_card` picks the one for a
+folder and :func:`write_train_card` writes it above the card's hand-written discussion
+(after :data:`fcvp_rl.report.DISCUSSION`), which it keeps.
 """
 
 from __future__ import annotations
@@ -102,10 +104,56 @@ def head_card(folder: str | Path) -> str:
     return "\n".join(lines)
 
 
-def write_head_card(folder: str | Path) -> Path:
-    """Rewrites ``card.md``'s generated part (:func:`head_card`), keeping the
+def force_model_card(folder: str | Path) -> str:
+    """The generated part of a published force model run's ``card.md``: the command,
+    commit, wall time, data and lookahead, and the L1 errors (N) per split against the
+    yardsticks the trainer scored (persistence, the training rows' mean), all against the
+    model's own target (``max f_{t+1..t+H}``)."""
+    run = json.loads((Path(folder) / "train.json").read_text())
+    result, config = run["result"], run["config"]
+    lines = [
+        f"# force model, {config['scale']['name']} scale, lookahead H = {result['lookahead']}",
+        "",
+        "## Command",
+        "",
+        "```bash",
+        run["command"],
+        "```",
+        "",
+        f"- **Code**: commit `{run['commit']}` (taken when the process started); this "
+        f"process {run['wall_s'] / 60:.0f} min, the trainer {result['wall_s'] / 60:.0f} min "
+        f"in all (over resumes); seed {run['seed']}.",
+        f"- **Data**: `{config['data']}`, sim B, training bodies; validation rows: bodies "
+        f"{config['val_bodies']} (early stopping); held-out bodies not used.",
+        f"- **Training**: {result['epochs']} epochs, {result['updates']} updates, best epoch "
+        f"{result['best_epoch']}, stopped early: {result['stopped_early']}; rows "
+        + ", ".join(f"{split} {n}" for split, n in result["rows"].items())
+        + ".",
+        "",
+        "| split | model L1 (N) | persistence L1 (N) | training mean L1 (N) | model / persistence"
+        " |",
+        "|---|---|---|---|---|",
+    ]
+    for split, l1 in result["l1"].items():
+        ref = result["reference_l1"].get(split, {})
+        persistence, mean = ref.get("persistence"), ref.get("train_mean")
+        ratio = "-" if persistence is None else f"{l1 / persistence:.2f}x"
+        cells = ["-" if v is None else f"{v:.3f}" for v in (persistence, mean)]
+        lines.append(f"| {split} | {l1:.3f} | {cells[0]} | {cells[1]} | {ratio} |")
+    return "\n".join([*lines, ""])
+
+
+def train_card(folder: str | Path) -> str:
+    """The generated card of a published training run: :func:`force_model_card` for
+    ``fcvp-rl train-force-model``'s, else :func:`head_card`."""
+    run = json.loads((Path(folder) / "train.json").read_text())
+    return force_model_card(folder) if run["method"] == "force_model" else head_card(folder)
+
+
+def write_train_card(folder: str | Path) -> Path:
+    """Rewrites ``card.md``'s generated part (:func:`train_card`), keeping the
     hand-written discussion after :data:`~fcvp_rl.report.DISCUSSION`."""
-    return write_generated(Path(folder) / "card.md", head_card(folder))
+    return write_generated(Path(folder) / "card.md", train_card(folder))
 
 
-__all__ = ["STAGES", "head_card", "write_head_card"]
+__all__ = ["STAGES", "force_model_card", "head_card", "train_card", "write_train_card"]

@@ -379,14 +379,14 @@ def write_readme_tables(readme: str | Path, folder: str | Path) -> Path:
 
 def run_card(cfg) -> Path:
     """``fcvp-rl card folder=<folder> [readme=README.md]``: :func:`write_card` on a
-    figure folder (:func:`fcvp_rl.cards.write_head_card` on a published head run), and
+    figure folder (:func:`fcvp_rl.cards.write_train_card` on a published training run), and
     :func:`write_readme_tables` when ``readme`` is given."""
     if cfg.folder is None:
         raise ValueError("give the folder: fcvp-rl card folder=<folder>")
-    if (Path(cfg.folder) / "train.json").is_file():  # a published head run
-        from fcvp_rl.cards import write_head_card
+    if (Path(cfg.folder) / "train.json").is_file():  # a published training run
+        from fcvp_rl.cards import write_train_card
 
-        path = write_head_card(cfg.folder)
+        path = write_train_card(cfg.folder)
     else:
         path = write_card(cfg.folder)
     print(f"wrote {path}")

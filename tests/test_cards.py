@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from fcvp_rl.cards import head_card
+from fcvp_rl.cards import train_card
 from fcvp_rl.diagnose import card_markdown as diagnose_card
 from fcvp_rl.report import DISCUSSION, FILES, README_BLOCK, card_markdown, readme_tables
 
@@ -33,6 +33,8 @@ def test_the_figure_and_head_cards_are_generated():
         "force_residual",
         "multimodal_safe_rl",
         "force_model_diagnostics",
+        "force_model_h3",
+        "force_model_h5",
     ):
         assert REPO / "results" / f"{name}_cpu" in GENERATED, name
 
@@ -41,7 +43,7 @@ def test_the_figure_and_head_cards_are_generated():
 def test_card_matches_its_data_and_cites_only_generated_numbers(folder):
     regenerate = f"fcvp-rl card folder={folder.relative_to(REPO)}"
     if (folder / "train.json").is_file():
-        expected = head_card(folder)
+        expected = train_card(folder)
     else:
         metrics = json.loads((folder / FILES["metrics"]).read_text())
         if "scores" in metrics:  # fcvp-rl diagnose: its own card, from its metrics.json
