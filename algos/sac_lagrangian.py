@@ -544,8 +544,11 @@ class SACLagrangianLoss(SACLoss):
         violation = cost - self.cost_limit
         self.pid_integral.copy_((self.pid_integral + ki * violation).clamp(min=0))
         self.pid_violation.mul_(a).add_((1 - a) * violation)
-        smoothed = cost if self.pid_cost.isnan() else a * self.pid_cost + (1 - a) * cost
-        rise = (smoothed - self.pid_cost).clamp(min=0) if not self.pid_cost.isnan() else 0.0
+        if self.pid_cost.isnan():  # the first pass: nothing to smooth with, no rise
+            smoothed, rise = cost, 0.0
+        else:
+            smoothed = a * self.pid_cost + (1 - a) * cost
+            rise = (smoothed - self.pid_cost).clamp(min=0)
         self.pid_cost.copy_(smoothed)
         lagrange = (kp * self.pid_violation + self.pid_integral + kd * rise).clamp(min=0)
         if self.lagrange_max is not None:

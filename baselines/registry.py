@@ -250,11 +250,19 @@ def budget(cfg: DictConfig) -> dict[str, Any]:
     Raises:
         ValueError: when the method's yaml has no budget for that scale.
     """
-    budgets = cfg.method.get("budgets") or {}
-    scale = cfg.scale.name
+    return scale_budget(cfg.method.get("budgets"), cfg.scale.name,
+                        f"configs/method/{cfg.method.name}.yaml")  # fmt: skip
+
+
+def scale_budget(budgets: DictConfig | None, scale: str, where: str) -> dict[str, Any]:
+    """``budgets[scale]`` as plain data; ``where`` names the yaml in the error.
+
+    Raises:
+        ValueError: when ``budgets`` has no entry for ``scale``.
+    """
+    budgets = budgets or {}
     if scale not in budgets:
-        known = sorted(budgets)
-        raise ValueError(f"configs/method/{cfg.method.name}.yaml has no budgets.{scale}: {known}")
+        raise ValueError(f"{where} has no budgets.{scale}: {sorted(budgets)}")
     return OmegaConf.to_container(budgets[scale], resolve=True)
 
 

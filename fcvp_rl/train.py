@@ -57,15 +57,13 @@ def run_force_model(cfg: DictConfig) -> None:
 def train_force_model_part(cfg: DictConfig, out: Path) -> dict[str, Any]:
     """The force dynamics model on ``cfg.data``; returns the trainer's summary."""
     from fcvp_rl.algos.force_regression import ForceTrainConfig, train_force_model
+    from fcvp_rl.baselines.registry import scale_budget
     from fcvp_rl.models.force_model import ForceModelConfig
     from fcvp_rl.schemas import structured
 
     if cfg.data is None:
         raise ValueError("train-force-model needs data=<a dataset folder from fcvp-rl collect>")
-    scale = cfg.scale.name
-    if scale not in cfg.budgets:
-        raise ValueError(f"configs/force_model.yaml has no budgets.{scale}: {sorted(cfg.budgets)}")
-    block = OmegaConf.to_container(cfg.budgets[scale], resolve=True)
+    block = scale_budget(cfg.budgets, cfg.scale.name, "configs/force_model.yaml")
     train_cfg = structured(ForceTrainConfig, {**block, "seed": int(cfg.seed)}, "force_model")
     model = ForceModelConfig.from_dict(OmegaConf.to_container(cfg.model, resolve=True))
     summary = train_force_model(
