@@ -53,7 +53,7 @@ VAL_BODIES: tuple[int, ...] = tuple(range(30, 36))
 """Training bodies whose rows validate (early stopping), never train."""
 
 _TARGET = ("next", "force")
-_READ = (*CLOUD_KEYS, "force_history", "action", PAST_ACTIONS_KEY, _TARGET)
+_READ = (*CLOUD_KEYS, "force_history", "force", "action", PAST_ACTIONS_KEY, _TARGET)
 _DATA_META = ("policy", "policy_sha256", "p", "sample", "trajectories", "steps", "force_key",
               "history")  # fmt: skip
 """What a checkpoint records of its training data's ``meta.json`` (and the physics name)."""
@@ -184,7 +184,7 @@ def _members(model, rows: TensorDictBase, geometry: TensorDictBase | None) -> to
     latent = model.encode(rows["pointcloud"], rows["point_class"], rows["point_mask"], geometry)
     past = rows.get(PAST_ACTIONS_KEY) if model.config.past_actions else None
     action = rows["action"].unsqueeze(1)
-    return model.members(latent, rows["force_history"], action, past).squeeze(-1)
+    return model.members(latent, rows["force_history"], action, past, rows["force"]).squeeze(-1)
 
 
 @torch.no_grad()
@@ -238,7 +238,7 @@ def _normalization(
     history = data["force_history"][rows]
     target = target[rows]
     if model.config.target == "delta":
-        target = target - history[:, -1].norm(dim=-1)
+        target = target - model.current_force(history, data["force"][rows])
     return (max(float(history.std()), 1e-3), float(target.mean()),
             max(float(target.std()), 1e-3))  # fmt: skip
 

@@ -172,10 +172,30 @@ def test_delta_target_adds_the_wrist_force_back():
                                .expand(2, 3))  # fmt: skip
 
 
-@pytest.mark.parametrize("past_actions", [0, 3])
-def test_the_fcvp_action_filter_runs_on_the_model(past_actions):
+def test_the_constrained_input_is_read_added_back_and_declared_simulator_only():
+    config = ForceModelConfig(latent=16, hidden=(8,), target="delta", constrained_input=True)
+    model = ForceDynamicsModel(config)
+    assert model.in_keys[4:] == ["force"] and model.simulator_only
+    assert not ForceDynamicsModel(SMALL).simulator_only
+    for p in model.head.parameters():  # a zero head: the model predicts f_{t+1} = f_t
+        torch.nn.init.zeros_(p)
+    obs = _obs(2, K=3)
+    obs["force"] = torch.tensor([[2.0], [7.5]])
+    torch.testing.assert_close(model(obs)["predicted_force"], obs["force"].expand(2, 3))
+    latent = model.encode(obs["pointcloud"], obs["point_class"], obs["point_mask"])
+    with pytest.raises(ValueError, match="constrained force now"):
+        model.predict(latent, obs["force_history"], obs["action"])
+    trained = ForceDynamicsModel(ForceModelConfig(latent=16, hidden=(8,), constrained_input=True))
+    low = trained.predict(latent, obs["force_history"], obs["action"], force=obs["force"] * 0)
+    high = trained.predict(latent, obs["force_history"], obs["action"], force=obs["force"])
+    assert not torch.equal(low[0], high[0])  # the input reaches the prediction
+
+
+@pytest.mark.parametrize(("past_actions", "constrained"), [(0, False), (3, False), (0, True)])
+def test_the_fcvp_action_filter_runs_on_the_model(past_actions, constrained):
     env = DressingEnv(num_envs=2, garments=("gown",), regions=(0,), **FAST_ENV)
-    config = ForceModelConfig(latent=16, hidden=(16,), past_actions=past_actions)
+    config = ForceModelConfig(latent=16, hidden=(16,), past_actions=past_actions,
+                              constrained_input=constrained)  # fmt: skip
     env = TransformedEnv(env, FCVPTransform(ForceDynamicsModel(config), tau=1.0,
                                             num_candidates=8))  # fmt: skip
     actor = make_actor()
@@ -238,6 +258,19 @@ def test_training_learns_a_known_force_and_the_model_reloads(tmp_path):
     with torch.no_grad():
         pred = model(rows[:64].select(*model.in_keys, "action").clone())["predicted_force"]
     assert float((pred - rows["next", "force"][:64]).abs().mean()) < 0.6 * mean_l1
+
+
+def test_a_constrained_input_model_learns_the_change_that_persistence_misses(tmp_path):
+    data = _synthetic(tmp_path / "data", 256, seed=0)
+    rows, _ = load_dataset(data)
+    # next = now + a function of the action: persistence is off by that function
+    rows["next", "force"].copy_(rows["force"] + 0.8 * rows["action"][:, :1])
+    cfg = ForceTrainConfig(epochs=8, batch_size=16, lr=1e-2, patience=8, updates_per_epoch=6,
+                           logger="")  # fmt: skip
+    config = ForceModelConfig(latent=16, hidden=(32, 32), target="delta", constrained_input=True)
+    out = train_force_model(cfg, config, data, tmp_path / "m", progress=False)
+    persistence = out["reference_l1"]["val"]["persistence"]
+    assert out["l1"]["val"] < 0.5 * persistence, (out["l1"], persistence)
 
 
 def test_interrupted_training_resumes_to_the_same_weights(tmp_path):

@@ -13,9 +13,15 @@ measure; it is the training target (``("next", "force")`` of a collected dataset
 never an input, so a model trained on sim-B (or real) data is deployable as it is.
 
 **Target.** ``"absolute"`` (the default, as in the paper) regresses ``f_{t+1}``.
-``"delta"`` regresses ``f_{t+1} - f_t`` and adds ``f_t`` back; that needs ``f_t`` from
-the policy view, so it is only available when the constrained force is the wrist
-force's norm (``force_key="ee_force"``: ``f_t = |force_history[-1]|``).
+``"delta"`` regresses ``f_{t+1} - f_t`` and adds ``f_t`` back; that needs ``f_t`` as an
+input: the wrist force's norm (``force_key="ee_force"``: ``f_t = |force_history[-1]|``)
+or, with ``constrained_input``, the constrained force itself.
+
+**Simulator-only input.** ``constrained_input=True`` also feeds ``f_t``, the env's
+``force`` now, to the MLP. With the default ``arm_force`` that is the force on the body,
+which a robot does not sense: such a model runs in simulation only (the paper's
+simulator gives its policy this force). It is the yardstick "persistence" made an
+input, so the model can learn the change over the current reading.
 
 **Candidates.** :meth:`~ForceDynamicsModel.encode` runs once per observation;
 :meth:`~ForceDynamicsModel.predict` scores ``K`` candidate actions in one batched MLP
@@ -88,6 +94,10 @@ class ForceModelConfig:
             paper's next force). Only the targets change, so a filter reads an ``H > 1``
             model as it reads a one-step one: it then keeps the candidates whose predicted
             ``H``-step maximum stays under ``tau``.
+        constrained_input: also read ``f_t``, the constrained force now (the env's
+            ``force``, :attr:`ForceDynamicsModel.in_keys`' fifth key): simulator-only
+            with ``force_key="arm_force"``, which a robot does not sense. Allows
+            ``target="delta"`` with any ``force_key``.
 
     Examples:
         >>> ForceModelConfig().target, ForceModelConfig(past_actions=3).past_actions
@@ -107,6 +117,7 @@ class ForceModelConfig:
     target: str = "absolute"
     force_key: str = "arm_force"
     lookahead: int = 1
+    constrained_input: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
@@ -124,10 +135,11 @@ class ForceModelConfig:
             raise ValueError(f"force_key must be 'arm_force' or 'ee_force', got {self.force_key!r}")
         if self.target not in ("absolute", "delta"):
             raise ValueError(f"target must be 'absolute' or 'delta', got {self.target!r}")
-        if self.target == "delta" and self.force_key != "ee_force":
+        if self.target == "delta" and self.force_key != "ee_force" and not self.constrained_input:
             raise ValueError(
                 "target='delta' needs f_t from the policy view: only force_key='ee_force' "
-                "(f_t = |force_history[-1]|) has it; arm_force is not sensed by a robot"
+                "(f_t = |force_history[-1]|) has it; arm_force is not sensed by a robot "
+                "(constrained_input=true feeds it, simulator-only)"
             )
 
     @classmethod
@@ -190,7 +202,8 @@ class ForceDynamicsModel(nn.Module):
     Attributes:
         in_keys: the env keys it reads, in argument order (:meth:`encode`'s cloud, its
             classes and mask, then :meth:`predict`'s ``force_history``): policy-group
-            keys only, what ``fcvp_rl.transforms.FCVPTransform`` selects for it.
+            keys only, what ``fcvp_rl.transforms.FCVPTransform`` selects for it; with
+            ``constrained_input``, a fifth, ``force`` (:meth:`predict`'s keyword).
         past_actions_key: where :meth:`forward` reads the last ``M`` executed actions
             when ``past_actions > 0`` (not an env key: a dataset's column; an action
             filter passes them to :meth:`predict` itself).
@@ -206,9 +219,12 @@ class ForceDynamicsModel(nn.Module):
             config = ForceModelConfig.from_dict(config)
         self.config = config
         self.in_keys = [*CLOUD_KEYS, "force_history"]
+        if config.constrained_input:
+            self.in_keys.append("force")
         E, widths = config.ensemble, config.hidden
         self.encoder = PointNet2Encoder(3, config.latent, preset=config.preset)
-        context = config.latent + 3 * config.history + ACTION_DIM * config.past_actions
+        context = (config.latent + 3 * config.history + ACTION_DIM * config.past_actions
+                   + int(config.constrained_input))  # fmt: skip
         fan_in = context + ACTION_DIM  # the first layer is one linear map of [context, action]
         self.context_layer = EnsembleLinear(E, context, widths[0], fan_in=fan_in)
         self.action_layer = EnsembleLinear(E, ACTION_DIM, widths[0], bias=False, fan_in=fan_in)
@@ -229,6 +245,12 @@ class ForceDynamicsModel(nn.Module):
         self.force_scale.fill_(force_scale)
         self.target_offset.fill_(target_offset)
         self.target_scale.fill_(target_scale)
+
+    @property
+    def simulator_only(self) -> bool:
+        """Whether the model reads a force a robot does not sense (``constrained_input``
+        with ``arm_force``): such a model, and a method on it, runs in simulation only."""
+        return self.config.constrained_input and self.config.force_key == "arm_force"
 
     # ------------------------------------------------------------------ inputs
 
@@ -291,7 +313,22 @@ class ForceDynamicsModel(nn.Module):
         xyz = self._centred(pointcloud, point_class, point_mask)
         return self.encoder(xyz, point_class, point_mask, geometry=geometry)
 
-    def _context(self, latent: Tensor, force_history: Tensor, past_actions: Tensor | None):
+    def current_force(self, force_history: Tensor, force: Tensor | None) -> Tensor:
+        """``f_t`` ``(B,)`` that a ``delta`` target adds back: ``force`` with
+        ``constrained_input``, else the newest wrist reading's norm."""
+        if not self.config.constrained_input:
+            return force_history[:, -1].norm(dim=-1)
+        B = force_history.shape[0]
+        if force is None or force.shape not in ((B,), (B, 1)):
+            shape = None if force is None else tuple(force.shape)
+            raise ValueError(f"this model reads the constrained force now: force must be "
+                             f"(B={B}, 1), got {shape}")  # fmt: skip
+        return force.reshape(B)
+
+    def _context(
+        self, latent: Tensor, force_history: Tensor, past_actions: Tensor | None,
+        force: Tensor | None,
+    ) -> Tensor:  # fmt: skip
         B, cfg = latent.shape[0], self.config
         if latent.shape != (B, cfg.latent):
             raise ValueError(f"latent must be (B, {cfg.latent}), got {tuple(latent.shape)}")
@@ -308,6 +345,8 @@ class ForceDynamicsModel(nn.Module):
                     f"(B={B}, >= {M}, 6), newest last, got {shape}"
                 )
             parts.append(past_actions[:, -M:].flatten(1))
+        if cfg.constrained_input:
+            parts.append(self.current_force(force_history, force).unsqueeze(-1) / self.force_scale)
         return torch.cat(parts, -1)
 
     # ------------------------------------------------------------------ prediction
@@ -318,6 +357,7 @@ class ForceDynamicsModel(nn.Module):
         force_history: Tensor,
         actions: Tensor,
         past_actions: Tensor | None = None,
+        force: Tensor | None = None,
     ) -> Tensor:
         """Every head's predicted next force for every candidate: ``(E, B, K)``, newtons.
 
@@ -327,11 +367,13 @@ class ForceDynamicsModel(nn.Module):
             actions: ``(B, K, 6)`` candidate actions in ``[-1, 1]``.
             past_actions: ``(B, >= M, 6)`` the last executed actions, newest last (the
                 last ``M`` are read); needed when ``past_actions > 0``, else ignored.
+            force: ``(B, 1)`` the constrained force now; needed with
+                ``constrained_input``, else ignored.
 
         Returns:
             ``(E, B, K)`` predictions of ``f_{t+1}``.
         """
-        context = self._context(latent, force_history, past_actions)
+        context = self._context(latent, force_history, past_actions, force)
         B, E = latent.shape[0], self.config.ensemble
         if actions.dim() != 3 or actions.shape[0] != B or actions.shape[2] != ACTION_DIM:
             raise ValueError(f"actions must be (B={B}, K, 6), got {tuple(actions.shape)}")
@@ -344,8 +386,8 @@ class ForceDynamicsModel(nn.Module):
         h = per_obs.unsqueeze(2) + per_action.view(E, B, K, -1)
         out = self.head(h.view(E, B * K, -1)).view(E, B, K)
         out = self.target_offset + self.target_scale * out
-        if self.config.target == "delta":  # f_t = |ee_force_t|, the newest history row
-            out = out + force_history[:, -1].norm(dim=-1).unsqueeze(-1)
+        if self.config.target == "delta":
+            out = out + self.current_force(force_history, force).unsqueeze(-1)
         return out
 
     def predict(
@@ -354,6 +396,7 @@ class ForceDynamicsModel(nn.Module):
         force_history: Tensor,
         actions: Tensor,
         past_actions: Tensor | None = None,
+        force: Tensor | None = None,
     ) -> tuple[Tensor, Tensor]:
         """The predicted next force for each of ``K`` candidate actions.
 
@@ -364,6 +407,8 @@ class ForceDynamicsModel(nn.Module):
             actions: ``(B, K, 6)`` candidate actions in ``[-1, 1]``.
             past_actions: ``(B, >= M, 6)`` the last executed actions, newest last; needed
                 when the model's ``past_actions`` is not 0, else ignored.
+            force: ``(B, 1)`` the constrained force now (the env's ``force``); needed
+                with ``constrained_input``, else ignored.
 
         Returns:
             ``mean (B, K)``: the predicted ``f_{t+1}``, newtons (the heads' mean);
@@ -372,7 +417,7 @@ class ForceDynamicsModel(nn.Module):
         Raises:
             ValueError: for wrong shapes, missing past actions or non-finite actions.
         """
-        out = self.members(latent, force_history, actions, past_actions)
+        out = self.members(latent, force_history, actions, past_actions, force)
         return out.mean(0), out.std(0, correction=0)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -396,7 +441,8 @@ class ForceDynamicsModel(nn.Module):
             action = action.unsqueeze(1)
         latent = self.encode(flat["pointcloud"], flat["point_class"], flat["point_mask"])
         past = flat.get(self.past_actions_key) if self.config.past_actions else None
-        mean, std = self.predict(latent, flat["force_history"], action, past)
+        force = flat.get("force") if self.config.constrained_input else None
+        mean, std = self.predict(latent, flat["force_history"], action, past, force)
         tensordict.set(PREDICTION_KEY, mean.reshape(*batch, -1))
         tensordict.set(STD_KEY, std.reshape(*batch, -1))
         return tensordict

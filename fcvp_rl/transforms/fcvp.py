@@ -58,7 +58,9 @@ class ForceModel(Protocol):
 
     ``in_keys`` names the env keys it reads, in argument order: the cloud, its one-hot
     classes and its mask (for :meth:`encode`), then the force history (for
-    :meth:`predict`). ``config.past_actions`` is ``M``, the number of past executed
+    :meth:`predict`); any further keys (plain strings) go to :meth:`predict` as keyword
+    arguments of the same name (the learned model's ``force`` with its
+    ``constrained_input``). ``config.past_actions`` is ``M``, the number of past executed
     actions :meth:`predict` reads (0: none).
     """
 
@@ -77,9 +79,11 @@ class ForceModel(Protocol):
         force_history: Tensor,
         actions: Tensor,
         past_actions: Tensor | None = None,
+        **extra: Tensor,
     ) -> tuple[Tensor, Tensor]:
         """``(B, L), (B, N, 3), (B, K, 6), (B, M, 6) | None`` -> the next force of each
-        candidate, ``(mean, std)``, each ``(B, K)`` (std zero for a single model)."""
+        candidate, ``(mean, std)``, each ``(B, K)`` (std zero for a single model);
+        ``extra``: ``in_keys[4:]``, each ``(B, ...)``."""
         ...
 
 
@@ -212,10 +216,10 @@ class FCVPTransform(Transform):
         if margin < 0 or (kappa is not None and kappa < 0):
             raise ValueError(f"margin and kappa must be >= 0, got {margin} and {kappa}")
         keys = list(force_model.in_keys)
-        if len(keys) != 4:
+        if len(keys) < 4:
             raise ValueError(
                 "force_model.in_keys must name the cloud, its classes, its mask and the "
-                f"force history, in that order; got {keys}"
+                f"force history, in that order (then any extra inputs); got {keys}"
             )
         self.past_actions = int(force_model.config.past_actions)
         out_keys = [*RECORDED_KEYS, *([PAST_ACTIONS_KEY] if self.past_actions else [])]
@@ -281,8 +285,9 @@ class FCVPTransform(Transform):
             return x.reshape(-1, *x.shape[len(lead) :])
 
         loc, scale = flat("loc"), flat("scale")
-        *cloud_keys, history_key = self.model_keys
+        cloud_keys, history_key = self.model_keys[:3], self.model_keys[3]
         history = flat(history_key)
+        extra = {k: flat(k) for k in self.model_keys[4:]}  # predict's keyword arguments
         past = None
         if self.past_actions:
             past = tensordict.get(PAST_ACTIONS_KEY, None)
@@ -308,8 +313,10 @@ class FCVPTransform(Transform):
                 if not len(todo):
                     break
             cand = self._sample(loc[todo], scale[todo], with_mode=r == 0)
+            past_todo = None if past is None else past[todo]
+            extra_todo = {k: v[todo] for k, v in extra.items()}
             mean, sd = self.force_model.predict(
-                latent[todo], history[todo], cand, None if past is None else past[todo]
+                latent[todo], history[todo], cand, past_todo, **extra_todo
             )
             b = mean if self.kappa is None else mean + self.kappa * sd
             dist = TanhNormal(
