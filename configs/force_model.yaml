@@ -23,9 +23,10 @@ model:                    # fcvp_rl.models.force_model.ForceModelConfig
   past_actions: 0         # M in {0, 1, 3, 5}: the last M executed actions as extra input (the paper: 0 is best)
   ensemble: 1             # E MLP heads over the shared encoder; predict's std is their spread
   hidden: [256, 256]      # widths of each head
-  target: absolute        # absolute (f_{t+1}) | delta (f_{t+1} - f_t; needs force_key ee_force)
+  target: absolute        # absolute (f_{t+1}) | delta (f_{t+1} - f_t; needs force_key ee_force or constrained_input)
   force_key: arm_force    # the constrained force the data's `force` is: must match the data
   lookahead: 1            # H: target max(force[t+1..t+H]) in the trajectory (1: f_{t+1}, the paper)
+  constrained_input: false  # also read f_t, the constrained force now: simulator-only with arm_force
 val_bodies: [30, 31, 32, 33, 34, 35]   # training bodies whose rows validate (early stopping); 36-44 stay held out
 budgets:                  # fcvp_rl.algos.force_regression.ForceTrainConfig per scale
   smoke:
