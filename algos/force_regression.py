@@ -22,7 +22,9 @@ optimiser and generator, which ``resume=True`` continues from) and ``best.pt``;
 at the end ``force_model.pt`` holds the best weights and the final L1 errors on the
 train, validation and (if given) held-out rows, with two reference errors: predicting
 ``f_t`` itself (persistence; it reads the unsensed ``force``, so it is a yardstick, not
-a model) and predicting the training mean.
+a model) and predicting the training mean, and, at the data's ``tau``, the precision and
+recall of "feasible" and the rank correlation for the model and persistence
+(:func:`row_scores`).
 
 The encoder's sampling and neighbour indices depend only on the clouds, so with
 ``cache_geometry`` they are computed once for every row before training (int16, about
@@ -188,6 +190,31 @@ def _members(model, rows: TensorDictBase, geometry: TensorDictBase | None) -> to
 
 
 @torch.no_grad()
+def predictions(
+    model: ForceDynamicsModel,
+    data: TensorDictBase,
+    index: torch.Tensor,
+    batch_size: int = 256,
+    geometry: TensorDictBase | None = None,
+) -> torch.Tensor:
+    """The model's prediction (the ensemble mean) for each row of ``index``: ``(len,)``, N.
+
+    Args:
+        model: the model (put in eval mode here).
+        data: transitions.
+        index: rows to score.
+        batch_size: rows per forward pass.
+        geometry: :func:`row_geometry` of ``data``, or None to compute it per batch.
+    """
+    model.eval()
+    parts = []
+    for start in range(0, len(index), batch_size):
+        idx = index[start : start + batch_size]
+        rows = _rows(data, idx)
+        parts.append(_members(model, rows, None if geometry is None else geometry[idx]).mean(0))
+    return torch.cat(parts)
+
+
 def l1_error(
     model: ForceDynamicsModel,
     data: TensorDictBase,
@@ -207,16 +234,53 @@ def l1_error(
         target: ``(T,)`` every row's target (:func:`lookahead_targets`), or None for
             ``f_{t+1}``.
     """
-    model.eval()
     if target is None:
         target = data[_TARGET].reshape(-1)
-    total = 0.0
-    for start in range(0, len(index), batch_size):
-        idx = index[start : start + batch_size]
-        rows = _rows(data, idx)
-        pred = _members(model, rows, None if geometry is None else geometry[idx]).mean(0)
-        total += float((pred - target[idx]).abs().sum())
-    return total / len(index)
+    pred = predictions(model, data, index, batch_size, geometry)
+    return float((pred - target[index]).abs().mean())
+
+
+def row_scores(
+    predicted: torch.Tensor, target: torch.Tensor, current: torch.Tensor, tau: float
+) -> dict[str, dict[str, float]]:
+    """What logged rows can say of a model's use as a filter, beside persistence.
+
+    Each row has one action, the executed one, so the per-state ranking of candidates
+    that decides FCVP's choice needs the simulator (``fcvp-rl diagnose``); rows give the
+    feasibility calls at ``tau`` and the rank correlation across rows.
+
+    Args:
+        predicted: ``(S,)`` the model's predictions.
+        target: ``(S,)`` the truth (the model's target).
+        current: ``(S,)`` ``f_t``, persistence's prediction.
+        tau: the feasibility threshold, N.
+
+    Returns:
+        Per predictor (``model``, ``persistence``): ``l1``, ``precision`` and ``recall``
+        of "feasible" (``<= tau``; NaN when nothing is predicted or truly feasible),
+        ``spearman`` (across the rows) and ``rows``.
+
+    Examples:
+        >>> t = torch.tensor([1.0, 4.0, 8.0, 2.0])
+        >>> s = row_scores(t.clone(), t, torch.tensor([1.0, 9.0, 3.0, 2.0]), tau=5.0)
+        >>> s["model"]["recall"], s["persistence"]["recall"], s["persistence"]["precision"]
+        (1.0, 0.6666666666666666, 0.6666666666666666)
+    """
+    from scipy.stats import spearmanr
+
+    truth_ok = target <= tau
+    out = {}
+    for name, pred in (("model", predicted), ("persistence", current)):
+        ok = pred <= tau
+        both = float((ok & truth_ok).sum())
+        out[name] = {
+            "l1": float((pred - target).abs().mean()),
+            "precision": both / float(ok.sum()) if ok.any() else math.nan,
+            "recall": both / float(truth_ok.sum()) if truth_ok.any() else math.nan,
+            "spearman": float(spearmanr(pred.numpy(), target.numpy()).statistic),
+            "rows": len(target),
+        }
+    return out
 
 
 def reference_l1(
@@ -278,7 +342,9 @@ def train_force_model(
     Returns:
         ``lookahead`` (``H`` of the targets), ``epochs`` (run), ``updates``,
         ``stopped_early``, ``best_epoch``, ``l1`` (N: ``train``, ``val``, ``heldout`` when
-        given), ``reference_l1`` (the yardsticks per split), ``rows`` per split,
+        given), ``reference_l1`` (the yardsticks per split), ``scores`` per split
+        (:func:`row_scores` at the data's ``tau``, which ``tau`` holds; empty when the
+        data's meta has none), ``rows`` per split,
         ``wall_s`` and the checkpoint paths.
 
     Raises:
@@ -377,11 +443,17 @@ def train_force_model(
         _check_fit(model_config, held_meta, heldout_path)
         held_target = lookahead_targets(held, model_config.lookahead)
         splits["heldout"] = (held, torch.arange(held.batch_size[0]), None, held_target)
-    l1 = {k: l1_error(model, d, i, cfg.eval_batch_size, g, y)
-          for k, (d, i, g, y) in splits.items()}  # fmt: skip
+    predicted = {k: predictions(model, d, i, cfg.eval_batch_size, g)
+                 for k, (d, i, g, _) in splits.items()}  # fmt: skip
+    l1 = {k: float((predicted[k] - y[i]).abs().mean()) for k, (_, i, _, y) in splits.items()}
     reference = {k: reference_l1(d, i, mean, y) for k, (d, i, _, y) in splits.items()}
     rows = {k: len(i) for k, (_, i, _, _) in splits.items()}
-    final = checkpoint("force_model", l1=l1, reference_l1=reference, rows=rows,
+    tau = meta.get("env_options", {}).get("tau")
+    scored = {}
+    if tau is not None:  # the data's threshold, as the filter will use it
+        scored = {k: row_scores(predicted[k], y[i], d["force"][i].reshape(-1), float(tau))
+                  for k, (d, i, _, y) in splits.items()}  # fmt: skip
+    final = checkpoint("force_model", l1=l1, reference_l1=reference, rows=rows, scores=scored,
                        stopped_early=state["bad_epochs"] >= cfg.patience)  # fmt: skip
     return {
         "lookahead": model_config.lookahead,
@@ -391,6 +463,8 @@ def train_force_model(
         "best_epoch": state["best_epoch"],
         "l1": l1,
         "reference_l1": reference,
+        "scores": scored,
+        "tau": tau,
         "rows": rows,
         "wall_s": state["wall_s"] + time.perf_counter() - clock,
         "last": str(out / "last.pt"),
@@ -404,8 +478,10 @@ __all__ = [
     "ForceTrainConfig",
     "l1_error",
     "lookahead_targets",
+    "predictions",
     "reference_l1",
     "row_geometry",
+    "row_scores",
     "split_rows",
     "train_force_model",
 ]

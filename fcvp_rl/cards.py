@@ -108,7 +108,8 @@ def force_model_card(folder: str | Path) -> str:
     """The generated part of a published force model run's ``card.md``: the command,
     commit, wall time, data and lookahead, and the L1 errors (N) per split against the
     yardsticks the trainer scored (persistence, the training rows' mean), all against the
-    model's own target (``max f_{t+1..t+H}``)."""
+    model's own target (``max f_{t+1..t+H}``), and the feasibility calls at the data's tau
+    (:func:`~fcvp_rl.algos.force_regression.row_scores`) where the run scored them."""
     run = json.loads((Path(folder) / "train.json").read_text())
     result, config = run["result"], run["config"]
     lines = [
@@ -140,6 +141,20 @@ def force_model_card(folder: str | Path) -> str:
         ratio = "-" if persistence is None else f"{l1 / persistence:.2f}x"
         cells = ["-" if v is None else f"{v:.3f}" for v in (persistence, mean)]
         lines.append(f"| {split} | {l1:.3f} | {cells[0]} | {cells[1]} | {ratio} |")
+    if result.get("scores"):
+        lines += [
+            "",
+            f"As a filter's input, on the logged rows (the executed action only; the ranking of "
+            f"one state's candidates needs `fcvp-rl diagnose`): feasible means at most tau = "
+            f"{result['tau']} N.",
+            "",
+            "| split | predictor | precision | recall | Spearman (rows) |",
+            "|---|---|---|---|---|",
+        ]
+        for split, by_predictor in result["scores"].items():
+            for name, sc in by_predictor.items():
+                cells = [f"{sc[k]:.3f}" for k in ("precision", "recall", "spearman")]
+                lines.append(f"| {split} | {name} | " + " | ".join(cells) + " |")
     return "\n".join([*lines, ""])
 
 

@@ -20,6 +20,7 @@ from fcvp_rl.algos.force_regression import (
     lookahead_targets,
     train_force_model,
 )
+from fcvp_rl.cards import force_model_card
 from fcvp_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from fcvp_rl.collect import collect, collect_schedule
 from fcvp_rl.dataset import (
@@ -479,5 +480,10 @@ def test_collect_then_train_from_the_command_line(tmp_path):
     assert model.config.history == 5
     card = json.loads((run / "train.json").read_text())
     assert set(card["result"]["l1"]) == {"train", "val", "heldout"}
+    scores = card["result"]["scores"]  # the filter's view of the validation rows
+    assert set(scores) == {"train", "val", "heldout"} and card["result"]["tau"] == 5.5
+    assert set(scores["val"]) == {"model", "persistence"}
+    assert scores["val"]["model"]["l1"] == pytest.approx(card["result"]["l1"]["val"])
+    assert "| val | persistence |" in force_model_card(run)
     with pytest.raises(ValueError, match="needs data="):
         train_force_model_part(OmegaConf.create({"data": None}), tmp_path)
