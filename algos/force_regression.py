@@ -46,7 +46,7 @@ from torchrl.record.loggers import get_logger
 from tqdm import tqdm
 
 from fcvp_rl.checkpoint import git_commit, load_checkpoint, load_state, save_checkpoint
-from fcvp_rl.dataset import DatasetError, load_dataset
+from fcvp_rl.dataset import DatasetError, load_dataset, row_history
 from fcvp_rl.envs.keys import PAST_ACTIONS_KEY
 from fcvp_rl.models.force_model import ForceDynamicsModel, ForceModelConfig
 from fcvp_rl.models.policies import CLOUD_KEYS
@@ -307,12 +307,23 @@ def _normalization(
             max(float(target.std()), 1e-3))  # fmt: skip
 
 
-def _check_fit(config: ForceModelConfig, meta: dict[str, Any], path: str | Path) -> None:
-    """Raises unless a dataset has the model's history length and constrained force."""
-    for key in ("history", "force_key"):
-        if meta[key] != getattr(config, key):
-            raise DatasetError(f"the model's {key} is {getattr(config, key)!r} but the "
-                               f"dataset {path} has {meta[key]!r}")  # fmt: skip
+def _fitted(
+    config: ForceModelConfig, data: TensorDictBase, meta: dict[str, Any], path: str | Path
+) -> TensorDictBase:
+    """The dataset as the model reads it: its ``force_history`` rebuilt at the model's
+    length when the data's differs (:func:`~fcvp_rl.dataset.row_history`).
+
+    Raises:
+        DatasetError: the data's constrained force is not the model's.
+    """
+    if meta["force_key"] != config.force_key:
+        raise DatasetError(f"the model's force_key is {config.force_key!r} but the "
+                           f"dataset {path} has {meta['force_key']!r}")  # fmt: skip
+    if meta["history"] == config.history:
+        return data
+    fitted = data.exclude("force_history")  # the memmap's other columns, not copied
+    fitted.set("force_history", row_history(data, config.history))
+    return fitted
 
 
 def train_force_model(
@@ -330,8 +341,8 @@ def train_force_model(
 
     Args:
         cfg: budgets and rates.
-        model_config: the model to build; its ``history`` and ``force_key`` must match
-            the dataset's.
+        model_config: the model to build; its ``force_key`` must match the dataset's
+            (a ``history`` other than the data's is rebuilt from the rows' readings).
         data_path: a dataset folder (``fcvp-rl collect``) of training bodies.
         out_dir: where ``last.pt``, ``best.pt``, ``force_model.pt`` and the logs go.
         val_bodies: bodies of the dataset whose rows validate.
@@ -354,7 +365,7 @@ def train_force_model(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     data, meta = load_dataset(data_path)
-    _check_fit(model_config, meta, data_path)
+    data = _fitted(model_config, data, meta, data_path)
     train_rows, val_rows = split_rows(data, val_bodies)
     target = lookahead_targets(data, model_config.lookahead)
     torch.manual_seed(cfg.seed)
@@ -440,7 +451,7 @@ def train_force_model(
               "val": (data, val_rows, geometry, target)}  # fmt: skip
     if heldout_path is not None:
         held, held_meta = load_dataset(heldout_path)
-        _check_fit(model_config, held_meta, heldout_path)
+        held = _fitted(model_config, held, held_meta, heldout_path)
         held_target = lookahead_targets(held, model_config.lookahead)
         splits["heldout"] = (held, torch.arange(held.batch_size[0]), None, held_target)
     predicted = {k: predictions(model, d, i, cfg.eval_batch_size, g)

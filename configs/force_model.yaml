@@ -19,7 +19,7 @@ publish: null             # a folder to copy force_model.pt, train.json and the 
 model:                    # fcvp_rl.models.force_model.ForceModelConfig
   preset: cpu             # PointNet++ encoder widths: cpu (narrow) or paper (the prior work's)
   latent: 128             # cloud latent width
-  history: 5              # N, the force history length: must match the data's (the env's history)
+  history: 5              # N, the force history rows read (another N than the data's is rebuilt from its readings; the env's history must be >= N)
   past_actions: 0         # M in {0, 1, 3, 5}: the last M executed actions as extra input (the paper: 0 is best)
   ensemble: 1             # E MLP heads over the shared encoder; predict's std is their spread
   hidden: [256, 256]      # widths of each head

@@ -233,6 +233,47 @@ def load_dataset(path: str | Path) -> tuple[TensorDict, dict[str, Any]]:
     return data, meta
 
 
+def row_history(data: TensorDictBase, history: int) -> torch.Tensor:
+    """Every row's ``force_history`` of length ``history``, rebuilt from ``ee_force``.
+
+    The env's history at step ``t`` holds the readings ``ee_force`` of steps
+    ``t - N + 1 .. t`` of the trajectory that come after its reset (zeros before the
+    first step, as at step 0), so a dataset collected with one ``N`` gives any other: the
+    last rows of its own for a shorter one, the earlier rows' readings for a longer one.
+
+    Args:
+        data: transitions ordered by trajectory, then step (``ee_force``, ``episode``,
+            ``step``).
+        history: ``N >= 1``.
+
+    Returns:
+        ``(T, N, 3)`` float, newest last.
+
+    Examples:
+        >>> td = example_transitions(4)
+        >>> td["ee_force"][:, 0] = torch.tensor([9.0, 1.0, 9.0, 3.0])
+        >>> td["step"][:, 0] = torch.tensor([0, 1, 0, 1])
+        >>> row_history(td, 2)[:, :, 0]
+        tensor([[0., 0.],
+                [0., 1.],
+                [0., 0.],
+                [0., 3.]])
+    """
+    if history < 1:
+        raise ValueError(f"history must be >= 1, got {history}")
+    ee = data["ee_force"]
+    episode, step = data["episode"].reshape(-1), data["step"].reshape(-1)
+    out = torch.zeros(ee.shape[0], history, 3, dtype=ee.dtype)
+    for k in range(history):  # column N-1-k holds the reading k steps back
+        back = ee.new_zeros(ee.shape) if k else ee.clone()
+        if k:
+            same = (episode[k:] == episode[:-k]) & (step[k:] == step[:-k] + k)
+            back[k:] = torch.where(same.unsqueeze(-1), ee[:-k], 0.0)
+        back[step - k < 1] = 0.0  # before the first step: the reset's zeros
+        out[:, history - 1 - k] = back
+    return out
+
+
 def example_transitions(T: int = 4, num_points: int = 8, history: int = 5) -> TensorDict:
     """Zero-filled transitions in the :data:`SCHEMA`, two trajectories, for examples and
     tests: each cloud is garment points and a gripper point (the last)."""
@@ -254,5 +295,6 @@ __all__ = [
     "check_transitions",
     "example_transitions",
     "load_dataset",
+    "row_history",
     "write_dataset",
 ]

@@ -27,6 +27,13 @@ method, then the variant's options; its trained parts filled in the same way), e
 on the same schedule and reported as a row of its own; its method's ``Training`` (what it
 trained on, whether it is privileged) is the row's.
 
+A study (``+study=<name>``, :mod:`fcvp_rl.study`) may train parts of its own,
+``study.parts``: part name -> the overrides of its ``fcvp-rl train-force-model`` stage
+(``[model.history=3]``), trained on ``study.data`` (a dataset folder; ``null``: the
+sim-B data of ``train=true``, else collected with the vision policy of ``checkpoints``)
+into ``<run>/train/<part>/``, whatever ``train`` says; a variant takes one with
+``parts: {force_model: <part>}``. ``resume=true`` skips the finished ones.
+
 A trained part a method uses (``Training.uses``) is passed to it by option name
 (:data:`~fcvp_rl.baselines.PART_OPTIONS`): ``policy_path`` (``vision_only``'s policy)
 and ``force_model_path`` (the force model), and ``checkpoint_path`` takes the method's
@@ -143,12 +150,18 @@ def build_methods(
     for row, (name, extra) in rows.items():
         fields = {f.name for f in dataclasses.fields(get_method(name))}
         seeded = int(cfg.seed if seed is None else seed)
+        extra = dict(extra)
+        instead = extra.pop("parts", None) or {}  # a variant's own parts (a study's)
+        unknown = sorted(set(instead.values()) - set(parts))
+        if unknown or not set(instead) <= set(PART_OPTIONS):
+            raise ValueError(f"variant {row!r}: parts {instead} must map {sorted(PART_OPTIONS)}"
+                             f" to trained parts {sorted(parts)}")  # fmt: skip
         options = {**method_config(name, seeded), **overrides.get(name, {}), **extra}
         if options.pop("name") != name:
             raise ValueError(f"row {row!r}: a variant's method is given by method, not name")
         for part, option in (*PART_OPTIONS.items(), (name, "checkpoint_path")):
             if option in fields and options.get(option) is None:
-                options[option] = parts.get(part)
+                options[option] = parts.get(instead.get(part, part))
         methods[row] = make_method({"name": name, **options})
     return methods
 
@@ -266,15 +279,40 @@ def _applicable(overrides: list[str], command: str) -> list[str]:
     return [o for o in overrides if not of_env(o)]
 
 
-def train_parts(cfg: DictConfig, out: Path) -> tuple[dict[str, str], list[str]]:
-    """Trains what the selected methods need (:func:`plan_stages`), each stage a
-    subprocess; returns the parts (``vision_only``, ``force_model``, ``<method>``) and the
-    commands run."""
+def study_stages(cfg: DictConfig, root: Path, parts: dict[str, str | None]) -> list[Stage]:
+    """The stages of a study's own parts (``study.parts``), after the collection of their
+    data when neither ``study.data`` nor ``train=true``'s collected data gives it."""
+    study = cfg.get("study") or {}
+    if not study.get("parts"):
+        return []
+    stages = []
+    data = study.get("data") or (root / "data_sim_b")
+    if not study.get("data") and not cfg.train:
+        if parts.get("vision_only") is None:
+            raise ValueError("a study's parts need data: set study.data or checkpoints.vision_only")
+        stages.append(Stage("collect", ("collect", f"policy={parts['vision_only']}",
+                                        f"size={cfg.scale.name}", f"out={data}",
+                                        f"hydra.run.dir={root / 'collect'}"),
+                            Path(data), Path(data) / "meta.json"))  # fmt: skip
+    for name, overrides in study["parts"].items():
+        folder = root / str(name)
+        args = ("train-force-model", f"data={data}", *map(str, overrides),
+                f"hydra.run.dir={folder}")  # fmt: skip
+        stages.append(Stage(str(name), args, folder / "force_model.pt", folder / "train.json"))
+    return stages
+
+
+def train_parts(
+    cfg: DictConfig, out: Path, stages: list[Stage] | None = None
+) -> tuple[dict[str, str], list[str]]:
+    """Runs training stages, each a subprocess: ``stages``, or (``None``) what the
+    selected methods need (:func:`plan_stages`); returns the parts (``vision_only``,
+    ``force_model``, ``<method>``, a study's) and the commands run."""
     root, extra = out / "train", [str(o) for o in cfg.stage_overrides]
     root.mkdir(parents=True, exist_ok=True)
     common = [f"seed={cfg.seed}", "progress=false"]
     commands = []
-    stages = plan_stages(cfg, root)
+    stages = plan_stages(cfg, root) if stages is None else stages
     for stage in tqdm(stages, desc="train", disable=not cfg.progress):
         budgets = [] if stage.args[0] == "collect" else [f"scale={cfg.scale.name}"]
         args = [*stage.args, *budgets, *common, *_applicable(extra, stage.args[0])]
@@ -301,6 +339,8 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     size = str(cfg.size or cfg.scale.name)
     episodes = schedule(cfg.split, size)
     parts = {k: _resolve(v) for k, v in cfg.checkpoints.items()}
+    own = study_stages(cfg, out / "train", parts)
+    parts.update({s.name: str(s.output) for s in own if s.name != "collect"})
     build_methods(cfg, parts)  # a bad method name or option fails before any training
     study = None if cfg.study is None else OmegaConf.to_container(cfg.study, resolve=True)
     if study is not None:
@@ -311,6 +351,8 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     if cfg.train:
         trained, commands = train_parts(cfg, out)
         parts.update(trained)
+    if own:
+        commands += train_parts(cfg, out, own)[1]
     methods = build_methods(cfg, parts)
 
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
@@ -360,4 +402,4 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     return paths
 
 
-__all__ = ["build_methods", "figure_rows", "method_config", "run", "train_parts"]
+__all__ = ["build_methods", "figure_rows", "method_config", "run", "study_stages", "train_parts"]

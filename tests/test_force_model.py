@@ -28,6 +28,7 @@ from fcvp_rl.dataset import (
     DatasetError,
     example_transitions,
     load_dataset,
+    row_history,
     write_dataset,
 )
 from fcvp_rl.envs import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, DressingEnv
@@ -143,7 +144,10 @@ def test_bad_input_is_a_clear_error():
     obs = _obs(2)
     latent = model.encode(obs["pointcloud"], obs["point_class"], obs["point_mask"])
     with pytest.raises(ValueError, match="force_history must be"):
-        model.predict(latent, torch.zeros(2, 3, 3), torch.zeros(2, 4, 6))
+        model.predict(latent, torch.zeros(2, 3, 3), torch.zeros(2, 4, 6))  # N = 5 > 3 rows
+    longer = model.predict(latent, torch.zeros(2, 7, 3), torch.zeros(2, 4, 6))  # last 5 read
+    torch.testing.assert_close(longer, model.predict(latent, torch.zeros(2, 5, 3),
+                                                     torch.zeros(2, 4, 6)))  # fmt: skip
     with pytest.raises(ValueError, match="actions must be"):
         model.predict(latent, obs["force_history"], torch.zeros(2, 6))
     with pytest.raises(ValueError, match="NaN"):
@@ -308,8 +312,9 @@ def test_a_corrupt_or_foreign_checkpoint_is_a_clear_error(tmp_path):
 
 def test_the_data_must_fit_the_model(tmp_path):
     data = _synthetic(tmp_path / "d", 16, 0)
-    with pytest.raises(DatasetError, match="history"):
-        train_force_model(ForceTrainConfig(), ForceModelConfig(history=3), data, tmp_path / "m")
+    with pytest.raises(DatasetError, match="force_key"):
+        train_force_model(ForceTrainConfig(), ForceModelConfig(force_key="ee_force"), data,
+                          tmp_path / "m")  # fmt: skip
     with pytest.raises(DatasetError, match="val_bodies"):
         train_force_model(ForceTrainConfig(), SMALL, data, tmp_path / "m", val_bodies=[35])
 
@@ -397,6 +402,21 @@ def test_collect_writes_the_schema_and_meta(tmp_path):
     torch.testing.assert_close(data["past_actions"][1:3, -1], data["action"][:2])
     assert not data["past_actions"][0].any()
     torch.testing.assert_close(data["force_history"][1, -1], data["ee_force"][1])
+
+
+def test_any_history_length_is_rebuilt_from_the_readings_as_the_env_keeps_it(tmp_path):
+    long = {**FAST_ENV, "horizon": 9, "history": 7}
+    _collect(tmp_path / "d", "random", env_options=long)
+    data, meta = load_dataset(tmp_path / "d")
+    assert meta["history"] == 7 and data.batch_size[0] == 18
+    for n in (7, 5, 3, 1):  # what an env of history n would have shown at every row
+        assert torch.equal(row_history(data, n), data["force_history"][:, -n:]), n
+    # a longer history than the data's: the trainer rebuilds it and trains on it
+    cfg = ForceTrainConfig(epochs=1, batch_size=4, updates_per_epoch=1, logger="")
+    model = ForceModelConfig(latent=16, hidden=(8,), history=9)
+    data_meta = train_force_model(cfg, model, tmp_path / "d", tmp_path / "m", progress=False,
+                                  val_bodies=[30])  # fmt: skip
+    assert load_force_model(data_meta["force_model"]).config.history == 9
 
 
 def test_p_one_is_all_uniform_and_p_zero_the_policy_mode(tmp_path):

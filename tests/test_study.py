@@ -47,3 +47,45 @@ def test_a_study_naming_missing_rows_fails_before_any_work():
     study["curves"]["K"]["x"] = [16]
     with pytest.raises(ValueError, match="1 x values for 2 rows"):
         check_study(study, ["fcvp", "fcvp_k16"])
+
+
+STUDY_PARTS = {"history": ("history", [3, 5, 7]), "past_actions": ("past_actions", [0, 1, 3, 5])}
+
+
+@pytest.mark.parametrize("name", sorted(STUDY_PARTS))
+def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(tmp_path, name):
+    from fcvp_rl.models.force_model import load_force_model
+
+    run = tmp_path / "run"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    stages = '["env.horizon=4","+env.settle_steps=3"]'  # the collection of the parts' data
+    proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", f"+study={name}",
+                           "size=smoke", "scale=smoke", "train=false", f"stage_overrides={stages}",
+                           *TINY, f"hydra.run.dir={run}"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study)
+    metrics = json.loads((run / "metrics.json").read_text())
+    field, values = STUDY_PARTS[name]
+    (curve,) = study["curves"].values()
+    assert curve["x"] == values and set(curve["rows"]) < set(metrics["methods"])
+    for value, row in zip(values, curve["rows"], strict=True):
+        part = metrics["meta"]["variants"][row]["parts"]["force_model"]
+        path = metrics["meta"]["parts"][part]
+        assert path == str(run / "train" / part / "force_model.pt")  # trained by the study
+        assert getattr(load_force_model(path).config, field) == value
+    assert (run / "study.md").read_text() == study_markdown(metrics, study) + "\n"
+    assert any(c.startswith("fcvp-rl collect") for c in metrics["meta"]["stages"])
+
+
+def test_a_variant_naming_a_part_nobody_trains_fails_before_any_work():
+    from hydra import compose, initialize_config_module
+
+    from fcvp_rl.figure import build_methods
+
+    with initialize_config_module(config_module="fcvp_rl.configs", version_base="1.3"):
+        variant = "+variants.f={method:fcvp,parts:{force_model:nope}}"
+        cfg = compose("figure", ["methods=[]", variant])
+    with pytest.raises(ValueError, match=r"variant 'f': parts .* trained parts"):
+        build_methods(cfg, {"vision_only": "v.pt", "force_model": "f.pt"})

@@ -78,7 +78,8 @@ class ForceModelConfig:
     Args:
         preset: PointNet++ width preset of the encoder (``"cpu"`` or ``"paper"``).
         latent: width of the cloud latent.
-        history: length ``N`` of ``force_history``; must match the env's ``history``.
+        history: ``N``, the ``force_history`` rows read (the last ``N``); the env's
+            ``history`` must be at least ``N``.
         past_actions: ``M``, the last executed actions fed to the MLP (0, 1, 3 or 5;
             the paper found 0 best).
         ensemble: number of MLP heads ``E`` over the shared encoder.
@@ -332,10 +333,12 @@ class ForceDynamicsModel(nn.Module):
         B, cfg = latent.shape[0], self.config
         if latent.shape != (B, cfg.latent):
             raise ValueError(f"latent must be (B, {cfg.latent}), got {tuple(latent.shape)}")
-        if force_history.shape != (B, cfg.history, 3):
-            raise ValueError(f"force_history must be (B={B}, N={cfg.history}, 3) (N is the "
-                             f"model's history), got {tuple(force_history.shape)}")  # fmt: skip
-        parts = [latent, (force_history / self.force_scale).flatten(1)]
+        shape = tuple(force_history.shape)
+        if len(shape) != 3 or shape[0] != B or shape[1] < cfg.history or shape[2] != 3:
+            raise ValueError(f"force_history must be (B={B}, >= {cfg.history}, 3) (the last "
+                             f"{cfg.history} rows are read), got {shape}")  # fmt: skip
+        history = force_history[:, -cfg.history :]
+        parts = [latent, (history / self.force_scale).flatten(1)]
         M = cfg.past_actions
         if M:
             shape = None if past_actions is None else tuple(past_actions.shape)
@@ -363,7 +366,8 @@ class ForceDynamicsModel(nn.Module):
 
         Args:
             latent: ``(B, latent)`` from :meth:`encode`.
-            force_history: ``(B, N, 3)`` the last ``N`` ``ee_force`` readings, newest last.
+            force_history: ``(B, >= N, 3)`` the last ``ee_force`` readings, newest last
+                (the last ``N`` are read).
             actions: ``(B, K, 6)`` candidate actions in ``[-1, 1]``.
             past_actions: ``(B, >= M, 6)`` the last executed actions, newest last (the
                 last ``M`` are read); needed when ``past_actions > 0``, else ignored.
@@ -403,7 +407,8 @@ class ForceDynamicsModel(nn.Module):
         Args:
             latent: ``(B, latent)`` from :meth:`encode` (one per observation, shared by
                 its candidates).
-            force_history: ``(B, N, 3)`` the last ``N`` ``ee_force`` readings, newest last.
+            force_history: ``(B, >= N, 3)`` the last ``ee_force`` readings, newest last
+                (the last ``N`` are read).
             actions: ``(B, K, 6)`` candidate actions in ``[-1, 1]``.
             past_actions: ``(B, >= M, 6)`` the last executed actions, newest last; needed
                 when the model's ``past_actions`` is not 0, else ignored.
