@@ -119,6 +119,13 @@ class FCVP(Method):
     def used_sim_b_trajectories(self) -> int | None:
         return force_model_trajectories(self.force_model_path)
 
+    def is_privileged(self) -> bool:
+        # a learned model with a simulator-only input (the unsensed arm force) is sim only
+        if self.training.privileged or self.force_model_path is None:
+            return self.training.privileged
+        model = self.force_model_loader(self.force_model_path, torch.device("cpu"))
+        return bool(getattr(model, "simulator_only", False))
+
     def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
         # the filter reads the actor's loc and scale; its own action is only a proposal
         return load_actor(self.policy_path, env)

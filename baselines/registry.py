@@ -145,6 +145,11 @@ class Method:
         """The policy acting in ``env`` (the output of :meth:`wrap_env`)."""
         raise NotImplementedError(f"method {self.name!r} has no make_policy")
 
+    def is_privileged(self) -> bool:
+        """Whether this configuration reads what a robot cannot have (simulator state or an
+        unsensed force): ``Training.privileged``, or what its trained parts read."""
+        return self.training.privileged
+
     def used_sim_b_trajectories(self) -> int | None:
         """The sim-B trajectories (all regions) that this configuration's trained parts
         were trained on, read from their checkpoints; ``None`` when unknown.

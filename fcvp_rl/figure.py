@@ -369,7 +369,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         wall[name] = round(time.perf_counter() - start, 1)
         log.info("%s: %d episodes in %.0f s", name, len(records), wall[name])
         trajectories = method.used_sim_b_trajectories()
-        privileged = type(method).training.privileged
+        privileged = method.is_privileged()
         results[name] = MethodResult(records, forces, trajectories, privileged=privileged)
     meta = {
         "command": " ".join(["fcvp-rl figure", *sys.argv[1:]]),

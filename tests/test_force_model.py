@@ -194,6 +194,16 @@ def test_the_constrained_input_is_read_added_back_and_declared_simulator_only():
     low = trained.predict(latent, obs["force_history"], obs["action"], force=obs["force"] * 0)
     high = trained.predict(latent, obs["force_history"], obs["action"], force=obs["force"])
     assert not torch.equal(low[0], high[0])  # the input reaches the prediction
+    # FCVP on such a model is a privileged (sim-only) row of a figure
+    from fcvp_rl.baselines import make_method
+
+    for cfg, privileged in ((config, True), (SMALL, False)):
+
+        def loader(path, device, cfg=cfg):
+            return ForceDynamicsModel(cfg)
+
+        fcvp = make_method({"name": "fcvp", "force_model_path": "m.pt"}, force_model_loader=loader)
+        assert fcvp.is_privileged() is privileged
 
 
 @pytest.mark.parametrize(("past_actions", "constrained"), [(0, False), (3, False), (0, True)])
