@@ -131,6 +131,34 @@ def split_rows(
     return train, val
 
 
+def first_trajectories(data: TensorDictBase, rows: torch.Tensor, per_region: int) -> torch.Tensor:
+    """The rows of ``rows`` that belong to the first ``per_region`` trajectories of each
+    region (in the dataset's order), so that a larger count keeps a smaller one's rows.
+
+    Args:
+        data: transitions with ``episode`` and ``region`` columns.
+        rows: candidate row indices, ascending.
+        per_region: trajectories per region, ``>= 1``.
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> td = TensorDict({"episode": torch.tensor([[0], [0], [1], [2], [3]]),
+        ...                  "region": torch.tensor([[0], [0], [1], [0], [1]])}, batch_size=[5])
+        >>> first_trajectories(td, torch.arange(5), 1)
+        tensor([0, 1, 2])
+    """
+    if per_region < 1:
+        raise ValueError(f"trajectories_per_region must be >= 1, got {per_region}")
+    episode = data["episode"].reshape(-1)[rows]
+    region = data["region"].reshape(-1)[rows]
+    keep = torch.zeros(len(rows), dtype=torch.bool)
+    for r in region.unique():
+        at = region == r
+        first = episode[at].unique_consecutive()[:per_region]
+        keep |= at & torch.isin(episode, first)
+    return rows[keep]
+
+
 def lookahead_targets(data: TensorDictBase, horizon: int) -> torch.Tensor:
     """The training target of every row: the maximum of ``f_{t+1} .. f_{t+H}``.
 
@@ -334,6 +362,7 @@ def train_force_model(
     *,
     val_bodies: Sequence[int] = VAL_BODIES,
     heldout_path: str | Path | None = None,
+    trajectories_per_region: int | None = None,
     resume: bool = False,
     progress: bool = True,
 ) -> dict[str, Any]:
@@ -347,6 +376,9 @@ def train_force_model(
         out_dir: where ``last.pt``, ``best.pt``, ``force_model.pt`` and the logs go.
         val_bodies: bodies of the dataset whose rows validate.
         heldout_path: a dataset of held-out bodies, scored at the end only.
+        trajectories_per_region: train on the first this many training trajectories of
+            each region only (:func:`first_trajectories`: nested subsets, for learning
+            curves in sim-B data); the validation rows stay all. ``None``: all.
         resume: continue from ``out_dir/last.pt``.
         progress: show a tqdm bar.
 
@@ -367,6 +399,8 @@ def train_force_model(
     data, meta = load_dataset(data_path)
     data = _fitted(model_config, data, meta, data_path)
     train_rows, val_rows = split_rows(data, val_bodies)
+    if trajectories_per_region is not None:
+        train_rows = first_trajectories(data, train_rows, trajectories_per_region)
     target = lookahead_targets(data, model_config.lookahead)
     torch.manual_seed(cfg.seed)
     model = ForceDynamicsModel(model_config)
@@ -378,9 +412,13 @@ def train_force_model(
         "train": asdict(cfg),
         "data": str(data_path),
         "val_bodies": list(val_bodies),
+        "trajectories_per_region": trajectories_per_region,
         "data_meta": {k: meta.get(k) for k in _DATA_META},
     }
     config["data_meta"]["physics"] = meta.get("physics", {}).get("name")
+    if trajectories_per_region is not None:  # the sim-B trajectories this model saw
+        used = torch.cat([train_rows, val_rows])
+        config["data_meta"]["trajectories"] = len(data["episode"].reshape(-1)[used].unique())
     state = {"epoch": 0, "updates": 0, "best_val_l1": math.inf, "best_epoch": 0,
              "bad_epochs": 0, "wall_s": 0.0, "history": []}  # fmt: skip
     if resume:
@@ -487,6 +525,7 @@ def train_force_model(
 __all__ = [
     "VAL_BODIES",
     "ForceTrainConfig",
+    "first_trajectories",
     "l1_error",
     "lookahead_targets",
     "predictions",

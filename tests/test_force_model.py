@@ -288,6 +288,26 @@ def test_a_constrained_input_model_learns_the_change_that_persistence_misses(tmp
     assert out["l1"]["val"] < 0.5 * persistence, (out["l1"], persistence)
 
 
+def test_a_learning_curve_trains_on_nested_subsets_of_trajectories(tmp_path):
+    data = _synthetic(tmp_path / "data", 64, seed=0)
+    rows, _ = load_dataset(data)
+    rows["episode"].copy_((torch.arange(64) // 8).unsqueeze(-1))  # 8 trajectories of 8 rows
+    rows["region"].copy_(rows["episode"] % 2)
+    rows["body"].copy_(torch.where(rows["episode"] >= 6, 30, 0))  # trajectories 6, 7 validate
+    cfg = ForceTrainConfig(epochs=1, batch_size=8, updates_per_epoch=1, logger="")
+    seen = []
+    for n in (1, 2, 4):  # 3 training trajectories per region: 4 takes them all
+        out = train_force_model(cfg, SMALL, data, tmp_path / f"m{n}", progress=False,
+                                trajectories_per_region=n)  # fmt: skip
+        assert out["rows"] == {"train": 8 * 2 * min(n, 3), "val": 16}
+        saved = load_checkpoint(out["force_model"], "force_model")["config"]
+        assert saved["trajectories_per_region"] == n
+        seen.append(saved["data_meta"]["trajectories"])
+    assert seen == [4, 6, 8]  # the sim-B trajectories each model saw, validation's included
+    with pytest.raises(ValueError, match="trajectories_per_region"):
+        train_force_model(cfg, SMALL, data, tmp_path / "m0", trajectories_per_region=0)
+
+
 def test_interrupted_training_resumes_to_the_same_weights(tmp_path):
     data = _synthetic(tmp_path / "data", 32, seed=1)
     cfg = ForceTrainConfig(epochs=3, batch_size=8, updates_per_epoch=2, patience=3, logger="")

@@ -49,13 +49,30 @@ def test_a_study_naming_missing_rows_fails_before_any_work():
         check_study(study, ["fcvp", "fcvp_k16"])
 
 
-STUDY_PARTS = {"history": ("history", [3, 5, 7]), "past_actions": ("past_actions", [0, 1, 3, 5])}
+def _model_field(name: str):
+    def read(path: str):
+        from fcvp_rl.models.force_model import load_force_model
+
+        return getattr(load_force_model(path).config, name)
+
+    return read
+
+
+def _trajectories_per_region(path: str) -> int:
+    from fcvp_rl.checkpoint import load_checkpoint
+
+    return load_checkpoint(path, "force_model")["config"]["trajectories_per_region"]
+
+
+STUDY_PARTS = {  # study -> what each part varies, read off its checkpoint, and the values
+    "history": (_model_field("history"), [3, 5, 7]),
+    "past_actions": (_model_field("past_actions"), [0, 1, 3, 5]),
+    "data_efficiency": (_trajectories_per_region, [5, 10, 20, 35]),
+}
 
 
 @pytest.mark.parametrize("name", sorted(STUDY_PARTS))
 def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(tmp_path, name):
-    from fcvp_rl.models.force_model import load_force_model
-
     run = tmp_path / "run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     stages = '["env.horizon=4","+env.settle_steps=3"]'  # the collection of the parts' data
@@ -67,14 +84,14 @@ def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(tmp_path
     assert proc.returncode == 0, proc.stderr[-3000:]
     study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study)
     metrics = json.loads((run / "metrics.json").read_text())
-    field, values = STUDY_PARTS[name]
+    read, values = STUDY_PARTS[name]
     (curve,) = study["curves"].values()
     assert curve["x"] == values and set(curve["rows"]) < set(metrics["methods"])
     for value, row in zip(values, curve["rows"], strict=True):
         part = metrics["meta"]["variants"][row]["parts"]["force_model"]
         path = metrics["meta"]["parts"][part]
         assert path == str(run / "train" / part / "force_model.pt")  # trained by the study
-        assert getattr(load_force_model(path).config, field) == value
+        assert read(path) == value
     assert (run / "study.md").read_text() == study_markdown(metrics, study) + "\n"
     assert any(c.startswith("fcvp-rl collect") for c in metrics["meta"]["stages"])
 
