@@ -18,6 +18,7 @@ size: cpu                 # smoke (8 trajectories) | cpu (9 bodies x 5 garments 
 bodies: null              # bodies of the split to use instead of the size's, e.g. [0, 1, 30]
 regions: [0, 1, 2, 3]     # arm-pose regions (forward, bent, abducted, lowered)
 garments: [gown, cardigan_1, cardigan_2, cardigan_3, cardigan_4]
+elastic_scales: null      # garment spring scales, one per trajectory in turn (the elastic family); null: 1.0
 num_envs: 16              # trajectories stepped together (one round, one chunk on disk)
 seed: 0
 out: null                 # the dataset folder; null: <hydra run dir>/dataset

@@ -60,7 +60,7 @@ from fcvp_rl.envs.keys import ACTION_DIM, PAST_ACTIONS_KEY
 from fcvp_rl.evaluate import BUILTIN_POLICIES, check_policy_spec, make_policy
 from fcvp_rl.rng import mix_uniform
 from fcvp_rl.rollout import Policy, checked_schedule, schedule_env, schedule_env_options, step_slots
-from fcvp_rl.splits import schedule, split_bodies
+from fcvp_rl.splits import cycle_scales, schedule, split_bodies
 
 log = logging.getLogger(__name__)
 
@@ -308,6 +308,8 @@ def run(cfg) -> dict[str, Any]:
     out = Path(cfg.out) if cfg.out else Path(HydraConfig.get().runtime.output_dir) / "dataset"
     bodies = None if cfg.bodies is None else list(cfg.bodies)
     episodes = collect_schedule(cfg.split, cfg.size, list(cfg.regions), list(cfg.garments), bodies)
+    if cfg.elastic_scales is not None:  # one scale per trajectory, in turn
+        episodes = cycle_scales(episodes, list(cfg.elastic_scales))
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
     options = schedule_env_options(env_cfg)  # the env yaml's other keys, env.<key> overrides
     meta = collect(

@@ -32,7 +32,9 @@ A study (``+study=<name>``, :mod:`fcvp_rl.study`) may train parts of its own,
 (``[model.history=3]``), trained on ``study.data`` (a dataset folder; ``null``: the
 sim-B data of ``train=true``, else collected with the vision policy of ``checkpoints``)
 into ``<run>/train/<part>/``, whatever ``train`` says; a variant takes one with
-``parts: {force_model: <part>}``. ``resume=true`` skips the finished ones.
+``parts: {force_model: <part>}``. ``resume=true`` skips the finished ones. A variant's
+``elastic_scales`` gives its episodes those garment spring scales in turn (the
+elasticity study's seen and unseen garments).
 
 A trained part a method uses (``Training.uses``) is passed to it by option name
 (:data:`~fcvp_rl.baselines.PART_OPTIONS`): ``policy_path`` (``vision_only``'s policy)
@@ -150,8 +152,8 @@ def build_methods(
     for row, (name, extra) in rows.items():
         fields = {f.name for f in dataclasses.fields(get_method(name))}
         seeded = int(cfg.seed if seed is None else seed)
-        extra = dict(extra)
-        instead = extra.pop("parts", None) or {}  # a variant's own parts (a study's)
+        instead = dict(extra.get("parts") or {})  # a variant's own parts (a study's)
+        extra = {k: v for k, v in extra.items() if k not in ROW_KEYS}
         unknown = sorted(set(instead.values()) - set(parts))
         if unknown or not set(instead) <= set(PART_OPTIONS):
             raise ValueError(f"variant {row!r}: parts {instead} must map {sorted(PART_OPTIONS)}"
@@ -164,6 +166,20 @@ def build_methods(
                 options[option] = parts.get(instead.get(part, part))
         methods[row] = make_method({"name": name, **options})
     return methods
+
+
+ROW_KEYS = ("parts", "elastic_scales")
+"""A variant's keys that are not its method's options: the trained parts it takes
+instead of the figure's, and the spring scales its episodes take in turn."""
+
+
+def row_episodes(cfg: DictConfig, episodes: list, row: str) -> list:
+    """The schedule of ``row``: the figure's, with the variant's ``elastic_scales`` (if it
+    has any) in turn (:func:`~fcvp_rl.splits.cycle_scales`)."""
+    from fcvp_rl.splits import cycle_scales
+
+    scales = figure_rows(cfg)[row][1].get("elastic_scales")
+    return episodes if scales is None else cycle_scales(episodes, scales)
 
 
 REPO = Path(__file__).resolve().parent.parent
@@ -363,7 +379,8 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     for name, method in tqdm(methods.items(), desc="figure", disable=not cfg.progress):
         start = time.perf_counter()
         records, forces = evaluate_seeds(lambda s, name=name: by_seed[s][name],
-                                         env_cfg["physics"], episodes, seeds,
+                                         env_cfg["physics"], row_episodes(cfg, episodes, name),
+                                         seeds,
                                          num_envs=int(cfg.num_envs), env_options=options,
                                          progress=bool(cfg.progress))  # fmt: skip
         wall[name] = round(time.perf_counter() - start, 1)

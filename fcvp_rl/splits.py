@@ -16,6 +16,7 @@ seed, so methods are compared episode by episode. Named sizes:
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 from fcvp_rl.envs.bodies import BODIES_PER_REGION, REGIONS
@@ -113,12 +114,28 @@ def schedule(
     return [Episode(r, b, g, s) for r in regions for b in bodies for g in garments for s in scales]
 
 
+def cycle_scales(episodes: Sequence[Episode], scales: Sequence[float]) -> list[Episode]:
+    """The episodes with one spring scale each, ``scales`` in turn (the elastic-garment
+    study: every scale of a family without multiplying the schedule by its size).
+
+    Examples:
+        >>> [e.elastic_scale for e in cycle_scales(schedule("heldout", "smoke"), [0.5, 1.5])]
+        [0.5, 1.5, 0.5, 1.5]
+    """
+    scales = [float(s) for s in scales]
+    if not scales or min(scales) <= 0:
+        raise ValueError(f"elastic scales must be a non-empty list of positive values: {scales}")
+    return [dataclasses.replace(e, elastic_scale=scales[i % len(scales)])
+            for i, e in enumerate(episodes)]  # fmt: skip
+
+
 __all__ = [
     "CPU_BODIES",
     "HELDOUT_BODIES",
     "SIZES",
     "SPLITS",
     "TRAIN_BODIES",
+    "cycle_scales",
     "schedule",
     "split_bodies",
 ]
