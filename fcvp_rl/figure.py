@@ -271,11 +271,11 @@ def _stage(args: list[str], log_path: Path) -> None:
         raise RuntimeError(f"stage {' '.join(args[:2])} failed (log {log_path}):\n{tail}")
 
 
-def _interrupted(root: Path, name: str) -> bool:
-    """Whether stage ``name`` left checkpoints to resume from."""
-    if name == "collect":
-        return (root / "data_sim_b.partial" / "collect.json").is_file()
-    return any((root / name).rglob("last.pt"))
+def _interrupted(root: Path, stage: Stage) -> bool:
+    """Whether ``stage`` left checkpoints (a partial collection) to resume from."""
+    if stage.args[0] == "collect":
+        return (stage.output.with_name(stage.output.name + ".partial") / "collect.json").is_file()
+    return any((root / stage.name).rglob("last.pt"))
 
 
 ENVLESS = ("train-force-model",)
@@ -297,19 +297,24 @@ def _applicable(overrides: list[str], command: str) -> list[str]:
 
 def study_stages(cfg: DictConfig, root: Path, parts: dict[str, str | None]) -> list[Stage]:
     """The stages of a study's own parts (``study.parts``), after the collection of their
-    data when neither ``study.data`` nor ``train=true``'s collected data gives it."""
+    data: ``study.collect`` (overrides of ``fcvp-rl collect``) collects the study's own;
+    else one is collected when neither ``study.data`` nor ``train=true``'s gives it. The
+    collection takes the vision policy of ``parts``."""
     study = cfg.get("study") or {}
     if not study.get("parts"):
         return []
     stages = []
     data = study.get("data") or (root / "data_sim_b")
-    if not study.get("data") and not cfg.train:
+    own = study.get("collect")  # overrides of a collection of the study's own
+    if own is not None or (not study.get("data") and not cfg.train):
         if parts.get("vision_only") is None:
             raise ValueError("a study's parts need data: set study.data or checkpoints.vision_only")
-        stages.append(Stage("collect", ("collect", f"policy={parts['vision_only']}",
-                                        f"size={cfg.scale.name}", f"out={data}",
-                                        f"hydra.run.dir={root / 'collect'}"),
-                            Path(data), Path(data) / "meta.json"))  # fmt: skip
+        name = "collect" if own is None else f"collect_{study['name']}"
+        data = root / ("data_sim_b" if own is None else f"data_{study['name']}")
+        stages.append(Stage(name, ("collect", f"policy={parts['vision_only']}",
+                                   f"size={cfg.scale.name}", f"out={data}", *map(str, own or []),
+                                   f"hydra.run.dir={root / name}"),
+                            data, data / "meta.json"))  # fmt: skip
     for name, overrides in study["parts"].items():
         folder = root / str(name)
         args = ("train-force-model", f"data={data}", *map(str, overrides),
@@ -335,11 +340,11 @@ def train_parts(
         if cfg.resume and stage.done.is_file():
             log.info("resume: %s is done (%s)", stage.name, stage.done)
             continue
-        if cfg.resume and _interrupted(root, stage.name):  # continues from its checkpoints
+        if cfg.resume and _interrupted(root, stage):  # continues from its checkpoints
             args.append("resume=true")
         commands.append("fcvp-rl " + " ".join(args))
         _stage(args, root / f"{stage.name}.log")
-    return {s.name: str(s.output) for s in stages if s.name != "collect"}, commands
+    return {s.name: str(s.output) for s in stages if s.args[0] != "collect"}, commands
 
 
 def run(cfg: DictConfig) -> dict[str, Path]:
@@ -356,7 +361,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     episodes = schedule(cfg.split, size)
     parts = {k: _resolve(v) for k, v in cfg.checkpoints.items()}
     own = study_stages(cfg, out / "train", parts)
-    parts.update({s.name: str(s.output) for s in own if s.name != "collect"})
+    parts.update({s.name: str(s.output) for s in own if s.args[0] != "collect"})
     build_methods(cfg, parts)  # a bad method name or option fails before any training
     study = None if cfg.study is None else OmegaConf.to_container(cfg.study, resolve=True)
     if study is not None:
@@ -367,8 +372,8 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     if cfg.train:
         trained, commands = train_parts(cfg, out)
         parts.update(trained)
-    if own:
-        commands += train_parts(cfg, out, own)[1]
+    if own:  # after train=true's stages: a study's collection takes the trained policy
+        commands += train_parts(cfg, out, study_stages(cfg, out / "train", parts))[1]
     methods = build_methods(cfg, parts)
 
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)

@@ -89,8 +89,10 @@ def plot_study(metrics: Mapping[str, Any], study: Mapping[str, Any], path: Path)
             high = [p["ci"][1] - v for v, p in zip(values, points, strict=True)]
             ax = axes[i][j]
             ax.errorbar(spec["x"], values, yerr=[low, high], marker="o", capsize=3)
+            numeric = all(isinstance(x, int | float) for x in spec["x"])  # else categories
             if (
-                len(set(spec["x"])) > 1
+                numeric
+                and len(set(spec["x"])) > 1
                 and min(spec["x"]) > 0
                 and max(spec["x"]) / min(spec["x"]) >= 16
             ):

@@ -106,3 +106,30 @@ def test_a_variant_naming_a_part_nobody_trains_fails_before_any_work():
         cfg = compose("figure", ["methods=[]", variant])
     with pytest.raises(ValueError, match=r"variant 'f': parts .* trained parts"):
         build_methods(cfg, {"vision_only": "v.pt", "force_model": "f.pt"})
+
+
+def test_the_elasticity_study_trains_on_seen_scales_and_tests_on_both(tmp_path):
+    import csv
+
+    run = tmp_path / "run"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    stages = '["env.horizon=4","+env.settle_steps=3"]'
+    proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", "+study=elasticity",
+                           "size=smoke", "scale=smoke", "train=false", f"stage_overrides={stages}",
+                           *TINY, f"hydra.run.dir={run}"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study)
+    seen, unseen = study["seen"], study["unseen"]
+    assert len(seen) == 40 and len(unseen) == 10 and not set(seen) & set(unseen)
+    assert min(seen + unseen) == 0.3 and max(seen + unseen) == 1.5
+    meta = json.loads((run / "train" / "data_elasticity" / "meta.json").read_text())
+    assert [e[3] for e in meta["schedule"]] == seen[: len(meta["schedule"])]  # seen, in turn
+    episodes = list(csv.DictReader((run / "episodes.csv").open()))
+    for row, scales in (("fcvp_seen", seen), ("fcvp_unseen", unseen),
+                        ("vision_only_unseen", unseen)):  # fmt: skip
+        got = [float(e["elastic_scale"]) for e in episodes if e["policy"] == row]
+        assert got == scales[: len(got)], row
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert (run / "study.md").read_text() == study_markdown(metrics, study) + "\n"
