@@ -110,10 +110,19 @@ def force_model_card(folder: str | Path) -> str:
     yardsticks the trainer scored (persistence, the training rows' mean), all against the
     model's own target (``max f_{t+1..t+H}``), and the feasibility calls at the data's tau
     (:func:`~fcvp_rl.algos.force_regression.row_scores`) where the run scored them."""
+    from fcvp_rl.models.force_model import ForceModelConfig
+
     run = json.loads((Path(folder) / "train.json").read_text())
     result, config = run["result"], run["config"]
+    model = ForceModelConfig.from_dict(config["model"])
+    changed = [f"{k} {v}" for k, v in model.to_dict().items()
+               if k != "lookahead" and v != ForceModelConfig().to_dict()[k]]  # fmt: skip
+    sim_only = " (simulator-only input)" if model.constrained_input else ""
+    held = config.get("heldout_data")
     lines = [
-        f"# force model, {config['scale']['name']} scale, lookahead H = {result['lookahead']}",
+        f"# force model, {config['scale']['name']} scale, lookahead H = {result['lookahead']}"
+        + "".join(f", {c}" for c in changed)
+        + sim_only,
         "",
         "## Command",
         "",
@@ -125,7 +134,12 @@ def force_model_card(folder: str | Path) -> str:
         f"process {run['wall_s'] / 60:.0f} min, the trainer {result['wall_s'] / 60:.0f} min "
         f"in all (over resumes); seed {run['seed']}.",
         f"- **Data**: `{config['data']}`, sim B, training bodies; validation rows: bodies "
-        f"{config['val_bodies']} (early stopping); held-out bodies not used.",
+        f"{config['val_bodies']} (early stopping); "
+        + (
+            f"held-out bodies: `{held}`, scored at the end only."
+            if held
+            else "held-out bodies not used."
+        ),  # fmt: skip
         f"- **Training**: {result['epochs']} epochs, {result['updates']} updates, best epoch "
         f"{result['best_epoch']}, stopped early: {result['stopped_early']}; rows "
         + ", ".join(f"{split} {n}" for split, n in result["rows"].items())

@@ -35,6 +35,7 @@ def test_the_figure_and_head_cards_are_generated():
         "force_model_diagnostics",
         "force_model_h3",
         "force_model_h5",
+        "force_model_delta",
     ):
         assert REPO / "results" / f"{name}_cpu" in GENERATED, name
 
