@@ -26,6 +26,9 @@ variants: {}              # more rows: a method run again with other options, ro
 study: null               # a study's plot (fcvp-rl figure +study=<name>, configs/study/): curves of rows against an option
 stage_overrides: []       # train=true: overrides for every training stage, e.g. ["env.horizon=20"] (the force model's stage takes those that are not env options)
 resume: false             # train=true: skip finished stages, continue an interrupted one (same hydra.run.dir)
+stage_launcher:           # where train=true's (and a study's) stages run
+  cluster: null           # null: a subprocess here | local | slurm: a job of submitit's executor each, waited for
+  parameters: {}          # submitit's executor parameters: timeout_min, slurm_partition, gpus_per_node, cpus_per_task, ...
 split: heldout            # heldout (reported) | train (bodies 0-35, for tuning)
 size: null                # the schedule's size; null: the scale's (smoke: 4 episodes, cpu: 60, paper: 180)
 num_envs: 16              # episodes stepped together

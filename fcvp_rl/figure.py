@@ -18,6 +18,10 @@ resolved config.
   yaml found on ``hydra.searchpath``, which the stages inherit. ``stage_overrides`` go to
   every stage (``env.horizon=...``). ``resume=true`` (same ``hydra.run.dir``) skips the
   finished stages and continues an interrupted one from its checkpoints.
+  ``stage_launcher.cluster=slurm`` (or ``local``) runs each stage as a job of
+  submitit's executor (the engine of hydra's submitit launcher), with
+  ``stage_launcher.parameters`` (``timeout_min``, ``slurm_partition``, ``gpus_per_node``,
+  ...); the figure waits for each before the next, which takes its output.
 
 ``variants`` adds rows that run a method again with other options: row name ->
 ``{method: <registered name>, <option>: <value>, ...}``, e.g.
@@ -260,13 +264,32 @@ def _searchpath() -> list[str]:
     return [f"hydra.searchpath=[{','.join(HydraConfig.get().searchpath)}]"]
 
 
-def _stage(args: list[str], log_path: Path) -> None:
-    """Runs ``python -m fcvp_rl <args>``; raises with the log's tail if it fails."""
+def run_logged(command: list[str], log_path: str) -> int:
+    """Runs ``command`` with its output in ``log_path``; its exit status (what a stage's
+    job runs, here or on a cluster node)."""
+    with open(log_path, "w") as f:
+        return subprocess.run(command, stdout=f, stderr=subprocess.STDOUT, text=True).returncode
+
+
+def _stage(args: list[str], log_path: Path, launcher: DictConfig | None = None) -> None:
+    """Runs ``python -m fcvp_rl <args>``: a subprocess here, or (``launcher.cluster``
+    ``local`` or ``slurm``) one job of submitit's executor, waited for (the next stage
+    takes its output); raises with the log's tail if it fails."""
     command = [sys.executable, "-m", "fcvp_rl", *args]
     log.info("running %s", " ".join(command[2:]))
-    with open(log_path, "w") as f:
-        proc = subprocess.run(command, stdout=f, stderr=subprocess.STDOUT, text=True)
-    if proc.returncode != 0:
+    cluster = None if launcher is None else launcher.get("cluster")
+    if cluster is None:
+        status = run_logged(command, str(log_path))
+    else:
+        import submitit
+
+        executor = submitit.AutoExecutor(folder=log_path.parent / "submitit", cluster=cluster)
+        params = OmegaConf.to_container(launcher.get("parameters") or {}, resolve=True)
+        executor.update_parameters(name=f"fcvp-rl-{log_path.stem}", **params)
+        job = executor.submit(run_logged, command, str(log_path))
+        log.info("stage %s: submitit job %s (%s)", log_path.stem, job.job_id, cluster)
+        status = job.result()
+    if status != 0:
         tail = "".join(log_path.read_text().splitlines(True)[-20:])
         raise RuntimeError(f"stage {' '.join(args[:2])} failed (log {log_path}):\n{tail}")
 
@@ -343,7 +366,7 @@ def train_parts(
         if cfg.resume and _interrupted(root, stage):  # continues from its checkpoints
             args.append("resume=true")
         commands.append("fcvp-rl " + " ".join(args))
-        _stage(args, root / f"{stage.name}.log")
+        _stage(args, root / f"{stage.name}.log", cfg.get("stage_launcher"))
     return {s.name: str(s.output) for s in stages if s.args[0] != "collect"}, commands
 
 
