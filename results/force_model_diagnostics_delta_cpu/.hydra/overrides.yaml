@@ -1,0 +1,3 @@
+- force_model=results/force_model_delta_cpu/force_model.pt
+- size=cpu
+- num_candidates=64
