@@ -23,6 +23,7 @@ from __future__ import annotations
 import csv
 import json
 import logging
+import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -62,7 +63,7 @@ FORCE_COLUMNS = ("force", "arm_force", "ee_force")
 the body contact force and the wrist force's norm, N."""
 
 _TRACED = ("dressed_ratio", "max_dressed_ratio", "success", "safety_stop", "force_violation")
-_FCVP_TRACED = ("fcvp_filtered", "fcvp_feasible", "fcvp_decision_time")
+_FCVP_TRACED = ("fcvp_filtered", "fcvp_feasible", "fcvp_decision_time", "fcvp_predicted_force")
 """Traced when the env records them (:class:`~fcvp_rl.transforms.FCVPTransform`)."""
 
 
@@ -214,8 +215,10 @@ def evaluate(
         ``avg_force_violation``, ``above_tau``, ``would_stop``, ..., ``robot_*``); where
         the env records FCVP's decisions, also
         ``fcvp_infeasible_ratio`` (the share of the filtered steps with no feasible
-        candidate) and ``fcvp_decision_time_s`` (their mean decision time, for the
-        whole batch of envs); and per episode the per-step series of
+        candidate), ``fcvp_decision_time_s`` (their mean decision time, for the
+        whole batch of envs) and ``fcvp_infeasible_excess_n`` (in those steps, the mean
+        of the executed candidate's predicted force minus the env's tau; NaN without
+        such a step); and per episode the per-step series of
         :data:`FORCE_COLUMNS`.
 
     Raises:
@@ -304,6 +307,10 @@ def _record(index: int, ep: Episode, trace: dict, slot: int, n: int, task) -> tu
         # NaN for an episode the filter never acted in (a policy without loc and scale)
         record["fcvp_infeasible_ratio"] = float(1 - chosen["fcvp_feasible"].mean())
         record["fcvp_decision_time_s"] = float(chosen["fcvp_decision_time"].mean())
+        # where no candidate was feasible: how far the executed one's prediction is over tau
+        stuck = filtered & ~trace["fcvp_feasible"][:n, slot].bool()
+        over = trace["fcvp_predicted_force"][:n, slot][stuck] - task.tau
+        record["fcvp_infeasible_excess_n"] = float(over.mean()) if len(over) else math.nan
     return record, {k: trace[k][:n, slot].tolist() for k in FORCE_COLUMNS}
 
 

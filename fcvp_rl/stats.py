@@ -58,8 +58,10 @@ PROTOCOLS: dict[str, dict[str, str]] = {
 FCVP_METRICS = {
     "infeasible_ratio": "fcvp_infeasible_ratio",
     "decision_time_s": "fcvp_decision_time_s",
+    "infeasible_excess_n": "fcvp_infeasible_excess_n",
 }
-"""FCVP's decision statistics (summary name -> record key), where records have them."""
+"""FCVP's decision statistics (summary name -> record key), where records have them; an
+episode whose value is NaN (none of its steps counts) is left out of that statistic."""
 
 CONFIDENCE = 0.95
 RESAMPLES = 2000
@@ -210,13 +212,13 @@ def _protocol_stats(groups: list[list[Mapping]], resamples: int) -> dict[str, di
             if name == "force_violation":
                 block["force_violation_iqm"] = interval(strata, "iqm", resamples)
         out[protocol] = block
-    fcvp = {
-        name: interval([[float(r[key]) for r in g] for g in groups], "mean", resamples)
-        for name, key in FCVP_METRICS.items()
-        if all(
-            key in r and r[key] == r[key] for g in groups for r in g
-        )  # r[key] == r[key]: not NaN
-    }
+    fcvp = {}
+    for name, key in FCVP_METRICS.items():
+        if not all(key in r for g in groups for r in g):
+            continue
+        strata = [[float(r[key]) for r in g if r[key] == r[key]] for g in groups]  # not NaN
+        if all(strata):
+            fcvp[name] = interval(strata, "mean", resamples)
     if fcvp:
         out["fcvp"] = fcvp
     return out

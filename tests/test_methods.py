@@ -8,6 +8,7 @@ object handed to the methods that read one by an injected loader.
 from __future__ import annotations
 
 import csv
+import math
 import os
 import subprocess
 import sys
@@ -165,6 +166,8 @@ def test_fcvp_records_its_infeasible_ratio_and_decision_time(force, ratio, polic
     for record in records:
         assert record["fcvp_infeasible_ratio"] == ratio
         assert 0 < record["fcvp_decision_time_s"] < 1.0
+        excess = record["fcvp_infeasible_excess_n"]  # the prediction over the env's tau, 1 N
+        assert excess == pytest.approx(force - 1.0) if ratio else math.isnan(excess)
 
 
 def test_the_fcvp_method_takes_the_envs_tau_or_its_own(policy_path):
