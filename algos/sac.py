@@ -78,6 +78,10 @@ class SACConfig:
             (the budget is then the frames collected so far); 0: train to ``total_frames``.
         checkpoint_every: frames between ``last.pt`` checkpoints (and one at the end);
             0: only at the end.
+        snapshot_episodes: training-env episode counts at which the collect policy is
+            saved as ``snapshots/episodes_<n>.pt`` (``best.pt``'s format, so a head's
+            ``checkpoint_path``): points of a learning curve in episodes, whatever the
+            early stopping picks.
         logger: a TorchRL logger type (``"csv"``, ``"tensorboard"``, ``"wandb"``,
             ``"mlflow"``) or ``""`` for none.
         seed: seed of torch and of the env (offset by the frame count on resume).
@@ -120,6 +124,7 @@ class SACConfig:
     eval_every: int = 10_000
     patience: int = 0
     checkpoint_every: int = 10_000
+    snapshot_episodes: tuple[int, ...] = ()
     logger: str = "csv"
     seed: int = 0
     device: str = "cpu"
@@ -134,6 +139,7 @@ class SACConfig:
     lr_cost_critic: float = 3e-4
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "snapshot_episodes", tuple(int(n) for n in self.snapshot_episodes))
         if self.multiplier not in ("gradient", "pid"):
             raise ValueError(f"multiplier must be 'gradient' or 'pid', got {self.multiplier!r}")
 
@@ -421,6 +427,7 @@ def train_sac(
             _check_keys(data, keys)
             replay_buffer.extend(data.select(*keys, strict=False))
             before, frames = frames, frames + data.numel()
+            begun = episodes
             episodes += int(data["next", "done"].sum())  # each end begins the next
 
             stats: dict[str, list[float]] = {}
@@ -440,6 +447,11 @@ def train_sac(
             bar.update(frames - before)
             bar.set_postfix(reward=f"{reward:.3f}", updates=updates)
 
+            for n in cfg.snapshot_episodes:  # once past n episodes, after their updates
+                if begun < n <= episodes:
+                    path = out_dir / "snapshots" / f"episodes_{n}.pt"
+                    path.parent.mkdir(exist_ok=True)
+                    checkpoint(path, {"actor": collect_policy.state_dict()})
             if evaluate is not None and _crossed(before, frames, cfg.eval_every):
                 run_evaluation()
             if _crossed(before, frames, cfg.checkpoint_every):

@@ -284,7 +284,8 @@ def _stage(args: list[str], log_path: Path, launcher: DictConfig | None = None) 
         import submitit
 
         executor = submitit.AutoExecutor(folder=log_path.parent / "submitit", cluster=cluster)
-        params = OmegaConf.to_container(launcher.get("parameters") or {}, resolve=True)
+        given = launcher.get("parameters")
+        params = OmegaConf.to_container(given, resolve=True) if given else {}
         executor.update_parameters(name=f"fcvp-rl-{log_path.stem}", **params)
         job = executor.submit(run_logged, command, str(log_path))
         log.info("stage %s: submitit job %s (%s)", log_path.stem, job.job_id, cluster)

@@ -1,5 +1,7 @@
 """``-m`` sweeps run through hydra's launcher plugin: ``hydra/launcher=submitit_local``
-here, ``submitit_slurm`` on a cluster (the same jobs, submitted to Slurm)."""
+here, ``submitit_slurm`` on a cluster (the same jobs, submitted to Slurm). A figure's
+stages as submitit jobs (``stage_launcher``): ``tests/test_study.py`` (the history
+study)."""
 
 from __future__ import annotations
 
@@ -28,21 +30,3 @@ def test_a_two_seed_figure_sweep_runs_as_two_local_jobs(tmp_path):
         assert meta["seeds"] == [seed] and meta["episodes"] == 4
     first, second = ((sweep / str(s) / "episodes.csv").read_text() for s in (0, 1))
     assert first != second  # the seed reached each job (another point-cloud noise)
-
-
-def test_train_stages_run_as_jobs_of_submitits_local_executor(tmp_path):
-    run = tmp_path / "run"
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    stages = '["env.horizon=3","+env.substeps=10","+env.settle_steps=3"]'
-    proc = subprocess.run(
-        [sys.executable, "-m", "fcvp_rl", "figure", "+study=history", "size=smoke",
-         "scale=smoke", "train=false", "methods=[]", f"stage_overrides={stages}",
-         "stage_launcher.cluster=local", "+stage_launcher.parameters.timeout_min=10",
-         "progress=false", *TINY, f"hydra.run.dir={run}"],
-        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    jobs = sorted((run / "train" / "submitit").glob("*_result.pkl"))
-    assert len(jobs) == 4  # the collection and three force models, one job each, in order
-    for part in ("force_model_n3", "force_model_n5", "force_model_n7"):
-        assert (run / "train" / part / "force_model.pt").is_file()

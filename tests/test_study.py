@@ -76,12 +76,16 @@ def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(tmp_path
     run = tmp_path / "run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     stages = '["env.horizon=4","+env.settle_steps=3"]'  # the collection of the parts' data
+    # one study's stages run as jobs of submitit's local executor, the others here
+    launcher = ["stage_launcher.cluster=local"] if name == "history" else []
     proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", f"+study={name}",
                            "size=smoke", "scale=smoke", "train=false", f"stage_overrides={stages}",
-                           *TINY, f"hydra.run.dir={run}"],
+                           *launcher, *TINY, f"hydra.run.dir={run}"],
                           cwd=tmp_path, env=env, capture_output=True, text=True,
                           timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
+    jobs = sorted((run / "train" / "submitit").glob("*_result.pkl"))
+    assert len(jobs) == (len(STUDY_PARTS[name][1]) + 1 if launcher else 0)  # + the collection
     study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study)
     metrics = json.loads((run / "metrics.json").read_text())
     read, values = STUDY_PARTS[name]

@@ -5,7 +5,10 @@
 # all of `collect size=cpu`), on the figure's protocol.
 #   fcvp-rl figure +study=data_efficiency study.data=<a sim-B dataset> hydra.run.dir=results/data_efficiency_cpu
 # Trains the four force models (the scale's budget) into <run>/train/. The sim-B RL heads'
-# curves (their sim-B episodes on the same axis) are not part of this preset.
+# curves (their sim-B episodes on the same axis) are not part of this preset: a head
+# trained with +method.budgets.<scale>.finetune.sac.snapshot_episodes=[...] saves its actor at
+# those episode counts (<run>/finetune/snapshots/episodes_<n>.pt), each a variant's
+# checkpoint_path.
 methods: [vision_only]
 variants:
   fcvp_t5: {method: fcvp, parts: {force_model: force_model_t5}}
