@@ -251,17 +251,9 @@ def l1_error(
     geometry: TensorDictBase | None = None,
     target: torch.Tensor | None = None,
 ) -> float:
-    """Mean ``|predicted - target|`` over the rows ``index`` (the ensemble mean), N.
-
-    Args:
-        model: the model (put in eval mode here).
-        data: transitions.
-        index: rows to score.
-        batch_size: rows per forward pass.
-        geometry: :func:`row_geometry` of ``data``, or None to compute it per batch.
-        target: ``(T,)`` every row's target (:func:`lookahead_targets`), or None for
-            ``f_{t+1}``.
-    """
+    """Mean ``|predicted - target|`` over the rows ``index`` (:func:`predictions`, whose
+    arguments these are), N; ``target``: ``(T,)`` every row's (:func:`lookahead_targets`),
+    or None for ``f_{t+1}``."""
     if target is None:
         target = data[_TARGET].reshape(-1)
     pred = predictions(model, data, index, batch_size, geometry)
