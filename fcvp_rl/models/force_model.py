@@ -6,11 +6,12 @@ the last ``M`` executed actions) predicts the next constrained force ``f_{t+1}``
 newtons. ``F_t`` is the env's ``force_history``: the last ``N`` wrist-sensor readings
 ``ee_force``, newest last.
 
-**What the model reads.** Only the env's policy group: the cloud keys and
+**What the model reads.** By default only the env's policy group: the cloud keys and
 ``force_history`` (what a real robot senses), never ``force`` itself. The constrained
 force ``f_t`` is ``arm_force`` by default, the force on the *body*, which a robot cannot
-measure; it is the training target (``("next", "force")`` of a collected dataset),
-never an input, so a model trained on sim-B (or real) data is deployable as it is.
+measure; it is the training target (``("next", "force")`` of a collected dataset), not
+an input, so a model trained on sim-B (or real) data is deployable as it is (unless
+``constrained_input``, below).
 
 **Target.** ``"absolute"`` (the default, as in the paper) regresses ``f_{t+1}``.
 ``"delta"`` regresses ``f_{t+1} - f_t`` and adds ``f_t`` back; that needs ``f_t`` as an
