@@ -1,0 +1,64 @@
+env:
+  id: Dressing-v0
+  physics:
+    name: sim_b
+    stiffness_scale: 1.8
+    density_scale: 1.5
+    damping: 1.5
+    friction_static: 0.8
+    friction_dynamic: 0.65
+    grip_stiffness: 300.0
+    grip_damping: 12.0
+  num_envs: 1
+  garments:
+  - gown
+  - cardigan_1
+  - cardigan_2
+  - cardigan_3
+  - cardigan_4
+  regions:
+  - 0
+  - 1
+  - 2
+  - 3
+  horizon: 150
+  force_key: arm_force
+  tau: 5.5
+  safety_limit: 15.0
+  history: 5
+scale:
+  name: cpu
+  figure:
+    train: false
+methods:
+- fcvp
+train: false
+checkpoints:
+  vision_only: results/vision_only_cpu/policy.pt
+  force_model: results/fcvp_cpu/force_model/force_model.pt
+  multimodal: results/multimodal_cpu/policy.pt
+  force_residual: results/force_residual_cpu/policy.pt
+  multimodal_safe_rl: results/multimodal_safe_rl_cpu/policy.pt
+plugins: []
+method_options: {}
+variants:
+  fcvp_h3:
+    method: fcvp
+    force_model_path: results/force_model_h3_cpu/force_model.pt
+  fcvp_h5:
+    method: fcvp
+    force_model_path: results/force_model_h5_cpu/force_model.pt
+study: null
+stage_overrides: []
+resume: false
+stage_launcher:
+  cluster: null
+  parameters: {}
+split: heldout
+size: null
+num_envs: 16
+seed: 0
+seeds:
+- 0
+paper: false
+progress: false
