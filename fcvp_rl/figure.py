@@ -308,15 +308,17 @@ ENVLESS = ("train-force-model",)
 
 def _applicable(overrides: list[str], command: str) -> list[str]:
     """The stage overrides a command takes: all, but for :data:`ENVLESS` ones those of
-    the env (``env.<key>``, ``+env.<key>``) and of its slots (``num_envs``)."""
+    the env (``env.<key>``, ``+env.<key>``) and of its slots (``num_envs``), and for
+    ``collect``, which trains nothing, those of the budgets (``budgets.<key>``)."""
+
+    def key(override: str) -> str:
+        return override.lstrip("+~").split("=", 1)[0]
+
+    if command == "collect":
+        return [o for o in overrides if not key(o).startswith("budgets.")]
     if command not in ENVLESS:
         return overrides
-
-    def of_env(override: str) -> bool:
-        key = override.lstrip("+~").split("=", 1)[0]
-        return key.startswith("env.") or key == "num_envs"
-
-    return [o for o in overrides if not of_env(o)]
+    return [o for o in overrides if not (key(o).startswith("env.") or key(o) == "num_envs")]
 
 
 def study_stages(cfg: DictConfig, root: Path, parts: dict[str, str | None]) -> list[Stage]:

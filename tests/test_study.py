@@ -117,7 +117,8 @@ def test_the_elasticity_study_trains_on_seen_scales_and_tests_on_both(tmp_path):
 
     run = tmp_path / "run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    stages = '["env.horizon=4","+env.settle_steps=3"]'
+    # a budget override reaches the force model's stage and not the collection's
+    stages = '["env.horizon=4","+env.settle_steps=3","budgets.smoke.epochs=1"]'
     proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", "+study=elasticity",
                            "size=smoke", "scale=smoke", "train=false", f"stage_overrides={stages}",
                            *TINY, f"hydra.run.dir={run}"],
@@ -137,3 +138,5 @@ def test_the_elasticity_study_trains_on_seen_scales_and_tests_on_both(tmp_path):
         assert got == scales[: len(got)], row
     metrics = json.loads((run / "metrics.json").read_text())
     assert (run / "study.md").read_text() == study_markdown(metrics, study) + "\n"
+    trained = json.loads((run / "train" / "force_model_elastic" / "train.json").read_text())
+    assert trained["result"]["epochs"] == 1
