@@ -80,7 +80,7 @@ def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(tmp_path
     launcher = ["stage_launcher.cluster=local"] if name == "history" else []
     proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", f"+study={name}",
                            "size=smoke", "scale=smoke", "train=false", f"stage_overrides={stages}",
-                           *launcher, *TINY, f"hydra.run.dir={run}"],
+                           "methods=[]", *launcher, *TINY, f"hydra.run.dir={run}"],
                           cwd=tmp_path, env=env, capture_output=True, text=True,
                           timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -90,7 +90,7 @@ def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(tmp_path
     metrics = json.loads((run / "metrics.json").read_text())
     read, values = STUDY_PARTS[name]
     (curve,) = study["curves"].values()
-    assert curve["x"] == values and set(curve["rows"]) < set(metrics["methods"])
+    assert curve["x"] == values and set(curve["rows"]) == set(metrics["methods"])  # its rows only
     for value, row in zip(values, curve["rows"], strict=True):
         part = metrics["meta"]["variants"][row]["parts"]["force_model"]
         path = metrics["meta"]["parts"][part]
