@@ -51,12 +51,7 @@ def head_card(folder: str | Path) -> str:
     lines = [
         f"# {run['method']}, cpu scale: a head over the frozen vision policy",
         "",
-        "## Command",
-        "",
-        "```bash",
-        run["command"],
-        "```",
-        "",
+        *_command_lines(run["command"]),
         f"- **Code**: commit `{run['commit']}` (taken when the process started); "
         f"{run['wall_s'] / 60:.0f} min in all; seed {run['seed']}; training bodies only.",
         f"- **Validation**: tau = {run['config']['env']['tau']} N, the stage's env, episodes "
@@ -104,6 +99,11 @@ def head_card(folder: str | Path) -> str:
     return "\n".join(lines)
 
 
+def _command_lines(command: str) -> list[str]:
+    """A card's ``## Command`` section: the command that made the run, as run."""
+    return ["## Command", "", "```bash", command, "```", ""]
+
+
 def force_model_card(folder: str | Path) -> str:
     """The generated part of a published force model run's ``card.md``: the command,
     commit, wall time, data and lookahead, and the L1 errors (N) per split against the
@@ -114,9 +114,9 @@ def force_model_card(folder: str | Path) -> str:
 
     run = json.loads((Path(folder) / "train.json").read_text())
     result, config = run["result"], run["config"]
-    model = ForceModelConfig.from_dict(config["model"])
+    model, default = ForceModelConfig.from_dict(config["model"]), ForceModelConfig().to_dict()
     changed = [f"{k} {v}" for k, v in model.to_dict().items()
-               if k != "lookahead" and v != ForceModelConfig().to_dict()[k]]  # fmt: skip
+               if k != "lookahead" and v != default[k]]  # fmt: skip
     sim_only = " (simulator-only input)" if model.constrained_input else ""
     held = config.get("heldout_data")
     lines = [
@@ -124,12 +124,7 @@ def force_model_card(folder: str | Path) -> str:
         + "".join(f", {c}" for c in changed)
         + sim_only,
         "",
-        "## Command",
-        "",
-        "```bash",
-        run["command"],
-        "```",
-        "",
+        *_command_lines(run["command"]),
         f"- **Code**: commit `{run['commit']}` (taken when the process started); this "
         f"process {run['wall_s'] / 60:.0f} min, the trainer {result['wall_s'] / 60:.0f} min "
         f"in all (over resumes); seed {run['seed']}.",

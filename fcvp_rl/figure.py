@@ -349,6 +349,12 @@ def study_stages(cfg: DictConfig, root: Path, parts: dict[str, str | None]) -> l
     return stages
 
 
+def part_outputs(stages: list[Stage]) -> dict[str, str]:
+    """The trained part each stage makes (stage name -> its output): every stage but a
+    collection, whose data only later stages read."""
+    return {s.name: str(s.output) for s in stages if s.args[0] != "collect"}
+
+
 def train_parts(
     cfg: DictConfig, out: Path, stages: list[Stage] | None = None
 ) -> tuple[dict[str, str], list[str]]:
@@ -370,7 +376,7 @@ def train_parts(
             args.append("resume=true")
         commands.append("fcvp-rl " + " ".join(args))
         _stage(args, root / f"{stage.name}.log", cfg.get("stage_launcher"))
-    return {s.name: str(s.output) for s in stages if s.args[0] != "collect"}, commands
+    return part_outputs(stages), commands
 
 
 def run(cfg: DictConfig) -> dict[str, Path]:
@@ -387,7 +393,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     episodes = schedule(cfg.split, size)
     parts = {k: _resolve(v) for k, v in cfg.checkpoints.items()}
     own = study_stages(cfg, out / "train", parts)
-    parts.update({s.name: str(s.output) for s in own if s.args[0] != "collect"})
+    parts.update(part_outputs(own))
     build_methods(cfg, parts)  # a bad method name or option fails before any training
     study = None if cfg.study is None else OmegaConf.to_container(cfg.study, resolve=True)
     if study is not None:

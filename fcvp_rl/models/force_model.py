@@ -329,8 +329,10 @@ class ForceDynamicsModel(nn.Module):
 
     def _context(
         self, latent: Tensor, force_history: Tensor, past_actions: Tensor | None,
-        force: Tensor | None,
+        now: Tensor | None,
     ) -> Tensor:  # fmt: skip
+        """The MLP's per-observation input; ``now``: :meth:`current_force`, read with
+        ``constrained_input``."""
         B, cfg = latent.shape[0], self.config
         if latent.shape != (B, cfg.latent):
             raise ValueError(f"latent must be (B, {cfg.latent}), got {tuple(latent.shape)}")
@@ -350,7 +352,7 @@ class ForceDynamicsModel(nn.Module):
                 )
             parts.append(past_actions[:, -M:].flatten(1))
         if cfg.constrained_input:
-            parts.append(self.current_force(force_history, force).unsqueeze(-1) / self.force_scale)
+            parts.append(now.unsqueeze(-1) / self.force_scale)
         return torch.cat(parts, -1)
 
     # ------------------------------------------------------------------ prediction
@@ -378,8 +380,11 @@ class ForceDynamicsModel(nn.Module):
         Returns:
             ``(E, B, K)`` predictions of ``f_{t+1}``.
         """
-        context = self._context(latent, force_history, past_actions, force)
-        B, E = latent.shape[0], self.config.ensemble
+        cfg = self.config
+        uses_now = cfg.constrained_input or cfg.target == "delta"
+        now = self.current_force(force_history, force) if uses_now else None
+        context = self._context(latent, force_history, past_actions, now)
+        B, E = latent.shape[0], cfg.ensemble
         if actions.dim() != 3 or actions.shape[0] != B or actions.shape[2] != ACTION_DIM:
             raise ValueError(f"actions must be (B={B}, K, 6), got {tuple(actions.shape)}")
         if not bool(torch.isfinite(actions).all()):
@@ -391,8 +396,8 @@ class ForceDynamicsModel(nn.Module):
         h = per_obs.unsqueeze(2) + per_action.view(E, B, K, -1)
         out = self.head(h.view(E, B * K, -1)).view(E, B, K)
         out = self.target_offset + self.target_scale * out
-        if self.config.target == "delta":
-            out = out + self.current_force(force_history, force).unsqueeze(-1)
+        if cfg.target == "delta":
+            out = out + now.unsqueeze(-1)
         return out
 
     def predict(
