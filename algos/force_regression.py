@@ -49,6 +49,7 @@ from fcvp_rl.checkpoint import git_commit, load_checkpoint, load_state, save_che
 from fcvp_rl.dataset import DatasetError, load_dataset, row_history
 from fcvp_rl.envs.keys import PAST_ACTIONS_KEY
 from fcvp_rl.models.force_model import ForceDynamicsModel, ForceModelConfig
+from fcvp_rl.models.nets import compact
 from fcvp_rl.models.policies import CLOUD_KEYS
 
 VAL_BODIES: tuple[int, ...] = tuple(range(30, 36))
@@ -205,7 +206,7 @@ def row_geometry(model: ForceDynamicsModel, data: TensorDictBase, batch_size: in
     for start in range(0, data.batch_size[0], batch_size):
         rows = data[start : start + batch_size]
         geo = model.geometry(rows["pointcloud"], rows["point_class"], rows["point_mask"])
-        parts.append(geo.apply(lambda x: x if x.dtype == torch.bool else x.to(torch.int16)))
+        parts.append(compact(geo))
     return torch.cat(parts)
 
 

@@ -11,7 +11,14 @@ gradient steps of ``SACLoss`` (two Q nets, TD(0) targets, learned temperature) w
 
 Frozen-encoder mode: the actor and critic are small heads over latents an ``encoder``
 (e.g. a PointNet++) writes. The encoder runs once per collected transition, under
-``torch.no_grad()``, and the buffer stores its outputs, so no update recomputes it.
+``torch.no_grad()``, and the buffer stores its outputs, so no update recomputes it. The
+same hook stores what an update would otherwise recompute, e.g. the PointNet++ geometry
+(:func:`fcvp_rl.models.policies.cloud_geometry`).
+
+Shared-encoder mode (``shared_encoder``, :class:`SharedEncoderSACLoss`): the actor and
+the twin critics are heads over one trained encoder's output, as in DrQ (Kostrikov et
+al., 2020) and SAC-AE (Yarats et al., 2019); one encoder pass on ``o`` and one on ``o'``
+per update instead of one per network and input.
 """
 
 from __future__ import annotations
@@ -144,16 +151,65 @@ class SACConfig:
             raise ValueError(f"multiplier must be 'gradient' or 'pid', got {self.multiplier!r}")
 
 
+class SharedEncoderSACLoss(SACLoss):
+    """SAC whose actor and twin critics are heads over one encoder's output (DrQ).
+
+    Each call runs the encoder on the batch's observations (with gradients) and, with its
+    Polyak-averaged target copy, on ``"next"`` (without), writing the encoder's
+    ``out_keys`` into the batch; then :class:`~torchrl.objectives.SACLoss` runs on the
+    heads. The encoder learns from the critics' loss (and a behaviour-cloning term, which
+    reads the written features), never from the actor's: the actor loss sees the
+    features detached, or it would move the encoder toward features the critics value
+    highly. The target encoder gives both the next action and the target Q (one pass).
+    :func:`make_optimizers` puts the encoder in the critics' optimiser; ``SoftUpdate``
+    moves its target copy at the critics' rate.
+
+    Args:
+        encoder: reads the observation keys, writes the features the heads read.
+        actor_network: the actor head; ``qvalue_network``: the critic head.
+        **kwargs: :class:`~torchrl.objectives.SACLoss`'s.
+
+    Examples:
+        >>> from fcvp_rl.models.policies import frozen_heads, make_actor
+        >>> encoder, head, critic = frozen_heads(make_actor(), shared=True)
+        >>> loss = SharedEncoderSACLoss(encoder, head, critic, num_qvalue_nets=2)
+        >>> sorted(k for k, _ in loss.named_children() if "encoder" in k)
+        ['encoder_network_params', 'target_encoder_network_params']
+    """
+
+    def __init__(self, encoder: TensorDictModule, actor_network, qvalue_network, **kwargs) -> None:
+        super().__init__(actor_network, qvalue_network, **kwargs)
+        self.convert_to_functional(encoder, "encoder_network", create_target_params=True)
+        self.feature_keys = list(encoder.out_keys)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self.encoder_network(tensordict)  # the module holds the online parameters
+        # swapped in as plain tensors (``.data``): a TensorDictParams swapped in would take
+        # the module's parameters back into the target on leaving, aliasing the two
+        target = self.target_encoder_network_params.data
+        with torch.no_grad(), target.to_module(self.encoder_network):
+            self.encoder_network(tensordict.get("next"))
+        return super().forward(tensordict)
+
+    def actor_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict]:
+        detached = tensordict.clone(False)
+        for key in self.feature_keys:
+            detached.set(key, tensordict.get(key).detach())
+        return super().actor_loss(detached)
+
+
 def make_loss(
     cfg: SACConfig,
     actor: ProbabilisticActor,
     qvalue: TensorDictModule,
     action_spec=None,
     cost_critic: TensorDictModule | None = None,
+    shared_encoder: TensorDictModule | None = None,
 ) -> SACLoss:
     """The SAC loss with two Q nets (and their target copies) and a TD(0) value estimator;
     with a ``cost_critic``, SAC-Lagrangian
-    (:class:`~fcvp_rl.algos.sac_lagrangian.SACLagrangianLoss`).
+    (:class:`~fcvp_rl.algos.sac_lagrangian.SACLagrangianLoss`); with a
+    ``shared_encoder``, :class:`SharedEncoderSACLoss`.
 
     Args:
         cfg: the hyperparameters.
@@ -163,9 +219,14 @@ def make_loss(
         action_spec: the unbatched action spec (for ``target_entropy="auto"``); by
             default the actor's.
         cost_critic: a Q-network on ``cost`` writing ``state_action_cost_value``.
+        shared_encoder: a trained encoder whose outputs ``actor`` and ``qvalue`` read
+            (not with a ``cost_critic``).
 
     Returns:
         The loss module, on ``cfg.device``.
+
+    Raises:
+        ValueError: both ``cost_critic`` and ``shared_encoder``.
     """
     common = dict(
         num_qvalue_nets=2,
@@ -175,7 +236,11 @@ def make_loss(
         target_entropy=cfg.target_entropy,
         action_spec=action_spec,
     )
-    if cost_critic is None:
+    if cost_critic is not None and shared_encoder is not None:
+        raise ValueError("a shared encoder is not supported with SAC-Lagrangian's cost critic")
+    if shared_encoder is not None:
+        loss = SharedEncoderSACLoss(shared_encoder, actor, qvalue, **common)
+    elif cost_critic is None:
         loss = SACLoss(actor, qvalue, **common)
     else:
         from fcvp_rl.algos.sac_lagrangian import SACLagrangianLoss, discounted_cost_limit
@@ -191,11 +256,15 @@ def make_loss(
 
 
 def make_optimizers(cfg: SACConfig, loss: SACLoss) -> dict[str, torch.optim.Adam]:
-    """One Adam per part: ``actor``, ``critic``, (unless ``fixed_alpha``) ``alpha`` and,
-    for SAC-Lagrangian, ``cost_critic`` and ``lagrange``."""
+    """One Adam per part: ``actor``, ``critic`` (with a shared encoder, which the
+    critics' loss trains), (unless ``fixed_alpha``) ``alpha`` and, for SAC-Lagrangian,
+    ``cost_critic`` and ``lagrange``."""
+    critic = [*loss.qvalue_network_params.values(True, True)]
+    if isinstance(loss, SharedEncoderSACLoss):
+        critic += loss.encoder_network_params.values(True, True)
     optimizers = {
         "actor": torch.optim.Adam(loss.actor_network_params.values(True, True), cfg.lr_actor),
-        "critic": torch.optim.Adam(loss.qvalue_network_params.values(True, True), cfg.lr_critic),
+        "critic": torch.optim.Adam(critic, cfg.lr_critic),
     }
     if not cfg.fixed_alpha:
         optimizers["alpha"] = torch.optim.Adam([loss.log_alpha], cfg.lr_alpha)
@@ -268,13 +337,18 @@ def sac_update(
 
 
 def stored_keys(
-    actor: TensorDictModule, qvalue: TensorDictModule, cost_critic: TensorDictModule | None = None
+    actor: TensorDictModule,
+    qvalue: TensorDictModule,
+    cost_critic: TensorDictModule | None = None,
+    shared_encoder: TensorDictModule | None = None,
 ) -> list:
-    """What the loss reads from a transition: the heads' inputs now and next, the
-    action, reward (and ``cost``) and done flags, and ``teacher_action`` (kept when
-    present)."""
-    heads = [actor, qvalue] + ([] if cost_critic is None else [cost_critic])
-    obs = list(dict.fromkeys(k for h in heads for k in h.in_keys if k != "action"))
+    """What the loss reads from a transition: the heads' (and a shared encoder's) inputs
+    now and next, less what the shared encoder writes, the action, reward (and ``cost``)
+    and done flags, and ``teacher_action`` (kept when present)."""
+    readers = [actor, qvalue, cost_critic, shared_encoder]
+    made = set() if shared_encoder is None else set(shared_encoder.out_keys)
+    inputs = (k for m in readers if m is not None for k in m.in_keys)
+    obs = list(dict.fromkeys(k for k in inputs if k != "action" and k not in made))
     signals = ("reward", "done", "terminated") + (() if cost_critic is None else ("cost",))
     flags = [("next", k) for k in signals]
     return ["action", "teacher_action", *obs, *[("next", k) for k in obs], *flags]
@@ -290,6 +364,7 @@ def train_sac(
     policy_config: dict,
     collect_policy: TensorDictModule | None = None,
     encoder: TensorDictModule | None = None,
+    shared_encoder: TensorDictModule | None = None,
     cost_critic: TensorDictModule | None = None,
     evaluate: Callable[[TensorDictModule], dict] | None = None,
     resume: bool = False,
@@ -311,7 +386,11 @@ def train_sac(
             observations to ``"action"``; by default ``actor``. With an ``encoder`` it is
             the encoder followed by the actor (sharing the actor's parameters).
         encoder: a frozen module applied (``torch.no_grad()``, eval mode) to every
-            collected batch and its ``"next"``; the buffer keeps its outputs for the heads.
+            collected batch and its ``"next"``; the buffer keeps its outputs for the heads
+            (or for ``shared_encoder``: e.g. the PointNet++ geometry).
+        shared_encoder: trained with the critics (:class:`SharedEncoderSACLoss`):
+            ``actor`` and ``qvalue`` are heads over its outputs, computed in each update;
+            ``collect_policy`` is then the whole actor (sharing the parameters).
         cost_critic: makes it SAC-Lagrangian: a cost Q-network template (writing
             ``state_action_cost_value``) on the env's ``("next", "cost")``, with
             ``cfg.cost_limit``, ``lagrange_init`` and ``lr_lagrange``.
@@ -344,11 +423,12 @@ def train_sac(
     collect_policy = (actor if collect_policy is None else collect_policy).to(cfg.device)
     if encoder is not None:  # frozen: eval mode too, so no normalisation statistic moves
         encoder.requires_grad_(False).eval()
-    loss_module = make_loss(cfg, actor, qvalue, env.action_spec_unbatched, cost_critic)
+    loss_module = make_loss(cfg, actor, qvalue, env.action_spec_unbatched, cost_critic,
+                            shared_encoder)  # fmt: skip
     target_updater = SoftUpdate(loss_module, tau=cfg.target_update)
     optimizers = make_optimizers(cfg, loss_module)
     replay_buffer = _make_replay_buffer(cfg, out_dir)
-    keys = stored_keys(actor, qvalue, cost_critic)
+    keys = stored_keys(actor, qvalue, cost_critic, shared_encoder)
 
     frames, updates, best_score, past_wall, stale = 0, 0, None, 0.0, 0
     episodes = int(env.batch_size.numel())  # the episodes the env begins with
@@ -600,4 +680,11 @@ def _check_fits(module: torch.nn.Module, state: dict, path: Path, what: str) -> 
         )
 
 
-__all__ = ["SACConfig", "make_loss", "make_optimizers", "sac_update", "train_sac"]
+__all__ = [
+    "SACConfig",
+    "SharedEncoderSACLoss",
+    "make_loss",
+    "make_optimizers",
+    "sac_update",
+    "train_sac",
+]

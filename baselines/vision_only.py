@@ -160,21 +160,41 @@ class VisionOnly(Method):
         return summary
 
 
+# fields of the vision budget's ``sac`` block that pick the networks, not SACConfig's
+SAC_NETWORK_OPTIONS = {"frozen_encoder": False, "shared_encoder": False, "store_geometry": True}
+
+
 def _fine_tune(cfg, sac: dict, policy, start: Path, make_env, teacher, validate, out: Path):
     """SAC from a DAgger checkpoint in the same sim, with a BC term on the teacher's labels.
 
-    ``frozen_encoder`` (a field of the budget's ``sac`` block, not of SACConfig) trains the
-    actor's output layer and a critic on its gripper-point feature only, the PointNet++
-    frozen and run once per collected transition.
+    Three fields of the budget's ``sac`` block (:data:`SAC_NETWORK_OPTIONS`, not of
+    SACConfig) pick the networks:
+    ``frozen_encoder`` trains the actor's output layer and a critic on its gripper-point
+    feature only, the PointNet++ frozen and run once per collected transition;
+    ``shared_encoder`` trains the whole actor end to end with the critics as heads on its
+    gripper-point feature (:class:`~fcvp_rl.algos.sac.SharedEncoderSACLoss`); neither:
+    end to end with the policy's own critic. ``store_geometry`` (default true; end to
+    end only) keeps each transition's PointNet++ geometry in the replay buffer, about
+    17 kB more a transition, so no update recomputes it (same outputs).
     """
     from torchrl.envs import TransformedEnv
 
     from fcvp_rl.algos.sac import SACConfig, train_sac
     from fcvp_rl.algos.teacher import TeacherLabel
-    from fcvp_rl.models.policies import frozen_heads, load_policy, make_critic, policy_config_dict
+    from fcvp_rl.models.policies import (
+        cloud_geometry,
+        frozen_heads,
+        load_policy,
+        make_critic,
+        policy_config_dict,
+        with_geometry,
+    )
     from fcvp_rl.schemas import structured
 
-    frozen = bool(sac.pop("frozen_encoder", False))
+    frozen, shared, geometry = (bool(sac.pop(k, v)) for k, v in SAC_NETWORK_OPTIONS.items())
+    geometry = geometry and not frozen
+    if frozen and shared:
+        raise ValueError("sac: frozen_encoder and shared_encoder exclude each other")
     sac_cfg = structured(SACConfig, {**sac, "seed": int(cfg.seed)}, "sac")
     actor = load_policy(start).train()
 
@@ -184,12 +204,19 @@ def _fine_tune(cfg, sac: dict, policy, start: Path, make_env, teacher, validate,
 
     resume = bool(cfg.resume) and (out / "sac" / "last.pt").exists()
     common = {"policy_config": policy_config_dict(policy), "evaluate": validate,
-              "resume": resume, "progress": bool(cfg.progress)}  # fmt: skip
+              "resume": resume, "progress": bool(cfg.progress), "collect_policy": actor,
+              "encoder": cloud_geometry(actor) if geometry else None}  # fmt: skip
     if frozen:
         encoder, head, critic = frozen_heads(actor, policy)
+        common["encoder"] = encoder
+        return train_sac(sac_cfg, make_sac_env, head, critic, out / "sac", **common)
+    if shared:
+        encoder, head, critic = frozen_heads(actor, policy, shared=True, geometry=geometry)
         return train_sac(sac_cfg, make_sac_env, head, critic, out / "sac",
-                         collect_policy=actor, encoder=encoder, **common)  # fmt: skip
-    return train_sac(sac_cfg, make_sac_env, actor, make_critic(policy), out / "sac", **common)
+                         shared_encoder=encoder, **common)  # fmt: skip
+    loss_actor = with_geometry(actor) if geometry else actor
+    return train_sac(sac_cfg, make_sac_env, loss_actor, make_critic(policy, geometry),
+                     out / "sac", **common)  # fmt: skip
 
 
-__all__ = ["ModeActor", "VisionOnly", "load_actor"]
+__all__ = ["SAC_NETWORK_OPTIONS", "ModeActor", "VisionOnly", "load_actor"]

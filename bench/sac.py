@@ -1,11 +1,15 @@
 """SAC updates/s: one ``sac_update`` (actor, both critics, temperature, target nets).
 
-The modules come from a factory, ``factory(batch_size) -> (actor, qvalue, batch)``, so
-any actor and critic can be measured. By default: SAC-paper-sized stand-in MLPs, the
-vision actor (cpu preset) with the latent critic and with the pointwise critic end to
-end on the env's clouds, the frozen-encoder heads on stored features, the sim-B
-baselines' heads (SAC and SAC-Lagrangian) and DAgger's maximum-likelihood update of the
-vision actor.
+The modules come from a factory, ``factory(batch_size) -> (actor, qvalue, batch[, cost
+critic[, shared encoder]])``, so any actor and critic can be measured. By default:
+SAC-paper-sized stand-in MLPs, the vision actor (cpu preset) end to end on the env's
+clouds with the latent critic (geometry computed in the update, as before the buffer
+stored it, and stored), with the pointwise critic, and with the critics as heads on a
+shared encoder (:class:`~fcvp_rl.algos.sac.SharedEncoderSACLoss`, geometry stored), the
+frozen-encoder heads on stored features, the sim-B baselines' heads (SAC and
+SAC-Lagrangian) and DAgger's maximum-likelihood update of the vision actor. The
+end-to-end variants run in alternating rounds (``--rounds``), so their ratios come
+from one run.
 
 Usage::
 
@@ -13,6 +17,7 @@ Usage::
     python bench/sac.py --factory mypkg.mod:modules      # your (actor, qvalue, batch[, cost])
     python bench/sac.py --factory "multimodal head" --batch 256
     python bench/sac.py --threads 1
+    python bench/sac.py --end-to-end --rounds 3          # only the end-to-end variants
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import math
+import statistics
 import time
 from collections.abc import Callable
 
@@ -126,17 +132,43 @@ def env_batch(batch_size: int) -> TensorDict:
     )
 
 
-def vision(batch_size: int, critic: str = "latent") -> tuple:
-    """The vision actor (cpu preset) and a PointNet++ critic, end to end."""
-    from fcvp_rl.models.policies import PolicyConfig, make_actor, make_critic
+def vision(batch_size: int, critic: str = "latent", geometry: bool = False) -> tuple:
+    """The vision actor (cpu preset) and a PointNet++ critic, end to end; with
+    ``geometry`` the batch holds the clouds' geometry and both read it."""
+    from fcvp_rl.models.policies import (
+        PolicyConfig,
+        cloud_geometry,
+        make_actor,
+        make_critic,
+        with_geometry,
+    )
 
     config = PolicyConfig(critic=critic)
-    return make_actor(config), make_critic(config), env_batch(batch_size)
+    actor, batch = make_actor(config), env_batch(batch_size)
+    if not geometry:
+        return actor, make_critic(config), batch
+    with torch.no_grad():
+        cloud_geometry(actor)(batch)
+        cloud_geometry(actor)(batch["next"])
+    return with_geometry(actor), make_critic(config, geometry=True), batch
 
 
 def vision_pointwise(batch_size: int) -> tuple:
     """The prior work's critic: the action repeated on every point."""
     return vision(batch_size, "pointwise")
+
+
+def vision_shared(batch_size: int) -> tuple:
+    """The actor's PointNet++ shared by the actor and the twin critics (their heads),
+    trained by the critics' loss; geometry stored."""
+    from fcvp_rl.models.policies import cloud_geometry, frozen_heads, make_actor
+
+    actor, batch = make_actor(), env_batch(batch_size)
+    with torch.no_grad():
+        cloud_geometry(actor)(batch)
+        cloud_geometry(actor)(batch["next"])
+    encoder, head, critic = frozen_heads(actor, shared=True, geometry=True)
+    return head, critic, batch, None, encoder
 
 
 def vision_frozen(batch_size: int) -> tuple:
@@ -196,9 +228,14 @@ def dagger_updates_per_second(batch_size: int, n: int) -> float:
     return n / (time.perf_counter() - start)
 
 
+END_TO_END = {
+    "vision, latent critic": vision,
+    "vision, latent critic, geometry stored": lambda batch_size: vision(batch_size, geometry=True),
+    "vision, shared encoder, geometry stored": vision_shared,
+}
 FACTORIES = {
     "stand-in MLPs": stand_in_modules,
-    "vision, latent critic": vision,
+    **END_TO_END,
     "vision, pointwise critic": vision_pointwise,
     "vision, frozen encoder": vision_frozen,
     "multimodal head": head,
@@ -215,30 +252,53 @@ def load_factory(spec: str) -> Callable[[int], tuple]:
     return getattr(importlib.import_module(module), name)
 
 
+def measure(name: str, factory: Callable[[int], tuple], args: argparse.Namespace) -> float:
+    """Builds ``factory``'s modules, prints and returns its updates/s."""
+    actor, qvalue, batch, *extra = factory(args.batch)  # then: a cost critic, a shared encoder
+    cost, shared = (extra + [None, None])[:2]
+    spec = Bounded(-1.0, 1.0, shape=(ACTION_DIM,))
+    loss = make_loss(SACConfig(), actor, qvalue, spec, cost, shared)
+    rate = updates_per_second(loss, make_optimizers(SACConfig(), loss), batch, args.updates)
+    params = sum(p.numel() for p in loss.parameters())
+    print(f"SAC {name}: {rate:.1f} updates/s ({1e3 / rate:.0f} ms) at batch {args.batch}, "
+          f"{args.threads} threads, {params / 1e3:.0f}k loss parameters", flush=True)  # fmt: skip
+    return rate
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--factory", default=None,
                         help="a factory's name, or module:function returning (actor, qvalue, "
-                             "batch[, cost critic])")  # fmt: skip
+                             "batch[, cost critic[, shared encoder]])")  # fmt: skip
+    parser.add_argument("--end-to-end", action="store_true", help="only the end-to-end variants")
     parser.add_argument("--batch", type=int, default=64)
     parser.add_argument("--updates", type=int, default=20)
+    parser.add_argument("--rounds", type=int, default=1, help="alternations of the end-to-end")
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args(argv)
 
     torch.set_num_threads(args.threads)
-    factories = {args.factory: load_factory(args.factory)} if args.factory else FACTORIES
-    for name, factory in factories.items():
-        actor, qvalue, batch, *cost = factory(args.batch)  # a 4th item: a cost critic
-        spec = Bounded(-1.0, 1.0, shape=(ACTION_DIM,))
-        loss = make_loss(SACConfig(), actor, qvalue, spec, cost[0] if cost else None)
-        rate = updates_per_second(loss, make_optimizers(SACConfig(), loss), batch, args.updates)
-        params = sum(p.numel() for p in loss.parameters())
-        print(f"SAC {name}: {rate:.1f} updates/s ({1e3 / rate:.0f} ms) at batch {args.batch}, "
-              f"{args.threads} threads, {params / 1e3:.0f}k loss parameters")  # fmt: skip
-    if not args.factory:
-        rate = dagger_updates_per_second(args.batch, args.updates)
-        print(f"DAgger vision actor: {rate:.1f} updates/s ({1e3 / rate:.0f} ms) at batch "
-              f"{args.batch}")  # fmt: skip
+    if args.factory:
+        measure(args.factory, load_factory(args.factory), args)
+        return
+    rates: dict[str, list[float]] = {name: [] for name in END_TO_END}
+    for _ in range(args.rounds):
+        for name, factory in END_TO_END.items():
+            rates[name].append(measure(name, factory, args))
+    today = statistics.median(rates["vision, latent critic"])
+    for name, runs in rates.items():
+        print(
+            f"end to end, {name}: median {statistics.median(runs):.2f} updates/s, "
+            f"{statistics.median(runs) / today:.2f}x the latent critic computing its geometry"
+        )
+    if args.end_to_end:
+        return
+    for name, factory in FACTORIES.items():
+        if name not in END_TO_END:
+            measure(name, factory, args)
+    rate = dagger_updates_per_second(args.batch, args.updates)
+    print(f"DAgger vision actor: {rate:.1f} updates/s ({1e3 / rate:.0f} ms) at batch "
+          f"{args.batch}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ from omegaconf import DictConfig
 from fcvp_rl.algos.sac import SACConfig
 from fcvp_rl.baselines import budget, get_method, list_methods
 from fcvp_rl.baselines.sim_b_heads import HeadMethod
+from fcvp_rl.baselines.vision_only import SAC_NETWORK_OPTIONS
 from fcvp_rl.schemas import structured
 
 SCALES = ("smoke", "cpu", "paper")
@@ -42,8 +43,7 @@ def sac_configs(cfg: DictConfig) -> dict[str, SACConfig]:
     stages = budget(cfg)
     seed = int(cfg.seed)
     if name == "vision_only":
-        sac = dict(stages["sac"])
-        sac.pop("frozen_encoder", None)
+        sac = {k: v for k, v in stages["sac"].items() if k not in SAC_NETWORK_OPTIONS}
         return {"sac": structured(SACConfig, {**sac, "seed": seed}, "sac")}
     out = {}
     for stage in ("pretrain", "finetune") if get_method(name).pretrained else ("finetune",):

@@ -12,6 +12,7 @@ from fcvp_rl.envs import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, DressingEnv
 from fcvp_rl.models.policies import (
     PolicyConfig,
     check_policy_inputs,
+    cloud_geometry,
     frozen_heads,
     gripper_centred,
     load_policy,
@@ -19,6 +20,7 @@ from fcvp_rl.models.policies import (
     make_critic,
     policy_config_dict,
     read_keys,
+    with_geometry,
 )
 
 FAST = {"settle_steps": 3, "substeps": 10}
@@ -107,3 +109,36 @@ def test_frozen_heads_share_the_actors_output_layer(obs):
     torch.testing.assert_close(moved, full["loc"] + 0.5)
     assert set(critic.in_keys) == {"actor_feature", "action"}
     assert critic(td.set("action", torch.zeros(3, 6)))["state_action_value"].shape == (3, 1)
+
+
+@pytest.mark.parametrize("critic", ["latent", "pointwise"])
+def test_stored_geometry_changes_no_output(obs, critic):
+    """A replay buffer's stored geometry (int16) gives the actor, the critics and the
+    shared encoder exactly the outputs they compute without it, and shares the weights."""
+    config = PolicyConfig(critic=critic)
+    actor = make_actor(config)
+    td = cloud_geometry(actor)(obs.select(*POLICY_KEYS).clone())
+    assert td["geometry", "sa0", "neighbours"].dtype == torch.int16
+    assert td["geometry"].batch_size == td.batch_size
+    plain = td.exclude("geometry")
+    same = {"rtol": 0, "atol": 0}
+    fast, slow = with_geometry(actor).module[0](td.clone()), actor.module[0](plain.clone())
+    torch.testing.assert_close(fast["loc"], slow["loc"], **same)
+    assert set(with_geometry(actor).parameters()) == set(actor.parameters())
+    q, q_plain = make_critic(config, geometry=True), make_critic(config)
+    q_plain.load_state_dict(q.state_dict())
+    td["action"] = plain["action"] = torch.rand(3, 6) * 2 - 1
+    value = "state_action_value"
+    torch.testing.assert_close(q(td.clone())[value], q_plain(plain.clone())[value], **same)
+    shared, _, _ = frozen_heads(actor, shared=True, geometry=True)
+    frozen, _, _ = frozen_heads(actor)
+    feature = "actor_feature"
+    torch.testing.assert_close(shared(td.clone())[feature], frozen(plain.clone())[feature], **same)
+
+
+def test_a_shared_encoder_holds_the_actor_below_its_output_layer():
+    actor = make_actor()
+    shared, head, _ = frozen_heads(actor, shared=True)
+    trunk, out = set(shared.parameters()), set(head.parameters())
+    assert trunk and out and not trunk & out  # the output layer is the actor head's alone
+    assert trunk | out == set(actor.parameters())

@@ -19,7 +19,14 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SoftUpdate
 
-from fcvp_rl.algos.sac import SACConfig, make_loss, make_optimizers, sac_update, train_sac
+from fcvp_rl.algos.sac import (
+    SACConfig,
+    SharedEncoderSACLoss,
+    make_loss,
+    make_optimizers,
+    sac_update,
+    train_sac,
+)
 from fcvp_rl.algos.teacher import TeacherLabel
 from fcvp_rl.checkpoint import CheckpointError, load_checkpoint
 from fcvp_rl.envs import DressingEnv
@@ -77,9 +84,10 @@ def make_encoder(width: int = 8) -> TensorDictModule:
     return TensorDictModule(PoolEncoder(width), in_keys=keys, out_keys=["features"])
 
 
-def make_modules(width: int = 8, frozen: bool = False) -> dict:
+def make_modules(width: int = 8, frozen: bool = False, shared: bool = False) -> dict:
     """Actor, critic and collect policy; ``frozen``: the heads read a separate encoder's
-    ``features``, else each of actor and critic holds its own encoder (raw observations)."""
+    ``features``; ``shared``: the same, the encoder trained in the loss (a shared
+    encoder); else each of actor and critic holds its own encoder (raw observations)."""
     features = width + 3
     head = TensorDictModule(
         nn.Sequential(MLP(in_features=features, out_features=2 * ACTION_DIM, num_cells=[16]),
@@ -88,7 +96,7 @@ def make_modules(width: int = 8, frozen: bool = False) -> dict:
     )  # fmt: skip
     q = ValueOperator(QHead(features, 16), in_keys=["features", "action"])
     encoder = make_encoder(width)
-    if not frozen:
+    if not (frozen or shared):
         head = TensorDictSequential(encoder, head)
         q = TensorDictSequential(make_encoder(width), q)
     spec = Bounded(-1.0, 1.0, shape=(ACTION_DIM,))
@@ -97,8 +105,9 @@ def make_modules(width: int = 8, frozen: bool = False) -> dict:
         return_log_prob=True,
     )  # fmt: skip
     modules = {"actor": actor, "qvalue": q}
-    if frozen:
-        modules.update(encoder=encoder, collect_policy=TensorDictSequential(encoder, actor))
+    if frozen or shared:
+        key = "encoder" if frozen else "shared_encoder"
+        modules.update({key: encoder, "collect_policy": TensorDictSequential(encoder, actor)})
     return modules
 
 
@@ -140,6 +149,7 @@ def run(out_dir: Path, modules: dict, evaluate=None, resume=False, **overrides) 
     return train_sac(cfg, make, modules["actor"], modules["qvalue"], out_dir,
                      policy_config={"width": 8}, collect_policy=modules.get("collect_policy"),
                      encoder=modules.get("encoder"), evaluate=evaluate, resume=resume,
+                     shared_encoder=modules.get("shared_encoder"),
                      progress=progress)  # fmt: skip
 
 
@@ -311,6 +321,54 @@ def test_frozen_encoder_fills_the_buffer_with_its_outputs(tmp_path: Path) -> Non
     assert "pointcloud" not in stored  # the heads read latents: no cloud is kept
     hidden = {*PRIVILEGED_KEYS, *METRIC_KEYS}
     assert not {k[-1] if isinstance(k, tuple) else k for k in stored} & hidden
+
+
+def test_a_shared_encoder_learns_from_the_critics_not_the_actor(transitions) -> None:
+    torch.manual_seed(0)
+    modules = make_modules(shared=True)
+    cfg = SACConfig()
+    loss = make_loss(cfg, modules["actor"], modules["qvalue"],
+                     shared_encoder=modules["shared_encoder"])  # fmt: skip
+    assert isinstance(loss, SharedEncoderSACLoss)
+    encoder = list(modules["shared_encoder"].parameters())
+
+    def encoder_grads(name: str) -> list:
+        loss.zero_grad(set_to_none=True)
+        modules["shared_encoder"].zero_grad(set_to_none=True)
+        loss(transitions.clone())[name].backward()
+        return [p.grad for p in encoder]
+
+    assert all(g is None or not g.any() for g in encoder_grads("loss_actor"))
+    assert any(g is not None and g.abs().sum() > 0 for g in encoder_grads("loss_qvalue"))
+
+    # the critics' optimiser steps the encoder, and its target copy follows at tau
+    optimizers, updater = make_optimizers(cfg, loss), SoftUpdate(loss, tau=0.5)
+    before = [p.detach().clone() for p in encoder]
+    target = loss.target_encoder_network_params.clone()
+    sac_update(loss, optimizers, transitions.clone(), updater)
+    assert any(not torch.equal(a, b) for a, b in zip(before, encoder, strict=True))
+    moved = loss.target_encoder_network_params
+    assert set(modules["shared_encoder"].parameters()) == set(encoder)  # not swapped out
+    for key, old in target.items(True, True):
+        online = loss.encoder_network_params.get(key).detach()
+        assert not moved.get(key).requires_grad  # a copy, not the online parameter
+        torch.testing.assert_close(moved.get(key), 0.5 * old + 0.5 * online)
+    with pytest.raises(ValueError, match="not supported"):
+        make_loss(cfg, modules["actor"], modules["qvalue"], cost_critic=modules["qvalue"],
+                  shared_encoder=modules["shared_encoder"])  # fmt: skip
+
+
+def test_a_shared_encoder_run_stores_observations_and_resumes(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    modules = make_modules(shared=True)
+    before = {k: v.clone() for k, v in modules["shared_encoder"].state_dict().items()}
+    run(tmp_path, modules, total_frames=20)
+    moved = modules["shared_encoder"].state_dict()
+    assert any(not torch.equal(v, moved[k]) for k, v in before.items())
+    stored = set(load_buffer(tmp_path)[:].keys(True, True))
+    assert {"pointcloud", ("next", "ee_force"), "action"} <= stored
+    assert "features" not in stored and ("next", "features") not in stored
+    assert run(tmp_path, make_modules(shared=True), resume=True)["frames"] == 40
 
 
 def test_raw_observation_heads_read_only_policy_keys(tmp_path: Path) -> None:

@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from fcvp_rl.checkpoint import load_checkpoint
 from fcvp_rl.models.policies import load_policy
@@ -74,6 +76,7 @@ def test_every_budget_maps_onto_its_trainers_configs(scale: str) -> None:
     from fcvp_rl.algos.force_regression import ForceTrainConfig
     from fcvp_rl.algos.sac import SACConfig
     from fcvp_rl.baselines import get_method, list_methods
+    from fcvp_rl.baselines.vision_only import SAC_NETWORK_OPTIONS
     from fcvp_rl.schemas import structured
 
     configs = Path(__file__).parents[1] / "configs"
@@ -86,8 +89,49 @@ def test_every_budget_maps_onto_its_trainers_configs(scale: str) -> None:
         OmegaConf.load(configs / "method" / "vision_only.yaml").budgets[scale]
     )
     structured(DAggerConfig, vision["dagger"], "dagger")
-    sac = {k: v for k, v in vision["sac"].items() if k != "frozen_encoder"}
+    sac = {k: v for k, v in vision["sac"].items() if k not in SAC_NETWORK_OPTIONS}
     if sac.get("total_frames", 0):
         structured(SACConfig, sac, "sac")
     force = OmegaConf.to_container(OmegaConf.load(configs / "force_model.yaml").budgets[scale])
     structured(ForceTrainConfig, force, "force_model")
+
+
+@pytest.mark.parametrize("mode", ["shared_encoder", "end_to_end"])
+def test_vision_sac_fine_tuning_stores_the_geometry_and_trains_the_actor(
+    tmp_path: Path, mode: str
+) -> None:
+    """The vision trainer's SAC stage end to end (``budgets.<scale>.sac``): the buffer
+    holds the clouds and their geometry (no feature: the shared encoder computes it in
+    each update), and the actor's PointNet++ below its output layer learns."""
+    from types import SimpleNamespace
+
+    from fcvp_rl.baselines.vision_only import _fine_tune
+    from fcvp_rl.checkpoint import save_checkpoint
+    from fcvp_rl.envs import DressingEnv
+    from fcvp_rl.models.policies import PolicyConfig, make_actor, policy_config_dict
+
+    torch.manual_seed(0)
+    policy, actor = PolicyConfig(), make_actor()
+    start = save_checkpoint(tmp_path / "start.pt", "policy", {"policy": policy_config_dict(policy)},
+                            {"actor": actor.state_dict()})  # fmt: skip
+    sac = {"total_frames": 20, "frames_per_batch": 10, "init_random_frames": 10,
+           "batch_size": 8, "updates_per_batch": 2, "buffer_size": 100, "eval_every": 0,
+           "checkpoint_every": 0, "logger": ""}  # fmt: skip
+    sac["shared_encoder"] = mode == "shared_encoder"
+
+    def make_env():
+        env = DressingEnv(num_envs=2, garments=("gown",), settle_steps=3, substeps=10, horizon=10)
+        return env.policy_view()
+
+    cfg = SimpleNamespace(seed=0, resume=False, progress=False)
+    result = _fine_tune(cfg, sac, policy, start, make_env, None, None, tmp_path)
+    assert result["updates"] == 4  # two batches, both past the random frames
+    ckpt = load_checkpoint(tmp_path / "sac" / "last.pt", "sac")
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(100))
+    buffer.loads(tmp_path / "sac" / ckpt["state"]["buffer"])
+    stored = set(buffer[:].keys())  # noqa: SIM118 (a TensorDict)
+    assert {"pointcloud", "geometry"} <= stored and "actor_feature" not in stored
+    assert buffer[:]["next", "geometry", "sa0", "neighbours"].dtype == torch.int16
+    trained = ckpt["state"]["actor"]
+    key = next(k for k in trained if ".net.sa.0." in k)
+    assert not torch.equal(trained[key], actor.state_dict()[key])  # the trunk moved

@@ -31,7 +31,7 @@ budgets:
     validation:             # best-checkpoint selection, on training bodies
       size: smoke           # fcvp_rl.splits sizes: smoke (4 episodes), cpu, paper
       horizon: 10
-    sac:                    # fcvp_rl.algos.sac.SACConfig fields (+ frozen_encoder); total_frames 0 skips it
+    sac:                    # fcvp_rl.algos.sac.SACConfig fields (+ frozen_encoder, shared_encoder, store_geometry); total_frames 0 skips it
       frozen_encoder: true  # train the actor's output layer and a critic on its gripper feature
       total_frames: 20
       frames_per_batch: 10

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictModuleBase
 from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
@@ -29,10 +30,11 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from fcvp_rl.checkpoint import load_checkpoint, load_state
 from fcvp_rl.envs.config import as_dataclass
 from fcvp_rl.envs.keys import ACTION_DIM, POLICY_KEYS
-from fcvp_rl.models.nets import PointNet2Encoder, PointNet2Seg
+from fcvp_rl.models.nets import PointNet2Encoder, PointNet2Seg, compact
 
 CLOUD_KEYS = ("pointcloud", "point_class", "point_mask")
 GRIPPER_CLASS = 2  # point_class column of the gripper point
+GEOMETRY_KEY = "geometry"  # a transition's PointNet++ geometry, as a replay buffer stores it
 
 
 @dataclass(frozen=True)
@@ -98,24 +100,44 @@ class GripperPointNet(nn.Module):
         self.scale_bias = float(torch.log(torch.expm1(torch.tensor(target))))
 
     def features(
-        self, cloud: torch.Tensor, point_class: torch.Tensor, mask: torch.Tensor
+        self,
+        cloud: torch.Tensor,
+        point_class: torch.Tensor,
+        mask: torch.Tensor,
+        geometry: TensorDictBase | None = None,
     ) -> torch.Tensor:
-        """The net's feature at the gripper point ``(*B, F)``, before its output layer."""
+        """The net's feature at the gripper point ``(*B, F)``, before its output layer;
+        ``geometry`` (:func:`cloud_geometry`'s) skips the sampling and grouping."""
         (cloud, lead), (point_class, _), (mask, _) = (
             _flat(cloud, 2), _flat(point_class, 2), _flat(mask, 1)
         )  # fmt: skip
         xyz, index = gripper_centred(cloud, point_class, mask)
-        feature = self.net.features_at(xyz, point_class, mask, query=index).squeeze(1)
+        feature = self.net.features_at(xyz, point_class, mask, geometry, query=index).squeeze(1)
         return feature.reshape(*lead, -1)
+
+    def geometry(
+        self, cloud: torch.Tensor, point_class: torch.Tensor, mask: torch.Tensor
+    ) -> TensorDict:
+        """The seg net's geometry of the gripper-centred clouds, indices as int16: what
+        :meth:`features` and the critics of the same preset read (same outputs)."""
+        (cloud, lead), (point_class, _), (mask, _) = (
+            _flat(cloud, 2), _flat(point_class, 2), _flat(mask, 1)
+        )  # fmt: skip
+        xyz, _ = gripper_centred(cloud, point_class, mask)
+        return compact(self.net.geometry(xyz, mask)).reshape(lead)
 
     def action_params(self, feature: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``loc`` and ``scale`` of the action from a gripper-point feature."""
         return _action_params(self.net.head, feature, self.scale_bias, self.config.min_scale)
 
     def forward(
-        self, cloud: torch.Tensor, point_class: torch.Tensor, mask: torch.Tensor
+        self,
+        cloud: torch.Tensor,
+        point_class: torch.Tensor,
+        mask: torch.Tensor,
+        geometry: TensorDictBase | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.action_params(self.features(cloud, point_class, mask))
+        return self.action_params(self.features(cloud, point_class, mask, geometry))
 
 
 def _action_params(head: nn.Linear, feature: torch.Tensor, bias: float, floor: float):
@@ -125,15 +147,30 @@ def _action_params(head: nn.Linear, feature: torch.Tensor, bias: float, floor: f
 
 class _GripperFeature(nn.Module):
     """A vision actor's net up to the gripper-point feature. The net is referenced, not
-    registered: this module has no parameters of its own, so freezing it leaves the
-    actor's output layer (shared with :class:`_ActionHead`) trainable."""
+    registered, so the actor's output layer (shared with :class:`_ActionHead`) is never
+    among this module's parameters: frozen (``trunk=False``) it has none; with ``trunk``
+    it registers the layers below the output layer, which a shared-encoder SAC trains
+    with the critics' loss."""
+
+    def __init__(self, net: GripperPointNet, trunk: bool = False) -> None:
+        super().__init__()
+        object.__setattr__(self, "_net", net)
+        if trunk:
+            self.trunk = nn.ModuleList([net.net.sa, net.net.global_sa, net.net.fp])
+
+    def forward(self, cloud, point_class, mask, geometry=None):
+        return self._net.features(cloud, point_class, mask, geometry)
+
+
+class _Geometry(nn.Module):
+    """:meth:`GripperPointNet.geometry` as a module (no parameters)."""
 
     def __init__(self, net: GripperPointNet) -> None:
         super().__init__()
         object.__setattr__(self, "_net", net)
 
     def forward(self, cloud, point_class, mask):
-        return self._net.features(cloud, point_class, mask)
+        return self._net.geometry(cloud, point_class, mask)
 
 
 class _ActionHead(nn.Module):
@@ -159,6 +196,10 @@ def _actor(module: TensorDictModuleBase) -> ProbabilisticActor:
     )
 
 
+def _cloud_keys(geometry: bool) -> list[str]:
+    return [*CLOUD_KEYS, GEOMETRY_KEY] if geometry else list(CLOUD_KEYS)
+
+
 def make_actor(config: PolicyConfig | Mapping | None = None) -> ProbabilisticActor:
     """The vision actor: ``TanhNormal`` over ``[-1, 1]^6`` from the gripper point's output.
 
@@ -176,23 +217,64 @@ def vision_net(actor: ProbabilisticActor) -> GripperPointNet:
     return actor.module[0].module
 
 
+def cloud_geometry(actor: ProbabilisticActor) -> TensorDictModule:
+    """Writes ``geometry``, the PointNet++ sampling and grouping indices of the
+    gripper-centred cloud (int16), for a replay buffer to store with each transition:
+    :func:`with_geometry`'s actor and the critics of :func:`make_critic` (``geometry=True``,
+    same preset) then skip computing them, with the same outputs.
+
+    Examples:
+        >>> import torch
+        >>> from fcvp_rl.envs import DressingEnv
+        >>> td = DressingEnv(num_envs=2, settle_steps=1).reset()
+        >>> actor = make_actor()
+        >>> td = cloud_geometry(actor)(td)
+        >>> td["geometry", "sa0", "neighbours"].dtype, td["geometry"].batch_size
+        (torch.int16, torch.Size([2]))
+        >>> fast = with_geometry(actor)
+        >>> torch.equal(fast(td.clone())["loc"], actor(td.clone())["loc"])
+        True
+    """
+    return TensorDictModule(_Geometry(vision_net(actor)), in_keys=list(CLOUD_KEYS),
+                            out_keys=[GEOMETRY_KEY])  # fmt: skip
+
+
+def with_geometry(actor: ProbabilisticActor) -> ProbabilisticActor:
+    """The same actor (its parameters shared) reading a stored ``geometry`` as well:
+    what a trainer's loss runs on a replay buffer filled through :func:`cloud_geometry`."""
+    net = TensorDictModule(vision_net(actor), in_keys=_cloud_keys(True), out_keys=["loc", "scale"])
+    return _actor(net)
+
+
 def frozen_heads(
-    actor: ProbabilisticActor, config: PolicyConfig | Mapping | None = None
+    actor: ProbabilisticActor,
+    config: PolicyConfig | Mapping | None = None,
+    *,
+    shared: bool = False,
+    geometry: bool = False,
 ) -> tuple[TensorDictModule, ProbabilisticActor, ValueOperator]:
-    """The frozen-encoder split of a vision actor, for cheap fine-tuning on a CPU.
+    """The split of a vision actor into an encoder and heads on its gripper-point
+    feature: frozen, for cheap fine-tuning on a CPU, or ``shared`` for end-to-end SAC.
+
+    Args:
+        actor: a :func:`make_actor` actor; the modules returned share its weights.
+        config: the critic's widths (``critic_hidden``).
+        shared: the encoder registers the layers below the actor's output layer (for
+            :class:`~fcvp_rl.algos.sac.SharedEncoderSACLoss`, which trains them with
+            the critics' loss); otherwise it has no parameters (frozen).
+        geometry: the encoder reads a stored ``geometry`` (:func:`cloud_geometry`).
 
     Returns:
         ``encoder`` (the actor's PointNet++ up to the gripper-point feature, written as
-        ``actor_feature``; SAC runs it once per collected transition, frozen), ``head``
+        ``actor_feature``; frozen, SAC runs it once per collected transition), ``head``
         (the actor's output layer on ``actor_feature``: a ``ProbabilisticActor`` that
         shares its weights with ``actor``, so training it trains ``actor``) and a
         critic on ``actor_feature`` and ``action``.
     """
     config = config if isinstance(config, PolicyConfig) else PolicyConfig.from_dict(config)
     net = vision_net(actor)
-    encoder = TensorDictModule(
-        _GripperFeature(net), in_keys=list(CLOUD_KEYS), out_keys=["actor_feature"]
-    )
+    encoder = TensorDictModule(_GripperFeature(net, trunk=shared), in_keys=_cloud_keys(geometry),
+                               out_keys=["actor_feature"])  # fmt: skip
     head = _actor(
         TensorDictModule(_ActionHead(net), in_keys=["actor_feature"], out_keys=["loc", "scale"])
     )
@@ -213,12 +295,12 @@ class LatentCritic(nn.Module):
             num_cells=list(config.critic_hidden),
         )
 
-    def forward(self, cloud, point_class, mask, action):
+    def forward(self, cloud, point_class, mask, action, geometry=None):
         (cloud, lead), (point_class, _), (mask, _), (action, _) = (
             _flat(cloud, 2), _flat(point_class, 2), _flat(mask, 1), _flat(action, 1)
         )  # fmt: skip
         xyz, _ = gripper_centred(cloud, point_class, mask)
-        latent = self.encoder(xyz, point_class, mask)
+        latent = self.encoder(xyz, point_class, mask, geometry)
         return self.head(torch.cat([latent, action], -1)).reshape(*lead, 1)
 
 
@@ -232,13 +314,14 @@ class PointwiseCritic(nn.Module):
             in_features=config.critic_latent, out_features=1, num_cells=list(config.critic_hidden)
         )
 
-    def forward(self, cloud, point_class, mask, action):
+    def forward(self, cloud, point_class, mask, action, geometry=None):
         (cloud, lead), (point_class, _), (mask, _), (action, _) = (
             _flat(cloud, 2), _flat(point_class, 2), _flat(mask, 1), _flat(action, 1)
         )  # fmt: skip
         xyz, _ = gripper_centred(cloud, point_class, mask)
         per_point = action.unsqueeze(1).expand(-1, xyz.shape[1], -1)
-        latent = self.encoder(xyz, torch.cat([point_class, per_point], -1), mask)
+        features = torch.cat([point_class, per_point], -1)
+        latent = self.encoder(xyz, features, mask, geometry)
         return self.head(latent).reshape(*lead, 1)
 
 
@@ -259,13 +342,17 @@ class PrivilegedCritic(nn.Module):
         return self.head(torch.cat([rel, gripper, action], -1))
 
 
-def make_critic(config: PolicyConfig | Mapping | None = None) -> ValueOperator:
-    """One Q-network (``SACLoss`` makes the twin); writes ``state_action_value``."""
+def make_critic(
+    config: PolicyConfig | Mapping | None = None, geometry: bool = False
+) -> ValueOperator:
+    """One Q-network (``SACLoss`` makes the twin); writes ``state_action_value``; with
+    ``geometry``, a cloud critic reads a stored ``geometry`` too (:func:`cloud_geometry`)."""
     config = config if isinstance(config, PolicyConfig) else PolicyConfig.from_dict(config)
     if config.critic == "privileged":
         return ValueOperator(PrivilegedCritic(config), in_keys=[*PRIVILEGED_STATE, "action"])
     cls = LatentCritic if config.critic == "latent" else PointwiseCritic
-    return ValueOperator(cls(config), in_keys=[*CLOUD_KEYS, "action"])
+    keys = [*CLOUD_KEYS, "action"] + ([GEOMETRY_KEY] if geometry else [])
+    return ValueOperator(cls(config), in_keys=keys)
 
 
 def read_keys(module: TensorDictModuleBase) -> set[str]:
@@ -307,7 +394,9 @@ def load_policy(path: str | Path, device: str = "cpu") -> ProbabilisticActor:
 __all__ = [
     "PolicyConfig",
     "check_policy_inputs",
+    "cloud_geometry",
     "load_policy",
     "make_actor",
     "make_critic",
+    "with_geometry",
 ]

@@ -51,6 +51,7 @@ __all__ = [
     "SALevel",
     "SetAbstraction",
     "ball_query",
+    "compact",
     "farthest_point_sample",
     "gather",
     "knn",
@@ -90,6 +91,12 @@ def gather(points: Tensor, idx: Tensor) -> Tensor:
     flat = (idx.long() + offset).reshape(-1)
     out = points.reshape(B * N, *points.shape[2:]).index_select(0, flat)
     return out.reshape(*idx.shape, *points.shape[2:])
+
+
+def compact(geometry: TensorDict) -> TensorDict:
+    """A :meth:`PointNet2Encoder.geometry` with its indices as int16 (every preset's
+    fit), the masks as they are: a quarter of the memory, for storing it per transition."""
+    return geometry.apply(lambda x: x if x.dtype == torch.bool else x.to(torch.int16))
 
 
 def _distance(a: Tensor, b: Tensor) -> Tensor:
