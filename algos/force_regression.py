@@ -15,7 +15,9 @@ of ``val_bodies`` (training bodies 30-35 by default) validate, the rest train. T
 held-out bodies 36-44 stay out of training and model selection altogether: a dataset
 collected on them (``split=heldout``) is only scored at the end.
 
-Each epoch is one pass over the training rows (or ``updates_per_epoch`` minibatches);
+Each epoch is one pass over the training rows (or ``updates_per_epoch`` minibatches; on
+a subset, ``trajectories_per_region``, as many as one pass over all of them, so points
+of a learning curve in data differ in data, not in updates);
 after it the validation L1 error (N) decides ``best.pt``, and ``patience`` epochs
 without improvement stop the run. Checkpoints are atomic: ``last.pt`` (with the
 optimiser and generator, which ``resume=True`` continues from) and ``best.pt``;
@@ -72,7 +74,8 @@ class ForceTrainConfig:
         lr: Adam learning rate.
         grad_clip: gradient norm clip.
         patience: epochs without a better validation L1 before stopping.
-        updates_per_epoch: minibatches per epoch; 0 is one pass over the training rows.
+        updates_per_epoch: minibatches per epoch; 0 is one pass over the training rows
+            (all of them, also when a subset of them trains).
         eval_batch_size: rows per forward pass when scoring.
         cache_geometry: compute the encoder's geometry once per row before training.
         logger: TorchRL logger backend (``csv``, ``tensorboard``, ``wandb``) or ``""``.
@@ -371,7 +374,8 @@ def train_force_model(
         heldout_path: a dataset of held-out bodies, scored at the end only.
         trajectories_per_region: train on the first this many training trajectories of
             each region only (:func:`first_trajectories`: nested subsets, for learning
-            curves in sim-B data); the validation rows stay all. ``None``: all.
+            curves in sim-B data); the validation rows stay all, and an epoch keeps
+            the minibatches of a pass over all training rows. ``None``: all.
         resume: continue from ``out_dir/last.pt``.
         progress: show a tqdm bar.
 
@@ -392,6 +396,7 @@ def train_force_model(
     data, meta = load_dataset(data_path)
     data = _fitted(model_config, data, meta, data_path)
     train_rows, val_rows = split_rows(data, val_bodies)
+    per_epoch = cfg.updates_per_epoch or math.ceil(len(train_rows) / cfg.batch_size)
     if trajectories_per_region is not None:
         train_rows = first_trajectories(data, train_rows, trajectories_per_region)
     target = lookahead_targets(data, model_config.lookahead)
@@ -434,7 +439,6 @@ def train_force_model(
             tensors.update(optim=optim.state_dict(), generator=gen.get_state())
         return save_checkpoint(out / f"{name}.pt", "force_model", config, tensors, meta_out)
 
-    per_epoch = cfg.updates_per_epoch or math.ceil(len(train_rows) / cfg.batch_size)
     bar = tqdm(range(state["epoch"], cfg.epochs), desc="force model", disable=not progress,
                initial=state["epoch"], total=cfg.epochs)  # fmt: skip
     for epoch in bar:

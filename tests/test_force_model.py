@@ -294,12 +294,13 @@ def test_a_learning_curve_trains_on_nested_subsets_of_trajectories(tmp_path):
     rows["episode"].copy_((torch.arange(64) // 8).unsqueeze(-1))  # 8 trajectories of 8 rows
     rows["region"].copy_(rows["episode"] % 2)
     rows["body"].copy_(torch.where(rows["episode"] >= 6, 30, 0))  # trajectories 6, 7 validate
-    cfg = ForceTrainConfig(epochs=1, batch_size=8, updates_per_epoch=1, logger="")
+    cfg = ForceTrainConfig(epochs=1, batch_size=8, logger="")  # an epoch: one pass
     seen = []
     for n in (1, 2, 4):  # 3 training trajectories per region: 4 takes them all
         out = train_force_model(cfg, SMALL, data, tmp_path / f"m{n}", progress=False,
                                 trajectories_per_region=n)  # fmt: skip
         assert out["rows"] == {"train": 8 * 2 * min(n, 3), "val": 16}
+        assert out["updates"] == 48 // 8  # a pass over all 48 training rows, whatever n
         saved = load_checkpoint(out["force_model"], "force_model")["config"]
         assert saved["trajectories_per_region"] == n
         seen.append(saved["data_meta"]["trajectories"])

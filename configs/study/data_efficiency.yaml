@@ -4,7 +4,9 @@
 # region of one sim-B dataset (nested subsets; the validation bodies' rows stay all; 35 is
 # all of `collect size=cpu`), on the figure's protocol.
 #   fcvp-rl figure +study=data_efficiency study.data=<a sim-B dataset> hydra.run.dir=results/data_efficiency_cpu
-# Trains the four force models (the scale's budget) into <run>/train/. The sim-B RL heads'
+# Trains the four force models (the scale's budget; each epoch as many updates as a pass
+# over all the training rows, so the models differ in data, not in updates) into
+# <run>/train/. The sim-B RL heads'
 # curves (their sim-B episodes on the same axis) are not part of this preset: a head
 # trained with +method.budgets.<scale>.finetune.sac.snapshot_episodes=[...] saves its actor at
 # those episode counts (<run>/finetune/snapshots/episodes_<n>.pt), each a variant's
