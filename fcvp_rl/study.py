@@ -4,11 +4,13 @@ A study is a config of the ``study`` group (``configs/study/<name>.yaml``, merge
 ``configs/figure.yaml``): what it evaluates (``methods`` and ``variants``, rows of the
 figure, on the figure's protocol: both protocols, intervals, seeds), and under
 ``study:`` what it plots: ``curves``, each an option that the rows vary (``x``, one
-value per row of ``rows``), and ``metrics``, summary entries of ``metrics.json``
-(``paper.force_violation``, ``fcvp.infeasible_ratio``, ...) drawn against it.
-:func:`write_study` writes ``study.md`` (every curve's points with their 95% intervals)
-and ``study.png`` (one panel per curve and metric) from the figure's ``metrics.json``,
-beside the figure's own files.
+value per row of ``rows``, or ``sim_b_trajectories``: each row's own sim-B training
+trajectories per region, read off ``metrics.json``), and ``metrics``, summary entries of
+``metrics.json`` (``paper.force_violation``, ``fcvp.infeasible_ratio``, ...) drawn
+against it. :func:`write_study` writes ``study.md`` (every curve's points with their 95%
+intervals) and ``study.png`` (one panel per curve and metric; with ``overlay: true``
+one panel per metric, every curve on it: methods on one axis) from the figure's
+``metrics.json``, beside the figure's own files.
 
 Examples:
     >>> metrics = {"methods": {"a": {"summary": {"all": {"paper": {
@@ -26,7 +28,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from fcvp_rl.envs.bodies import REGIONS
 from fcvp_rl.stats import cell
+
+TRAJECTORIES = "sim_b_trajectories"  # a curve's x: each row's sim-B trajectories per region
 
 
 def point(metrics: Mapping[str, Any], row: str, metric: str) -> Mapping[str, Any]:
@@ -45,11 +50,29 @@ def point(metrics: Mapping[str, Any], row: str, metric: str) -> Mapping[str, Any
     return summary[group][name]
 
 
+def xs(metrics: Mapping[str, Any], spec: Mapping[str, Any]) -> list:
+    """A curve's x values: its own, or (``x: sim_b_trajectories``) each row's sim-B
+    training trajectories per region as the figure recorded them.
+
+    Raises:
+        ValueError: a row whose trajectories the figure does not know.
+    """
+    if spec["x"] != TRAJECTORIES:
+        return list(spec["x"])
+    out = []
+    for row in spec["rows"]:
+        total = metrics["methods"][row].get(TRAJECTORIES)
+        if total is None:
+            raise ValueError(f"study row {row!r}: the figure recorded no sim-B trajectories")
+        out.append(total / len(REGIONS))
+    return out
+
+
 def check_study(study: Mapping[str, Any], rows: list[str]) -> None:
     """Raises ``ValueError`` for a curve whose ``x`` and ``rows`` differ in length or that
     names a row the figure does not run (before any work)."""
     for curve, spec in study["curves"].items():
-        if len(spec["x"]) != len(spec["rows"]):
+        if spec["x"] != TRAJECTORIES and len(spec["x"]) != len(spec["rows"]):
             raise ValueError(f"study curve {curve!r}: {len(spec['x'])} x values for"
                              f" {len(spec['rows'])} rows")  # fmt: skip
         missing = sorted(set(spec["rows"]) - set(rows))
@@ -65,40 +88,43 @@ def study_markdown(metrics: Mapping[str, Any], study: Mapping[str, Any]) -> str:
              f"| curve | x | row | {' | '.join(names)} |",
              "|---|---|---|" + "---|" * len(names)]  # fmt: skip
     for curve, spec in study["curves"].items():
-        for x, row in zip(spec["x"], spec["rows"], strict=True):
+        for x, row in zip(xs(metrics, spec), spec["rows"], strict=True):
             cells = [cell(point(metrics, row, metric), digits=4) for metric in names]
             lines.append(f"| {curve} | {x} | {row} | {' | '.join(cells)} |")
     return "\n".join(lines)
 
 
 def plot_study(metrics: Mapping[str, Any], study: Mapping[str, Any], path: Path) -> None:
-    """One panel per curve (rows of panels) and metric (columns), with interval bars."""
+    """One panel per curve (rows of panels) and metric (columns), with interval bars;
+    with ``study["overlay"]``, one row of panels, every curve on each (a legend)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     curves, names = list(study["curves"].items()), list(study["metrics"])
-    fig, axes = plt.subplots(len(curves), len(names), squeeze=False,
-                             figsize=(3.2 * len(names), 2.8 * len(curves)))  # fmt: skip
-    for i, (curve, spec) in enumerate(curves):
+    panels = [curves] if study.get("overlay") else [[c] for c in curves]
+    fig, axes = plt.subplots(len(panels), len(names), squeeze=False,
+                             figsize=(3.2 * len(names), 2.8 * len(panels)))  # fmt: skip
+    for i, group in enumerate(panels):
         for j, metric in enumerate(names):
-            points = [point(metrics, row, metric) for row in spec["rows"]]
-            values = [p["value"] for p in points]
-            low = [v - p["ci"][0] for v, p in zip(values, points, strict=True)]
-            high = [p["ci"][1] - v for v, p in zip(values, points, strict=True)]
-            ax = axes[i][j]
-            ax.errorbar(spec["x"], values, yerr=[low, high], marker="o", capsize=3)
-            numeric = all(isinstance(x, int | float) for x in spec["x"])  # else categories
-            if (
-                numeric
-                and len(set(spec["x"])) > 1
-                and min(spec["x"]) > 0
-                and max(spec["x"]) / min(spec["x"]) >= 16
-            ):
+            ax, every_x = axes[i][j], []
+            for curve, spec in group:
+                x = xs(metrics, spec)
+                points = [point(metrics, row, metric) for row in spec["rows"]]
+                values = [p["value"] for p in points]
+                low = [v - p["ci"][0] for v, p in zip(values, points, strict=True)]
+                high = [p["ci"][1] - v for v, p in zip(values, points, strict=True)]
+                ax.errorbar(x, values, yerr=[low, high], marker="o", capsize=3, label=curve)
+                every_x += x
+            numeric = all(isinstance(x, int | float) for x in every_x)  # else categories
+            if numeric and min(every_x) > 0 and max(every_x) / min(every_x) >= 16:
                 ax.set_xscale("log", base=2)
-            ax.set_xlabel(curve)
+            in_data = all(spec["x"] == TRAJECTORIES for _, spec in group)
+            ax.set_xlabel("sim-B trajectories per region" if in_data else group[0][0])
             ax.set_ylabel(metric)
+            if len(group) > 1:
+                ax.legend(fontsize="x-small")
     fig.suptitle(f"study {study['name']}")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -115,4 +141,4 @@ def write_study(folder: str | Path, study: Mapping[str, Any]) -> dict[str, Path]
     return paths
 
 
-__all__ = ["check_study", "plot_study", "point", "study_markdown", "write_study"]
+__all__ = ["check_study", "plot_study", "point", "study_markdown", "write_study", "xs"]

@@ -11,7 +11,8 @@ import sys
 import pytest
 from omegaconf import OmegaConf
 
-from fcvp_rl.study import check_study, study_markdown
+from fcvp_rl.envs.bodies import REGIONS
+from fcvp_rl.study import TRAJECTORIES, check_study, plot_study, study_markdown, xs
 
 TINY = ["env.horizon=4", "+env.settle_steps=3", "num_envs=4", "progress=false"]
 
@@ -49,6 +50,26 @@ def test_a_study_naming_missing_rows_fails_before_any_work():
         check_study(study, ["fcvp", "fcvp_k16"])
 
 
+def test_curves_in_sim_b_trajectories_read_each_rows_count_and_share_one_axis(tmp_path):
+    def row(trajectories, value):
+        summary = {"paper": {"dressed_ratio": {"value": value, "ci": [value - 0.1, value + 0.1]}}}
+        return {"sim_b_trajectories": trajectories, "summary": {"all": summary}}
+
+    metrics = {"methods": {"f5": row(40, 0.8), "f10": row(60, 0.85), "rl": row(300, 0.7),
+                           "v": row(None, 0.9)}}  # fmt: skip
+    study = {"name": "d", "overlay": True, "metrics": ["paper.dressed_ratio"],
+             "curves": {"fcvp": {"x": TRAJECTORIES, "rows": ["f5", "f10"]},
+                        "rl": {"x": TRAJECTORIES, "rows": ["rl"]}}}  # fmt: skip
+    check_study(study, ["f5", "f10", "rl"])
+    assert xs(metrics, study["curves"]["fcvp"]) == [10, 15]  # per region: 4 regions
+    assert "| rl | 75.0 | rl | 0.7000 [0.6000, 0.8000] |" in study_markdown(metrics, study)
+    plot_study(metrics, study, tmp_path / "study.png")
+    assert (tmp_path / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    study["curves"]["rl"]["rows"] = ["v"]  # a row that trained nothing it can count
+    with pytest.raises(ValueError, match="no sim-B trajectories"):
+        study_markdown(metrics, study)
+
+
 def _model_field(name: str):
     def read(path: str):
         from fcvp_rl.models.force_model import load_force_model
@@ -64,6 +85,7 @@ def _trajectories_per_region(path: str) -> int:
     return load_checkpoint(path, "force_model")["config"]["trajectories_per_region"]
 
 
+HEADS = ("multimodal", "force_residual", "multimodal_safe_rl")  # data_efficiency's methods
 STUDY_PARTS = {  # study -> what each part varies, read off its checkpoint, and the values
     "history": (_model_field("history"), [3, 5, 7]),
     "past_actions": (_model_field("past_actions"), [0, 1, 3, 5]),
@@ -78,9 +100,11 @@ def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(tmp_path
     stages = '["env.horizon=4","+env.settle_steps=3"]'  # the collection of the parts' data
     # one study's stages run as jobs of submitit's local executor, the others here
     launcher = ["stage_launcher.cluster=local"] if name == "history" else []
+    # only the study's own rows: the committed heads' curves (data_efficiency's) go too
+    heads = [f"~study.curves.{h}" for h in HEADS] if name == "data_efficiency" else []
     proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", f"+study={name}",
                            "size=smoke", "scale=smoke", "train=false", f"stage_overrides={stages}",
-                           "methods=[]", *launcher, *TINY, f"hydra.run.dir={run}"],
+                           "methods=[]", *heads, *launcher, *TINY, f"hydra.run.dir={run}"],
                           cwd=tmp_path, env=env, capture_output=True, text=True,
                           timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -90,7 +114,10 @@ def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(tmp_path
     metrics = json.loads((run / "metrics.json").read_text())
     read, values = STUDY_PARTS[name]
     (curve,) = study["curves"].values()
-    assert curve["x"] == values and set(curve["rows"]) == set(metrics["methods"])  # its rows only
+    assert set(curve["rows"]) == set(metrics["methods"])  # its rows only
+    assert xs(metrics, curve) == (values if curve["x"] != TRAJECTORIES else [
+        metrics["methods"][row]["sim_b_trajectories"] / len(REGIONS) for row in curve["rows"]
+    ])  # fmt: skip
     for value, row in zip(values, curve["rows"], strict=True):
         part = metrics["meta"]["variants"][row]["parts"]["force_model"]
         path = metrics["meta"]["parts"][part]
