@@ -1,7 +1,9 @@
 """Soft Actor-Critic from TorchRL parts, generic over the actor and critic modules.
 
 The loop, top to bottom in :func:`train_sac`: a single-process ``Collector`` steps the
-batched env (uniform random actions for the first ``init_random_frames``), each batch
+batched env (or, with ``collector_workers`` > 1, TorchRL's ``MultiSyncCollector`` over
+worker processes that each step a share of the slots; uniform random actions for the
+first ``init_random_frames``), each batch
 is flattened, optionally passed through a frozen ``encoder``, cut down to the keys the
 heads read and written to a ``TensorDictReplayBuffer``; then ``updates_per_batch``
 gradient steps of ``SACLoss`` (two Q nets, TD(0) targets, learned temperature) with
@@ -34,8 +36,9 @@ from typing import Any
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
-from torchrl.collectors import Collector
+from torchrl.collectors import Collector, MultiSyncCollector
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data.utils import CloudpickleWrapper
 from torchrl.envs import EnvBase
 from torchrl.modules import ProbabilisticActor
 from torchrl.objectives import SACLoss, SoftUpdate
@@ -68,6 +71,12 @@ class SACConfig:
             the actor and the temperature join: fine-tuning a pretrained actor on a fresh
             critic's gradients would first undo the pretraining.
         buffer_size: replay buffer capacity in transitions.
+        collector_workers: env processes. 1: the env steps in this process (``Collector``;
+            its cloth in threads). W > 1: ``MultiSyncCollector`` over W worker processes,
+            each an env of ``1 / W`` of the slots (:func:`worker_share`: one cloth thread,
+            its own seed) and its own copy of the collect policy, whose weights are sent
+            to them after every batch's updates (``update_policy_weights_``); anything
+            frozen inside the env (a vision encoder) stays as each worker built it.
         storage: ``"memory"`` (``LazyTensorStorage``) or ``"memmap"``
             (``LazyMemmapStorage`` under ``out_dir/replay``, for buffers larger than RAM).
         gamma: discount factor of the TD(0) target.
@@ -117,6 +126,7 @@ class SACConfig:
     batch_size: int = 64
     updates_per_batch: int = 100
     critic_warmup: int = 0
+    collector_workers: int = 1
     buffer_size: int = 100_000
     storage: str = "memory"
     gamma: float = 0.99
@@ -147,8 +157,28 @@ class SACConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "snapshot_episodes", tuple(int(n) for n in self.snapshot_episodes))
+        if self.collector_workers < 1:
+            raise ValueError(f"collector_workers must be >= 1, got {self.collector_workers}")
         if self.multiplier not in ("gradient", "pid"):
             raise ValueError(f"multiplier must be 'gradient' or 'pid', got {self.multiplier!r}")
+
+
+def worker_share(num_envs: int, seed: int, worker: int = 0, workers: int = 1) -> dict[str, int]:
+    """The env keywords of one of ``workers`` collector processes: its share of the
+    ``num_envs`` slots, a seed of its own and, with several, one cloth thread (the cores
+    are the processes'); a trainer's ``make_env(worker, workers)`` passes them on.
+
+    Examples:
+        >>> worker_share(16, seed=0)
+        {'num_envs': 16, 'seed': 0}
+        >>> worker_share(16, seed=0, worker=1, workers=2)
+        {'num_envs': 8, 'seed': 1000, 'cloth_workers': 1}
+    """
+    if num_envs % workers:
+        raise ValueError(f"{num_envs} env slots do not split over {workers} collector workers")
+    if workers == 1:
+        return {"num_envs": num_envs, "seed": seed}
+    return {"num_envs": num_envs // workers, "seed": seed + 1000 * worker, "cloth_workers": 1}
 
 
 class SharedEncoderSACLoss(SACLoss):
@@ -375,7 +405,9 @@ def train_sac(
     Args:
         cfg: the hyperparameters.
         make_env: builds the batched training env (a policy view: the heads must read
-            only what a deployed policy may).
+            only what a deployed policy may); with ``cfg.collector_workers`` > 1 it is
+            called as ``make_env(worker=i, workers=W)`` in each worker process (and in
+            this one for the specs) and builds that worker's share (:func:`worker_share`).
         actor: a ``ProbabilisticActor`` over a ``TanhNormal``; trained in place.
         qvalue: the critic template; ``SACLoss`` trains two copies of it (the module
             passed is left untrained: the critics are in ``last.pt``'s ``"qvalue"``).
@@ -419,7 +451,8 @@ def train_sac(
     if not resume and (out_dir / "last.pt").exists():
         raise FileExistsError(f"{out_dir} holds a run already: pass resume=True or a new out_dir")
     torch.manual_seed(cfg.seed)
-    env = make_env()
+    workers = cfg.collector_workers
+    env = make_env() if workers == 1 else make_env(worker=0, workers=workers)
     collect_policy = (actor if collect_policy is None else collect_policy).to(cfg.device)
     if encoder is not None:  # frozen: eval mode too, so no normalisation statistic moves
         encoder.requires_grad_(False).eval()
@@ -431,7 +464,7 @@ def train_sac(
     keys = stored_keys(actor, qvalue, cost_critic, shared_encoder)
 
     frames, updates, best_score, past_wall, stale = 0, 0, None, 0.0, 0
-    episodes = int(env.batch_size.numel())  # the episodes the env begins with
+    episodes = int(env.batch_size.numel()) * workers  # the episodes the envs begin with
     if resume:
         meta = _restore(out_dir, collect_policy, loss_module, optimizers, replay_buffer)
         frames, updates, best_score, past_wall = (
@@ -486,9 +519,7 @@ def train_sac(
             stale += 1
 
     if frames < cfg.total_frames:
-        collector = Collector(
-            env,
-            collect_policy,
+        common = dict(
             frames_per_batch=cfg.frames_per_batch,
             total_frames=cfg.total_frames - frames,
             init_random_frames=max(0, cfg.init_random_frames - frames),
@@ -496,6 +527,16 @@ def train_sac(
             storing_device=cfg.device,
             auto_register_policy_transforms=False,  # feed-forward policies: leave the env as is
         )
+        if workers == 1:
+            collector = Collector(env, collect_policy, **common)
+        else:  # spawned workers: the factory is cloudpickled (trainers pass closures)
+            env.close()
+            collector = MultiSyncCollector(
+                [CloudpickleWrapper(make_env)] * workers,
+                collect_policy,
+                create_env_kwargs=[{"worker": i, "workers": workers} for i in range(workers)],
+                **common,
+            )
         collector.set_seed(cfg.seed + frames)  # a resumed run sees new episodes
         bar = tqdm(total=cfg.total_frames, initial=frames, disable=not progress, desc="sac")
         for data in collector:
@@ -687,4 +728,5 @@ __all__ = [
     "make_optimizers",
     "sac_update",
     "train_sac",
+    "worker_share",
 ]

@@ -120,7 +120,7 @@ def train_head(
 ) -> dict[str, Any]:
     """Trains ``cfg.method``'s head (see :class:`HeadMethod`); returns a summary."""
     from fcvp_rl import splits
-    from fcvp_rl.algos.sac import SACConfig, train_sac
+    from fcvp_rl.algos.sac import SACConfig, train_sac, worker_share
     from fcvp_rl.envs import Episode, load_env_config, make_env_from_config
     from fcvp_rl.evaluate import evaluate, validation_options
     from fcvp_rl.models.heads import HeadConfig, make_head_actor, make_head_critic
@@ -157,10 +157,10 @@ def train_head(
                 f"unknown key(s) {sorted(block)} in method.budgets.{cfg.scale.name}.{folder}"
             )
 
-        def make_env() -> EnvBase:
-            env = make_env_from_config(sim, num_envs=int(cfg.num_envs), horizon=horizon,
-                                       body_indices=splits.TRAIN_BODIES, seed=int(cfg.seed),
-                                       reward=reward)  # fmt: skip
+        def make_env(worker: int = 0, workers: int = 1) -> EnvBase:
+            share = worker_share(int(cfg.num_envs), int(cfg.seed), worker, workers)
+            env = make_env_from_config(sim, horizon=horizon, body_indices=splits.TRAIN_BODIES,
+                                       reward=reward, **share)  # fmt: skip
             keep = ("cost",) if constrained else ()
             view = env.policy_view(keep=keep)
             view.append_transform(vision_transforms(pi_v, residual_scale,

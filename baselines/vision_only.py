@@ -93,6 +93,7 @@ class VisionOnly(Method):
 
         from fcvp_rl import splits
         from fcvp_rl.algos.dagger import DAggerConfig, train_dagger
+        from fcvp_rl.algos.sac import worker_share
         from fcvp_rl.envs import ScriptedController, make_env_from_config
         from fcvp_rl.evaluate import evaluate, validation_options
         from fcvp_rl.models.policies import (
@@ -110,14 +111,10 @@ class VisionOnly(Method):
         policy = PolicyConfig.from_dict(OmegaConf.to_container(cfg.method.net, resolve=True))
         torch.manual_seed(int(cfg.seed))
 
-        def make_env():
-            return make_env_from_config(
-                env_cfg,
-                num_envs=int(cfg.num_envs),
-                body_indices=splits.TRAIN_BODIES,
-                horizon=int(stages["horizon"]),
-                seed=int(cfg.seed),
-            )
+        def make_env(worker: int = 0, workers: int = 1):
+            share = worker_share(int(cfg.num_envs), int(cfg.seed), worker, workers)
+            return make_env_from_config(env_cfg, body_indices=splits.TRAIN_BODIES,
+                                        horizon=int(stages["horizon"]), **share)  # fmt: skip
 
         validation = splits.schedule("train", stages["validation"]["size"])
         physics = env_cfg["physics"]
@@ -198,8 +195,8 @@ def _fine_tune(cfg, sac: dict, policy, start: Path, make_env, teacher, validate,
     sac_cfg = structured(SACConfig, {**sac, "seed": int(cfg.seed)}, "sac")
     actor = load_policy(start).train()
 
-    def make_sac_env():
-        env = make_env()
+    def make_sac_env(**worker):  # a collector worker's share (worker, workers), if any
+        env = make_env(**worker)
         return TransformedEnv(env, TeacherLabel(teacher)) if sac_cfg.bc_weight > 0 else env
 
     resume = bool(cfg.resume) and (out / "sac" / "last.pt").exists()

@@ -26,6 +26,7 @@ from fcvp_rl.algos.sac import (
     make_optimizers,
     sac_update,
     train_sac,
+    worker_share,
 )
 from fcvp_rl.algos.teacher import TeacherLabel
 from fcvp_rl.checkpoint import CheckpointError, load_checkpoint
@@ -369,6 +370,28 @@ def test_a_shared_encoder_run_stores_observations_and_resumes(tmp_path: Path) ->
     assert {"pointcloud", ("next", "ee_force"), "action"} <= stored
     assert "features" not in stored and ("next", "features") not in stored
     assert run(tmp_path, make_modules(shared=True), resume=True)["frames"] == 40
+
+
+def make_worker_env(worker: int = 0, workers: int = 1) -> DressingEnv:
+    """:func:`make_env`'s two slots, split over ``workers`` processes."""
+    share = worker_share(2, seed=0, worker=worker, workers=workers)
+    env = DressingEnv(garments=("gown",), settle_steps=3, substeps=10, horizon=10, **share)
+    return env.policy_view()
+
+
+def test_two_collector_workers_collect_the_budget(tmp_path: Path) -> None:
+    """``collector_workers=2``: two spawned processes of one slot each collect the frames
+    between the updates, and a resumed run continues with them."""
+    torch.manual_seed(0)
+    out = run(tmp_path, make_modules(frozen=True), make_env=make_worker_env,
+              collector_workers=2, total_frames=20)  # fmt: skip
+    assert out["frames"] == 20 and out["updates"] == 4 and out["episodes"] >= 2
+    assert len(load_buffer(tmp_path)) == 20
+    out = run(tmp_path, make_modules(frozen=True), make_env=make_worker_env,
+              collector_workers=2, resume=True)  # fmt: skip
+    assert out["frames"] == 40 and out["updates"] == 8
+    with pytest.raises(ValueError, match="do not split"):
+        worker_share(3, seed=0, worker=0, workers=2)
 
 
 def test_raw_observation_heads_read_only_policy_keys(tmp_path: Path) -> None:
