@@ -213,7 +213,9 @@ class SharedEncoderSACLoss(SACLoss):
         self.feature_keys = list(encoder.out_keys)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        self.encoder_network(tensordict)  # the module holds the online parameters
+        # the module holds the online parameters (the loss's are the same tensors, on the
+        # device the modules were moved to before the loss: train_sac's order)
+        self.encoder_network(tensordict)
         # swapped in as plain tensors (``.data``): a TensorDictParams swapped in would take
         # the module's parameters back into the target on leaving, aliasing the two
         target = self.target_encoder_network_params.data
