@@ -189,6 +189,15 @@ PROTOCOL_NOTES = {
 }
 
 
+EXCESS = "infeasible_excess_n"  # FCVP's summary: the executed prediction's excess over tau
+EXCESS_NOTE = (
+    " Infeasible steps: share of FCVP's steps with no candidate predicted at or under tau"
+    " minus the margin; their excess over tau: how far the executed candidate's predicted force"
+    " lay above tau in them, per episode, then averaged (below zero: under tau, within"
+    " the margin)."
+)
+
+
 def comparison_table(metrics: Mapping[str, Any], protocol: str) -> str:
     """One protocol's comparison table (across regions) from ``metrics.json``'s data.
 
@@ -204,10 +213,13 @@ def comparison_table(metrics: Mapping[str, Any], protocol: str) -> str:
     columns = PROTOCOL_COLUMNS[protocol]
     head = ["method", *(c[0] for c in columns)]
     fcvp = any("fcvp" in m["summary"]["all"] for m in methods.values())
+    excess = any(EXCESS in m["summary"]["all"].get("fcvp", {}) for m in methods.values())
     if protocol == "paper":
         head.append("sim-B trajectories (per region)")
         if fcvp:
             head.append("infeasible steps")
+        if excess:
+            head.append("infeasible: excess over tau (N)")
         if paper:
             head += ["paper: dressed ratio", "paper: avg force violation",
                      "paper: sim-B trajectories per region"]  # fmt: skip
@@ -215,6 +227,7 @@ def comparison_table(metrics: Mapping[str, Any], protocol: str) -> str:
         f"#### Protocol `{protocol}`",
         "",
         f"Mean [95% bootstrap interval] across regions; {PROTOCOL_NOTES[protocol]}"
+        + (EXCESS_NOTE if protocol == "paper" and excess else "")
         + (
             " Paper columns: its Fig. 4 table (FleX sim B, its own force units)."
             if protocol == "paper" and paper
@@ -232,6 +245,9 @@ def comparison_table(metrics: Mapping[str, Any], protocol: str) -> str:
             if fcvp:
                 entry = s.get("fcvp", {}).get("infeasible_ratio")
                 cells.append("-" if entry is None else cell(entry, percent=True))
+            if excess:
+                entry = s.get("fcvp", {}).get(EXCESS)
+                cells.append("-" if entry is None else cell(entry))
             if paper:
                 theirs = paper.get(name, {})
                 ratio, violation = theirs.get("dressed_ratio"), theirs.get("force_violation")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import struct
 
 import numpy as np
@@ -203,3 +204,17 @@ def test_bad_input_raises(tmp_path):
     with pytest.raises(ValueError, match="share a label"):
         method_metrics(twin)
     assert not (tmp_path / FILES["table"]).exists()
+
+
+def test_the_infeasible_excess_column_only_where_fcvp_recorded_it(written, tmp_path):
+    _, results, paths = written
+    assert "excess over tau" not in paths["table"].read_text()  # no record has it
+    for i, record in enumerate(results["fcvp"].records):  # one episode had no such step
+        record["fcvp_infeasible_excess_n"] = math.nan if i == 0 else 0.5 * (i % 3)
+    out = write_figure(tmp_path, results, {"split": "heldout"}, resamples=0)
+    paper = _table_rows(out["table"], "paper")
+    column = paper["method"].index("infeasible: excess over tau (N)")
+    summary = json.loads(out["metrics"].read_text())["methods"]["fcvp"]["summary"]["all"]
+    assert paper["FCVP (ours)"][column] == cell(summary["fcvp"]["infeasible_excess_n"])
+    assert np.isfinite(summary["fcvp"]["infeasible_excess_n"]["value"])  # the NaN left out
+    assert paper["vision_only"][column] == "-"
