@@ -86,7 +86,10 @@ study:
   - paper.force_violation
   - paper.dressed_ratio
 stage_overrides: []
-resume: false
+resume: true
+stage_launcher:
+  cluster: null
+  parameters: {}
 split: heldout
 size: null
 num_envs: 16
