@@ -9,6 +9,7 @@ the timed window (long horizon, no safety stop).
     python bench/env.py                                    # B in {1, 16}, C++ cloth substeps
     python bench/env.py --backend torch --batch 4 --eager  # the torch solver, uncompiled
     python bench/env.py --batch 16 --against 384d838       # and a previous commit, alternating
+    python bench/env.py --device cuda --backend torch --batch 256 1024   # a GPU (bench/gpu.sh)
 """
 
 from __future__ import annotations
@@ -53,9 +54,11 @@ def bench(
     substeps: int | None,
     workers: int,
     backend: str = "auto",
+    device: str = "cpu",
 ) -> dict:
     extra = {} if substeps is None else {"substeps": substeps}
     env = DressingEnv(
+        device=device,
         num_envs=batch,
         garments=garments,
         horizon=10**6,
@@ -73,7 +76,7 @@ def bench(
 
     def act() -> TensorDict:
         action = 0.3 * (2 * torch.rand(batch, 6, generator=gen) - 1)
-        return TensorDict({"action": action}, batch_size=[batch])
+        return TensorDict({"action": action.to(env.device)}, batch_size=[batch])
 
     for _ in range(warmup):  # compiles, fills caches
         env.step(act())
@@ -141,6 +144,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     parser.add_argument("--substeps", type=int, default=None, help="default: the env's")
     parser.add_argument("--workers", type=int, default=2, help="cloth threads")
+    parser.add_argument("--device", default="cpu", help="the env's torch device, e.g. cuda")
     parser.add_argument("--against", metavar="REF", help="also run a git commit's bench")
     parser.add_argument("--rounds", type=int, default=3, help="with --against: alternations")
     parser.add_argument(
@@ -153,7 +157,8 @@ def main() -> None:
     print(
         f"torch {torch.__version__}, {args.threads} torch thread(s), {args.workers} cloth "
         f"worker(s), cloth backend {args.backend} ({'eager' if args.eager else 'compiled'} if "
-        f"torch), substeps {args.substeps or 'env default'}, garments {args.garments}"
+        f"torch), substeps {args.substeps or 'env default'}, garments {args.garments}, "
+        f"device {args.device}"
     )
     print(
         f"{'B':>3} {'P':>4} {'env-steps/s':>12} {'ms/step':>8} {'cloth':>6} {'sensor':>7} "
@@ -170,6 +175,7 @@ def main() -> None:
             args.substeps,
             args.workers,
             args.backend,
+            args.device,
         )
         p = r["parts"]
         print(
@@ -181,6 +187,8 @@ def main() -> None:
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     target = 150.0
     line = f"peak RSS {peak:.0f} MB; target: >= {target:.0f} env-steps/s at B=16"
+    if args.device.startswith("cuda"):
+        line = f"peak CUDA memory {torch.cuda.max_memory_allocated() / 2**20:.0f} MB; " + line
     if 16 in results:
         line += f", measured {results[16]['steps_per_s'] / target:.2f}x the target"
     print(line)
@@ -207,7 +215,7 @@ def compare(args: argparse.Namespace, results: dict) -> None:
         if k + 1 < args.rounds:
             for b in results:
                 r = bench(b, args.steps, args.warmup, not args.eager, args.garments,
-                          args.substeps, args.workers, args.backend)  # fmt: skip
+                          args.substeps, args.workers, args.backend, args.device)  # fmt: skip
                 mine[b].append(r["steps_per_s"])
     print(f"\nagainst {args.against}, {args.rounds} alternating round(s), env-steps/s:")
     for b in results:
