@@ -79,8 +79,8 @@ study:
   - robot.force_violation
   - robot.dressed_ratio
 stage_overrides:
-- budgets.cpu.epochs=3
-resume: false
+- budgets.cpu.epochs=6
+resume: true
 stage_launcher:
   cluster: null
   parameters: {}
