@@ -43,6 +43,7 @@ budgets:
       sac:
         total_frames: 30000
         frames_per_batch: 800      # 50 steps x 16 envs
+        collector_workers: 2       # two env processes of 8 slots: 1.34x the frames/s of one (bench/collect.py)
         init_random_frames: 0      # the head starts as pi_v: no uniform warm-up data
         batch_size: 256
         updates_per_batch: 200     # update-to-data ratio 0.25
