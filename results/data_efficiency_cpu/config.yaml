@@ -1,0 +1,114 @@
+env:
+  id: Dressing-v0
+  physics:
+    name: sim_b
+    stiffness_scale: 1.8
+    density_scale: 1.5
+    damping: 1.5
+    friction_static: 0.8
+    friction_dynamic: 0.65
+    grip_stiffness: 300.0
+    grip_damping: 12.0
+  num_envs: 1
+  garments:
+  - gown
+  - cardigan_1
+  - cardigan_2
+  - cardigan_3
+  - cardigan_4
+  regions:
+  - 0
+  - 1
+  - 2
+  - 3
+  horizon: 150
+  force_key: arm_force
+  tau: 5.5
+  safety_limit: 15.0
+  history: 5
+scale:
+  name: cpu
+  figure:
+    train: false
+methods:
+- multimodal
+- force_residual
+- multimodal_safe_rl
+train: false
+checkpoints:
+  vision_only: results/vision_only_cpu/policy.pt
+  force_model: results/fcvp_cpu/force_model/force_model.pt
+  multimodal: results/multimodal_cpu/policy.pt
+  force_residual: results/force_residual_cpu/policy.pt
+  multimodal_safe_rl: results/multimodal_safe_rl_cpu/policy.pt
+plugins: []
+method_options: {}
+variants:
+  fcvp_t5:
+    method: fcvp
+    parts:
+      force_model: force_model_t5
+  fcvp_t10:
+    method: fcvp
+    parts:
+      force_model: force_model_t10
+  fcvp_t20:
+    method: fcvp
+    parts:
+      force_model: force_model_t20
+  fcvp_t35:
+    method: fcvp
+    parts:
+      force_model: force_model_t35
+study:
+  name: data_efficiency
+  data: /work/data/sim_b_cpu
+  parts:
+    force_model_t5:
+    - trajectories_per_region=5
+    force_model_t10:
+    - trajectories_per_region=10
+    force_model_t20:
+    - trajectories_per_region=20
+    force_model_t35:
+    - trajectories_per_region=35
+  curves:
+    fcvp:
+      x: sim_b_trajectories
+      rows:
+      - fcvp_t5
+      - fcvp_t10
+      - fcvp_t20
+      - fcvp_t35
+    multimodal:
+      x: sim_b_trajectories
+      rows:
+      - multimodal
+    force_residual:
+      x: sim_b_trajectories
+      rows:
+      - force_residual
+    multimodal_safe_rl:
+      x: sim_b_trajectories
+      rows:
+      - multimodal_safe_rl
+  overlay: true
+  metrics:
+  - paper.force_violation
+  - paper.dressed_ratio
+  - robot.force_violation
+  - robot.dressed_ratio
+stage_overrides:
+- budgets.cpu.epochs=6
+resume: true
+stage_launcher:
+  cluster: null
+  parameters: {}
+split: heldout
+size: null
+num_envs: 16
+seed: 0
+seeds:
+- 0
+paper: false
+progress: false
