@@ -36,7 +36,7 @@ from typing import Any
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
-from torchrl.collectors import Collector, MultiSyncCollector
+from torchrl.collectors import Collector, MultiAsyncCollector, MultiSyncCollector
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.utils import CloudpickleWrapper
 from torchrl.envs import EnvBase
@@ -77,6 +77,12 @@ class SACConfig:
             its own seed) and its own copy of the collect policy, whose weights are sent
             to them after every batch's updates (``update_policy_weights_``); anything
             frozen inside the env (a vision encoder) stays as each worker built it.
+        collector_async: with ``collector_workers`` > 1, ``MultiAsyncCollector``: each
+            batch is one worker's, taken as it is ready, while the others go on
+            collecting with the weights they last got (about 2x the frames/s of
+            ``MultiSyncCollector`` here, ``bench/collect.py``). Off-policy SAC takes such
+            data, but the order of the workers' batches depends on timing, so a seed no
+            longer reproduces a run; hence off by default.
         storage: ``"memory"`` (``LazyTensorStorage``) or ``"memmap"``
             (``LazyMemmapStorage`` under ``out_dir/replay``, for buffers larger than RAM).
         gamma: discount factor of the TD(0) target.
@@ -127,6 +133,7 @@ class SACConfig:
     updates_per_batch: int = 100
     critic_warmup: int = 0
     collector_workers: int = 1
+    collector_async: bool = False
     buffer_size: int = 100_000
     storage: str = "memory"
     gamma: float = 0.99
@@ -533,7 +540,8 @@ def train_sac(
             collector = Collector(env, collect_policy, **common)
         else:  # spawned workers: the factory is cloudpickled (trainers pass closures)
             env.close()
-            collector = MultiSyncCollector(
+            kind = MultiAsyncCollector if cfg.collector_async else MultiSyncCollector
+            collector = kind(
                 [CloudpickleWrapper(make_env)] * workers,
                 collect_policy,
                 create_env_kwargs=[{"worker": i, "workers": workers} for i in range(workers)],

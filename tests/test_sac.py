@@ -379,16 +379,18 @@ def make_worker_env(worker: int = 0, workers: int = 1) -> DressingEnv:
     return env.policy_view()
 
 
-def test_two_collector_workers_collect_the_budget(tmp_path: Path) -> None:
+@pytest.mark.parametrize("asynchronous", [False, True], ids=["sync", "async"])
+def test_two_collector_workers_collect_the_budget(tmp_path: Path, asynchronous: bool) -> None:
     """``collector_workers=2``: two spawned processes of one slot each collect the frames
-    between the updates, and a resumed run continues with them."""
+    between the updates (in step, or each batch one worker's), and a resumed run
+    continues with them."""
     torch.manual_seed(0)
-    out = run(tmp_path, make_modules(frozen=True), make_env=make_worker_env,
-              collector_workers=2, total_frames=20)  # fmt: skip
+    workers = {"make_env": make_worker_env, "collector_workers": 2,
+               "collector_async": asynchronous}  # fmt: skip
+    out = run(tmp_path, make_modules(frozen=True), total_frames=20, **workers)
     assert out["frames"] == 20 and out["updates"] == 4 and out["episodes"] >= 2
     assert len(load_buffer(tmp_path)) == 20
-    out = run(tmp_path, make_modules(frozen=True), make_env=make_worker_env,
-              collector_workers=2, resume=True)  # fmt: skip
+    out = run(tmp_path, make_modules(frozen=True), resume=True, **workers)
     assert out["frames"] == 40 and out["updates"] == 8
     with pytest.raises(ValueError, match="do not split"):
         worker_share(3, seed=0, worker=0, workers=2)
