@@ -92,6 +92,10 @@ class SACConfig:
         lr_alpha: Adam learning rate of ``log_alpha`` (unused when ``fixed_alpha``).
         alpha_init: initial entropy temperature.
         fixed_alpha: keep the temperature at ``alpha_init``.
+        max_alpha: an upper bound on the learned temperature (TorchRL's ``max_alpha``);
+            ``None``: unbounded. With the BC anchor the actor's scale sits at its floor,
+            below any entropy target, so an unbounded temperature grows by a factor ``e``
+            every ``1 / lr_alpha`` updates until it outweighs the anchor.
         target_entropy: the temperature's entropy target; ``"auto"`` is ``-action_dim``.
         bc_weight: weight of ``-log pi(teacher_action | s)`` added to the actor loss
             when a sampled batch holds ``"teacher_action"``; 0 turns it off.
@@ -143,6 +147,7 @@ class SACConfig:
     lr_alpha: float = 3e-4
     alpha_init: float = 1.0
     fixed_alpha: bool = False
+    max_alpha: float | None = None
     target_entropy: float | str = "auto"
     bc_weight: float = 0.0
     eval_every: int = 10_000
@@ -168,6 +173,10 @@ class SACConfig:
             raise ValueError(f"collector_workers must be >= 1, got {self.collector_workers}")
         if self.multiplier not in ("gradient", "pid"):
             raise ValueError(f"multiplier must be 'gradient' or 'pid', got {self.multiplier!r}")
+        if self.max_alpha is not None and not self.max_alpha >= self.alpha_init:
+            raise ValueError(
+                f"max_alpha ({self.max_alpha}) must be >= alpha_init ({self.alpha_init})"
+            )
 
 
 def worker_share(num_envs: int, seed: int, worker: int = 0, workers: int = 1) -> dict[str, int]:
@@ -272,6 +281,7 @@ def make_loss(
         loss_function="l2",  # the SAC paper's squared Bellman error
         alpha_init=cfg.alpha_init,
         fixed_alpha=cfg.fixed_alpha,
+        max_alpha=cfg.max_alpha,
         target_entropy=cfg.target_entropy,
         action_spec=action_spec,
     )

@@ -154,6 +154,28 @@ def run(out_dir: Path, modules: dict, evaluate=None, resume=False, **overrides) 
                      progress=progress)  # fmt: skip
 
 
+@pytest.mark.parametrize("max_alpha", [None, 0.05])
+def test_max_alpha_bounds_a_temperature_below_its_entropy_target(transitions, max_alpha) -> None:
+    """An entropy target the actor never reaches (as with the BC anchor, whose likelihood
+    pins the scale to its floor) grows the temperature without end; ``max_alpha`` caps it."""
+    torch.manual_seed(0)
+    modules = make_modules(frozen=True)
+    batch = encoded(transitions, modules["encoder"])
+    cfg = SACConfig(alpha_init=0.01, max_alpha=max_alpha, target_entropy=50.0, lr_alpha=0.5)
+    loss, optimizers, updater = learner(cfg, modules)
+    alphas = [sac_update(loss, optimizers, batch.clone(), updater, update=i)["alpha"]
+              for i in range(20)]  # fmt: skip
+    if max_alpha is None:
+        assert alphas[-1] > 1.0, alphas
+    else:
+        assert max(alphas) <= max_alpha * (1 + 1e-5) and alphas[-1] > 0.9 * max_alpha, alphas
+
+
+def test_max_alpha_below_alpha_init_is_refused() -> None:
+    with pytest.raises(ValueError, match="max_alpha"):
+        SACConfig(alpha_init=0.1, max_alpha=0.05)
+
+
 def test_config_maps_from_a_yaml() -> None:
     omegaconf = pytest.importorskip("omegaconf")
     yaml = omegaconf.OmegaConf.create({"total_frames": 500, "target_entropy": -3.0})
