@@ -677,6 +677,10 @@ def _remove_stale_buffers(out_dir: Path, keep: Path) -> None:
 # ---------------------------------------------------------------------- resume
 
 
+_ALPHA_BOUNDS = ("min_log_alpha", "max_log_alpha")
+"""The buffers TorchRL's SACLoss registers for ``min_alpha`` / ``max_alpha``."""
+
+
 def _restore(
     out_dir: Path,
     collect_policy: torch.nn.Module,
@@ -697,6 +701,10 @@ def _restore(
     if not needed <= state.keys() or not {"frames", "updates"} <= meta.keys():
         raise CheckpointError(f"{path} is not a SAC training checkpoint (a best.pt?)")
     _check_fits(collect_policy, state["actor"], path, "policy")
+    # The temperature's bounds are this run's config, not state: a resumed run may set them
+    # (max_alpha added to a run that had none), and they are never read from the file.
+    bounds = {k: v for k, v in loss_module.state_dict().items() if k in _ALPHA_BOUNDS}
+    state["loss"] = {**{k: v for k, v in state["loss"].items() if k not in _ALPHA_BOUNDS}, **bounds}
     _check_fits(loss_module, state["loss"], path, "SAC loss (actor, critics, targets)")
     if state["optimizers"].keys() != optimizers.keys():
         raise CheckpointError(

@@ -284,6 +284,18 @@ def test_resume_continues_from_the_saved_frame_count(tmp_path: Path, storage: st
     assert done["frames"] == 80 and done["updates"] == 16  # nothing left to do
 
 
+def test_a_resumed_run_takes_its_temperature_bound_from_the_config(tmp_path: Path) -> None:
+    """The bound is config: a run resumed with ``max_alpha`` (and one resumed without it)
+    loads, and the checkpoint it writes holds the bound it ran with."""
+    torch.manual_seed(0)
+    run(tmp_path, make_modules(frozen=True), alpha_init=0.01, total_frames=20)
+    run(tmp_path, make_modules(frozen=True), resume=True, alpha_init=0.01, max_alpha=0.02)
+    loss = load_checkpoint(tmp_path / "last.pt", "sac")["state"]["loss"]
+    assert float(loss["max_log_alpha"].exp()) == pytest.approx(0.02)
+    run(tmp_path, make_modules(frozen=True), resume=True, alpha_init=0.01, total_frames=60)
+    assert "max_log_alpha" not in load_checkpoint(tmp_path / "last.pt", "sac")["state"]["loss"]
+
+
 def test_resume_needs_a_fitting_readable_checkpoint(tmp_path: Path) -> None:
     with pytest.raises(CheckpointError, match="no checkpoint at"):
         run(tmp_path, make_modules(frozen=True), resume=True)
