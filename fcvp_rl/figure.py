@@ -158,6 +158,9 @@ def build_methods(
         seeded = int(cfg.seed if seed is None else seed)
         instead = dict(extra.get("parts") or {})  # a variant's own parts (a study's)
         extra = {k: v for k, v in extra.items() if k not in ROW_KEYS}
+        for option in (*PART_OPTIONS.values(), "checkpoint_path"):  # a variant's own files
+            if option in extra:
+                extra[option] = _resolve(extra[option])
         unknown = sorted(set(instead.values()) - set(parts))
         if unknown or not set(instead) <= set(PART_OPTIONS):
             raise ValueError(f"variant {row!r}: parts {instead} must map {sorted(PART_OPTIONS)}"

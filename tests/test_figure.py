@@ -230,6 +230,19 @@ def test_variants_are_rows_of_their_method_with_other_options():
     assert [stage.name for stage in stages] == ["vision_only", "collect", "force_model"]
 
 
+def test_a_variants_own_files_are_found_from_any_folder(tmp_path, monkeypatch):
+    """A variant's ``checkpoint_path`` under ``results/`` resolves as the figure's parts do."""
+    from fcvp_rl.figure import REPO, build_methods
+
+    monkeypatch.chdir(tmp_path)
+    shipped = "results/multimodal_cpu/policy.pt"
+    cfg = _figure_cfg("methods=[vision_only]",
+                      f"+variants.head={{method:multimodal,checkpoint_path:{shipped}}}")  # fmt: skip
+    head = build_methods(cfg, {"vision_only": "pi.pt"})["head"]
+    assert head.checkpoint_path == str(REPO / shipped)
+    assert head.used_sim_b_trajectories() > 0  # the file's own count, read from its meta
+
+
 @pytest.mark.parametrize(
     "variant, message",
     [
