@@ -236,8 +236,8 @@ def test_a_variants_own_files_are_found_from_any_folder(tmp_path, monkeypatch):
 
     monkeypatch.chdir(tmp_path)
     shipped = "results/multimodal_cpu/policy.pt"
-    cfg = _figure_cfg("methods=[vision_only]",
-                      f"+variants.head={{method:multimodal,checkpoint_path:{shipped}}}")  # fmt: skip
+    variant = f"+variants.head={{method:multimodal,checkpoint_path:{shipped}}}"
+    cfg = _figure_cfg("methods=[vision_only]", variant)
     head = build_methods(cfg, {"vision_only": "pi.pt"})["head"]
     assert head.checkpoint_path == str(REPO / shipped)
     assert head.used_sim_b_trajectories() > 0  # the file's own count, read from its meta
