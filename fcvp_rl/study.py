@@ -108,7 +108,7 @@ def plot_study(metrics: Mapping[str, Any], study: Mapping[str, Any], path: Path)
                              figsize=(3.2 * len(names), 2.8 * len(panels)))  # fmt: skip
     for i, group in enumerate(panels):
         for j, metric in enumerate(names):
-            ax, every_x = axes[i][j], []
+            ax, every_x, every_y = axes[i][j], [], []
             for curve, spec in group:
                 x = xs(metrics, spec)
                 points = [point(metrics, row, metric) for row in spec["rows"]]
@@ -117,9 +117,12 @@ def plot_study(metrics: Mapping[str, Any], study: Mapping[str, Any], path: Path)
                 high = [p["ci"][1] - v for v, p in zip(values, points, strict=True)]
                 ax.errorbar(x, values, yerr=[low, high], marker="o", capsize=3, label=curve)
                 every_x += x
+                every_y += [p["ci"][0] for p in points] + values
             numeric = all(isinstance(x, int | float) for x in every_x)  # else categories
             if numeric and min(every_x) > 0 and max(every_x) / min(every_x) >= 16:
                 ax.set_xscale("log", base=2)
+            if min(every_y) > 0 and max(every_y) / min(every_y) >= 100:  # FCVP's 0.5 N by 100 N
+                ax.set_yscale("log")
             in_data = all(spec["x"] == TRAJECTORIES for _, spec in group)
             ax.set_xlabel("sim-B trajectories per region" if in_data else group[0][0])
             ax.set_ylabel(metric)
