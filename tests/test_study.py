@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+from importlib.resources import files
 
 import pytest
 from omegaconf import OmegaConf
@@ -85,7 +86,15 @@ def _trajectories_per_region(path: str) -> int:
     return load_checkpoint(path, "force_model")["config"]["trajectories_per_region"]
 
 
-HEADS = ("multimodal", "force_residual", "multimodal_safe_rl")  # data_efficiency's methods
+def _heads_dropped() -> list[str]:
+    """Overrides that leave data_efficiency with FCVP's curve alone: the heads' curves and
+    their snapshot variants need the committed cpu heads, which a smoke run does not have."""
+    preset = OmegaConf.load(files("fcvp_rl.configs") / "study" / "data_efficiency.yaml")
+    keep = set(preset.study.curves.fcvp.rows)
+    return [*(f"~study.curves.{c}" for c in preset.study.curves if c != "fcvp"),
+            *(f"~variants.{v}" for v in preset.variants if v not in keep)]  # fmt: skip
+
+
 STUDY_PARTS = {  # study -> what each part varies, read off its checkpoint, and the values
     "history": (_model_field("history"), [3, 5, 7]),
     "past_actions": (_model_field("past_actions"), [0, 1, 3, 5]),
@@ -101,7 +110,7 @@ def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(tmp_path
     # one study's stages run as jobs of submitit's local executor, the others here
     launcher = ["stage_launcher.cluster=local"] if name == "history" else []
     # only the study's own rows: the committed heads' curves (data_efficiency's) go too
-    heads = [f"~study.curves.{h}" for h in HEADS] if name == "data_efficiency" else []
+    heads = _heads_dropped() if name == "data_efficiency" else []
     proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", f"+study={name}",
                            "size=smoke", "scale=smoke", "train=false", f"stage_overrides={stages}",
                            "methods=[]", *heads, *launcher, *TINY, f"hydra.run.dir={run}"],

@@ -13,12 +13,39 @@
 # +method.budgets.<scale>.finetune.sac.snapshot_episodes=[...] saves its actor at those
 # episode counts (<run>/finetune/snapshots/episodes_<n>.pt), each a variant's
 # checkpoint_path, added to the head's curve.
+# The `*_long` curves are such snapshots (committed in results/data_efficiency_cpu/heads/)
+# of one long sim-B run per head: 300k frames asked, the BC anchor kept, no early
+# stopping (patience 0), the temperature bounded (max_alpha 0.1; unbounded it overtook
+# the anchor, the `multimodal_unbounded` row), SAC-Lagrangian with the PID multiplier;
+# each resumable (resume=true), e.g.
+#   fcvp-rl train method=multimodal env=sim_b method.policy_path=results/vision_only_cpu/policy.pt
+#     method.budgets.cpu.finetune.sac.total_frames=300000 method.budgets.cpu.finetune.sac.patience=0
+#     method.budgets.cpu.finetune.sac.eval_every=20000 method.budgets.cpu.finetune.sac.checkpoint_every=10000
+#     '+method.budgets.cpu.finetune.sac.snapshot_episodes=[100,200,400,800,1600,2400]'
+#     +method.budgets.cpu.finetune.sac.max_alpha=0.1 resume=true hydra.run.dir=<run>
+# and for multimodal_safe_rl, in both stages (P=method.budgets.cpu.pretrain, then .finetune):
+#     +$P.sac.multiplier=pid +$P.sac.pid_kp=0.1 +$P.sac.pid_ki=5.0e-5 +$P.sac.pid_kd=0.01
+#     +$P.sac.max_alpha=0.1
+# (OmniSafe's CPPOPID gains; its ki of 0.01 per epoch divided by the 200 updates per
+# batch, as this multiplier steps with every update).
 methods: [multimodal, force_residual, multimodal_safe_rl]
 variants:
   fcvp_t5: {method: fcvp, parts: {force_model: force_model_t5}}
   fcvp_t10: {method: fcvp, parts: {force_model: force_model_t10}}
   fcvp_t20: {method: fcvp, parts: {force_model: force_model_t20}}
   fcvp_t35: {method: fcvp, parts: {force_model: force_model_t35}}
+  multimodal_e100: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal/episodes_100.pt}
+  multimodal_e200: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal/episodes_200.pt}
+  multimodal_e400: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal/episodes_400.pt}
+  multimodal_e800: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal/episodes_800.pt}
+  force_residual_e100: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual/episodes_100.pt}
+  force_residual_e200: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual/episodes_200.pt}
+  force_residual_e400: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual/episodes_400.pt}
+  force_residual_e800: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual/episodes_800.pt}
+  multimodal_safe_rl_e100: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_100.pt}
+  multimodal_safe_rl_e200: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_200.pt}
+  multimodal_safe_rl_e400: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_400.pt}
+  multimodal_unbounded_e1600: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_unbounded/episodes_1600.pt}
 paper: false
 study:
   name: data_efficiency
@@ -33,5 +60,9 @@ study:
     multimodal: {x: sim_b_trajectories, rows: [multimodal]}
     force_residual: {x: sim_b_trajectories, rows: [force_residual]}
     multimodal_safe_rl: {x: sim_b_trajectories, rows: [multimodal_safe_rl]}
+    multimodal_long: {x: sim_b_trajectories, rows: [multimodal_e100, multimodal_e200, multimodal_e400, multimodal_e800]}
+    force_residual_long: {x: sim_b_trajectories, rows: [force_residual_e100, force_residual_e200, force_residual_e400, force_residual_e800]}
+    multimodal_safe_rl_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_e100, multimodal_safe_rl_e200, multimodal_safe_rl_e400]}
+    multimodal_unbounded: {x: sim_b_trajectories, rows: [multimodal_unbounded_e1600]}
   overlay: true            # one panel per metric, every method on it
   metrics: [paper.force_violation, paper.dressed_ratio, robot.force_violation, robot.dressed_ratio]
