@@ -126,10 +126,14 @@ def plot_study(metrics: Mapping[str, Any], study: Mapping[str, Any], path: Path)
             in_data = all(spec["x"] == TRAJECTORIES for _, spec in group)
             ax.set_xlabel("sim-B trajectories per region" if in_data else group[0][0])
             ax.set_ylabel(metric)
-            if len(group) > 1:
-                ax.legend(fontsize="x-small")
     fig.suptitle(f"study {study['name']}")
     fig.tight_layout()
+    if study.get("overlay") and len(curves) > 1:  # one legend under the panels, off the data
+        handles, labels = axes[0][0].get_legend_handles_labels()
+        rows = -(-len(labels) // 4)
+        fig.legend(handles, labels, loc="lower center", ncol=4, fontsize="small")
+        fig.set_figheight(fig.get_figheight() + 0.3 * rows)
+        fig.tight_layout(rect=(0, 0.3 * rows / fig.get_figheight(), 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
 

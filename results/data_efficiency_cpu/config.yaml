@@ -60,6 +60,42 @@ variants:
     method: fcvp
     parts:
       force_model: force_model_t35
+  multimodal_e100:
+    method: multimodal
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal/episodes_100.pt
+  multimodal_e200:
+    method: multimodal
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal/episodes_200.pt
+  multimodal_e400:
+    method: multimodal
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal/episodes_400.pt
+  multimodal_e800:
+    method: multimodal
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal/episodes_800.pt
+  force_residual_e100:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual/episodes_100.pt
+  force_residual_e200:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual/episodes_200.pt
+  force_residual_e400:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual/episodes_400.pt
+  force_residual_e800:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual/episodes_800.pt
+  multimodal_safe_rl_e100:
+    method: multimodal_safe_rl
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_100.pt
+  multimodal_safe_rl_e200:
+    method: multimodal_safe_rl
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_200.pt
+  multimodal_safe_rl_e400:
+    method: multimodal_safe_rl
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_400.pt
+  multimodal_unbounded_e1600:
+    method: multimodal
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_unbounded/episodes_1600.pt
 study:
   name: data_efficiency
   data: /work/data/sim_b_cpu
@@ -92,6 +128,30 @@ study:
       x: sim_b_trajectories
       rows:
       - multimodal_safe_rl
+    multimodal_long:
+      x: sim_b_trajectories
+      rows:
+      - multimodal_e100
+      - multimodal_e200
+      - multimodal_e400
+      - multimodal_e800
+    force_residual_long:
+      x: sim_b_trajectories
+      rows:
+      - force_residual_e100
+      - force_residual_e200
+      - force_residual_e400
+      - force_residual_e800
+    multimodal_safe_rl_long:
+      x: sim_b_trajectories
+      rows:
+      - multimodal_safe_rl_e100
+      - multimodal_safe_rl_e200
+      - multimodal_safe_rl_e400
+    multimodal_unbounded:
+      x: sim_b_trajectories
+      rows:
+      - multimodal_unbounded_e1600
   overlay: true
   metrics:
   - paper.force_violation
