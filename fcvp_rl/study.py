@@ -127,13 +127,15 @@ def plot_study(metrics: Mapping[str, Any], study: Mapping[str, Any], path: Path)
             ax.set_xlabel("sim-B trajectories per region" if in_data else group[0][0])
             ax.set_ylabel(metric)
     fig.suptitle(f"study {study['name']}")
-    fig.tight_layout()
+    bottom = 0.0  # the share of the figure's height under the panels
     if study.get("overlay") and len(curves) > 1:  # one legend under the panels, off the data
         handles, labels = axes[0][0].get_legend_handles_labels()
-        rows = -(-len(labels) // 4)
-        fig.legend(handles, labels, loc="lower center", ncol=4, fontsize="small")
-        fig.set_figheight(fig.get_figheight() + 0.3 * rows)
-        fig.tight_layout(rect=(0, 0.3 * rows / fig.get_figheight(), 1, 1))
+        columns = 4
+        legend_height = 0.3 * -(-len(labels) // columns)  # inches: 0.3 per legend row
+        fig.set_figheight(fig.get_figheight() + legend_height)
+        fig.legend(handles, labels, loc="lower center", ncol=columns, fontsize="small")
+        bottom = legend_height / fig.get_figheight()
+    fig.tight_layout(rect=(0, bottom, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
