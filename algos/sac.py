@@ -45,7 +45,7 @@ from torchrl.objectives import SACLoss, SoftUpdate
 from torchrl.record.loggers import get_logger
 from tqdm import tqdm
 
-from fcvp_rl.algos.teacher import TEACHER_KEY, teacher_nll
+from fcvp_rl.algos.teacher import BC_LOSSES, TEACHER_KEY
 from fcvp_rl.checkpoint import (
     CheckpointError,
     git_commit,
@@ -97,8 +97,13 @@ class SACConfig:
             below any entropy target, so an unbounded temperature grows by a factor ``e``
             every ``1 / lr_alpha`` updates until it outweighs the anchor.
         target_entropy: the temperature's entropy target; ``"auto"`` is ``-action_dim``.
-        bc_weight: weight of ``-log pi(teacher_action | s)`` added to the actor loss
-            when a sampled batch holds ``"teacher_action"``; 0 turns it off.
+        bc_weight: weight of the behaviour-cloning term added to the actor loss when a
+            sampled batch holds ``"teacher_action"``; 0 turns it off.
+        bc_loss: the term: ``"nll"``, ``-log pi(teacher_action | s)``
+            (:func:`~fcvp_rl.algos.teacher.teacher_nll`; it pins the actor's scale at
+            its floor), or ``"mse"``, the squared distance of the actor's deterministic
+            action to the teacher's (:func:`~fcvp_rl.algos.teacher.teacher_mse`, TD3+BC's;
+            the scale is left to the temperature).
         eval_every: frames between calls of ``evaluate`` (and once at the end); 0: never.
         patience: evaluations without a better score before training stops early
             (the budget is then the frames collected so far); 0: train to ``total_frames``.
@@ -150,6 +155,7 @@ class SACConfig:
     max_alpha: float | None = None
     target_entropy: float | str = "auto"
     bc_weight: float = 0.0
+    bc_loss: str = "nll"
     eval_every: int = 10_000
     patience: int = 0
     checkpoint_every: int = 10_000
@@ -171,6 +177,8 @@ class SACConfig:
         object.__setattr__(self, "snapshot_episodes", tuple(int(n) for n in self.snapshot_episodes))
         if self.collector_workers < 1:
             raise ValueError(f"collector_workers must be >= 1, got {self.collector_workers}")
+        if self.bc_loss not in BC_LOSSES:
+            raise ValueError(f"bc_loss must be one of {sorted(BC_LOSSES)}, got {self.bc_loss!r}")
         if self.multiplier not in ("gradient", "pid"):
             raise ValueError(f"multiplier must be 'gradient' or 'pid', got {self.multiplier!r}")
         if self.max_alpha is not None and not self.max_alpha >= self.alpha_init:
@@ -333,6 +341,7 @@ def sac_update(
     target_updater: SoftUpdate | None = None,
     *,
     bc_weight: float = 0.0,
+    bc_loss: str = "nll",
     update: int = 0,
     train_actor: bool = True,
 ) -> dict[str, float]:
@@ -346,8 +355,9 @@ def sac_update(
         optimizers: from :func:`make_optimizers`.
         batch: sampled transitions.
         target_updater: the ``SoftUpdate`` of ``loss_module``'s target Q nets.
-        bc_weight: weight of :func:`~fcvp_rl.algos.teacher.teacher_nll`, applied when
-            ``batch`` has ``"teacher_action"``.
+        bc_weight: weight of the behaviour-cloning term, applied when ``batch`` has
+            ``"teacher_action"``.
+        bc_loss: the term's name in :data:`~fcvp_rl.algos.teacher.BC_LOSSES`.
         update: the update's number, for the error message.
         train_actor: ``False`` leaves the actor, the temperature and the multiplier
             as they are (critic warm-up): only the critics' losses are stepped.
@@ -363,7 +373,7 @@ def sac_update(
     critics = ("loss_qvalue", "loss_cost_qvalue")
     total = sum(v for k, v in losses.items() if train_actor or k in critics)
     if bc_weight > 0 and TEACHER_KEY in batch and train_actor:
-        losses["loss_bc"] = teacher_nll(loss_module.actor_network, batch)
+        losses["loss_bc"] = BC_LOSSES[bc_loss](loss_module.actor_network, batch)
         total = total + bc_weight * losses["loss_bc"]
     bad = [k for k, v in losses.items() if not torch.isfinite(v).all()]
     if bad:
@@ -576,7 +586,8 @@ def train_sac(
                 for _ in range(cfg.updates_per_batch):
                     batch = replay_buffer.sample().to(cfg.device)
                     out = sac_update(loss_module, optimizers, batch, target_updater,
-                                     bc_weight=cfg.bc_weight, update=updates,
+                                     bc_weight=cfg.bc_weight, bc_loss=cfg.bc_loss,
+                                     update=updates,
                                      train_actor=updates >= cfg.critic_warmup)  # fmt: skip
                     updates += 1
                     for k, v in out.items():

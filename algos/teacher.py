@@ -2,7 +2,8 @@
 
 The scripted controller (:class:`~fcvp_rl.envs.ScriptedController`) reads privileged
 state; a student reads the policy view. :func:`teacher_nll` is the maximum-likelihood
-loss of both DAgger and SAC's behaviour-cloning term; :class:`TeacherLabel` writes the
+loss of both DAgger and SAC's behaviour-cloning term (:func:`teacher_mse` the term's
+alternative that leaves the actor's scale to the entropy); :class:`TeacherLabel` writes the
 teacher's action beside every observation an env emits, so any collector's data
 carries labels.
 """
@@ -31,6 +32,24 @@ def teacher_nll(actor: ProbabilisticActor, batch: TensorDictBase) -> torch.Tenso
     """
     dist = actor.get_dist(batch.copy())  # a shallow copy: loc and scale stay out of the batch
     return -dist.log_prob(batch[TEACHER_KEY].clamp(-1 + TARGET_EDGE, 1 - TARGET_EDGE)).mean()
+
+
+def teacher_mse(actor: ProbabilisticActor, batch: TensorDictBase) -> torch.Tensor:
+    """Mean squared distance between the actor's deterministic action and the teacher's.
+
+    TD3+BC's anchor: unlike :func:`teacher_nll` it reads only the distribution's mean, so
+    the scale gets no gradient from it and SAC's temperature sets it. Under the likelihood
+    a near-deterministic teacher drives the scale to its floor, where moving the mean by
+    one scale costs a nat: a hard constraint. Targets are pulled ``TARGET_EDGE`` inside
+    the box as in :func:`teacher_nll`.
+    """
+    dist = actor.get_dist(batch.copy())
+    target = batch[TEACHER_KEY].clamp(-1 + TARGET_EDGE, 1 - TARGET_EDGE)
+    return (dist.deterministic_sample - target).pow(2).sum(-1).mean()
+
+
+BC_LOSSES = {"nll": teacher_nll, "mse": teacher_mse}
+"""SAC's behaviour-cloning terms by ``SACConfig.bc_loss``."""
 
 
 class TeacherLabel(Transform):

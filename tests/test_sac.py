@@ -28,7 +28,7 @@ from fcvp_rl.algos.sac import (
     train_sac,
     worker_share,
 )
-from fcvp_rl.algos.teacher import TeacherLabel
+from fcvp_rl.algos.teacher import TEACHER_KEY, TeacherLabel, teacher_mse, teacher_nll
 from fcvp_rl.checkpoint import CheckpointError, load_checkpoint
 from fcvp_rl.envs import DressingEnv
 from fcvp_rl.envs.keys import ACTION_DIM, METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS
@@ -450,25 +450,73 @@ def test_raw_observation_heads_read_only_policy_keys(tmp_path: Path) -> None:
 def test_bc_term_moves_the_actor_mode_toward_the_teacher(
     transitions: TensorDict, tmp_path: Path
 ) -> None:
-    torch.manual_seed(0)
-    modules = make_modules(frozen=True)
-    batch = encoded(transitions, modules["encoder"])
-    batch["teacher_action"] = TEACHER.expand(batch.shape[0], ACTION_DIM).clone()
-    cfg = SACConfig(lr_actor=1e-2)
-    loss, optimizers, updater = learner(cfg, modules)
+    for bc_loss in ("nll", "mse"):
+        torch.manual_seed(0)
+        modules = make_modules(frozen=True)
+        batch = encoded(transitions, modules["encoder"])
+        batch["teacher_action"] = TEACHER.expand(batch.shape[0], ACTION_DIM).clone()
+        cfg = SACConfig(lr_actor=1e-2, bc_loss=bc_loss)
+        loss, optimizers, updater = learner(cfg, modules)
 
-    def gap() -> float:
-        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-            mode = modules["actor"](batch.clone())["action"]
-        return float((mode - TEACHER).norm(dim=-1).mean())
+        def gap(actor=modules["actor"], batch=batch) -> float:
+            with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+                mode = actor(batch.clone())["action"]
+            return float((mode - TEACHER).norm(dim=-1).mean())
 
-    start = gap()
-    for _ in range(30):
-        logs = sac_update(loss, optimizers, batch.clone(), updater, bc_weight=10.0)
-    assert "loss_bc" in logs
-    assert gap() < 0.5 * start, (start, gap())
+        start = gap()
+        for _ in range(30):
+            logs = sac_update(loss, optimizers, batch.clone(), updater, bc_weight=10.0,
+                              bc_loss=cfg.bc_loss)  # fmt: skip
+        assert "loss_bc" in logs
+        assert gap() < 0.5 * start, (bc_loss, start, gap())
 
     # through train_sac: the teacher's key reaches the buffer and its loss is logged
     run(tmp_path, make_modules(frozen=True), bc_weight=1.0, make_env=make_teacher_env)
     assert "teacher_action" in load_buffer(tmp_path)[:]
     assert (tmp_path / "logs" / "scalars" / "train" / "loss_bc.csv").is_file()
+
+
+class ParamActorNet(nn.Module):
+    """``loc`` and ``scale`` as free parameters, so each one's gradient is read directly."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.loc = nn.Parameter(torch.zeros(ACTION_DIM))
+        self.log_scale = nn.Parameter(torch.full((ACTION_DIM,), -1.0))
+
+    def forward(self, features):
+        shape = (*features.shape[:-1], ACTION_DIM)
+        return self.loc.expand(shape), self.log_scale.exp().expand(shape)
+
+
+def test_the_mse_anchor_leaves_the_scale_to_the_temperature() -> None:
+    net = ParamActorNet()
+    actor = ProbabilisticActor(TensorDictModule(net, ["features"], ["loc", "scale"]),
+                               in_keys=["loc", "scale"], distribution_class=TanhNormal)  # fmt: skip
+    batch = TensorDict({"features": torch.zeros(4, 3),
+                        TEACHER_KEY: TEACHER.expand(4, ACTION_DIM).clone()}, [4])  # fmt: skip
+    losses = {"nll": teacher_nll, "mse": teacher_mse}
+
+    def grads(bc) -> tuple[torch.Tensor, torch.Tensor]:
+        net.zero_grad()
+        bc(actor, batch).backward()
+        scale_grad = net.log_scale.grad
+        return net.loc.grad.clone(), torch.zeros(ACTION_DIM) if scale_grad is None else scale_grad
+
+    # from a zero mean both pull the mean toward the teacher (descent moves loc its way)
+    moving = TEACHER != 0
+    for bc in losses.values():
+        loc_grad, _ = grads(bc)
+        assert torch.equal(torch.sign(-loc_grad[moving]), torch.sign(TEACHER[moving]))
+    # with the mean at the teacher's action the likelihood still narrows the scale (toward
+    # its floor); the squared error is zero and leaves the scale alone
+    with torch.no_grad():
+        net.loc.copy_(torch.atanh(TEACHER))
+    assert (grads(losses["nll"])[1] > 0).all()
+    assert torch.equal(grads(losses["mse"])[1], torch.zeros(ACTION_DIM))
+    assert teacher_mse(actor, batch).item() == pytest.approx(0.0, abs=1e-10)
+
+
+def test_bc_loss_is_checked() -> None:
+    with pytest.raises(ValueError, match="bc_loss"):
+        SACConfig(bc_loss="l1")

@@ -51,7 +51,8 @@ budgets:
         batch_size: 256
         updates_per_batch: 200     # update-to-data ratio 0.25
         critic_warmup: 1600        # 8 batches: the fresh critics learn before the pretrained actor moves
-        bc_weight: 2.0             # anchor: -log-likelihood of pi_v's action (a zero residual)
+        bc_weight: 2.0             # anchor to pi_v's action (a zero residual), by bc_loss
+        bc_loss: nll               # likelihood: pins the scale at its floor; mse leaves it to alpha
         buffer_size: 100000
         alpha_init: 0.01           # the rewards are ~0.1-0.5 per step
         lr_actor: 1.0e-4
