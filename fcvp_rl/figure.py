@@ -298,6 +298,17 @@ def _stage(args: list[str], log_path: Path, launcher: DictConfig | None = None) 
         raise RuntimeError(f"stage {' '.join(args[:2])} failed (log {log_path}):\n{tail}")
 
 
+def finished(stage: Stage) -> bool:
+    """Whether ``stage`` finished and its output is still there: a committed results
+    folder may keep a stage's ``train.json`` but not the file it made, and resuming there
+    must train it again rather than hand a missing file to a method."""
+    if stage.done.is_file() and not stage.output.exists():
+        log.warning("resume: %s has %s but not %s: training it again",
+                    stage.name, stage.done.name, stage.output)  # fmt: skip
+        return False
+    return stage.done.is_file()
+
+
 def _interrupted(root: Path, stage: Stage) -> bool:
     """Whether ``stage`` left checkpoints (a partial collection) to resume from."""
     if stage.args[0] == "collect":
@@ -372,7 +383,7 @@ def train_parts(
     for stage in tqdm(stages, desc="train", disable=not cfg.progress):
         budgets = [] if stage.args[0] == "collect" else [f"scale={cfg.scale.name}"]
         args = [*stage.args, *budgets, *common, *_applicable(extra, stage.args[0])]
-        if cfg.resume and stage.done.is_file():
+        if cfg.resume and finished(stage):
             log.info("resume: %s is done (%s)", stage.name, stage.done)
             continue
         if cfg.resume and _interrupted(root, stage):  # continues from its checkpoints
@@ -459,4 +470,5 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     return paths
 
 
-__all__ = ["build_methods", "figure_rows", "method_config", "run", "study_stages", "train_parts"]
+__all__ = ["build_methods", "figure_rows", "finished", "method_config", "run", "study_stages",
+           "train_parts"]

@@ -184,6 +184,22 @@ def test_the_stages_follow_what_each_method_uses(tmp_path):
     assert f"data={tmp_path / 'data_sim_b'}" in stages["force_model"].args
 
 
+def test_resume_trains_again_a_stage_whose_output_is_gone(tmp_path):
+    """A committed results folder keeps a stage's ``train.json`` but may lack the model it
+    made: resuming there trains that stage again instead of skipping to a missing file."""
+    from fcvp_rl.figure import Stage, finished
+
+    folder = tmp_path / "force_model"
+    stage = Stage("force_model", ("train-force-model",), folder / "force_model.pt",
+                  folder / "train.json")  # fmt: skip
+    assert not finished(stage)  # never ran
+    folder.mkdir()
+    stage.done.write_text("{}")
+    assert not finished(stage)  # its record, not its model
+    stage.output.write_bytes(b"model")
+    assert finished(stage)
+
+
 @pytest.mark.parametrize(
     "overrides, message",
     [
