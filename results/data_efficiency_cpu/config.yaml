@@ -93,6 +93,15 @@ variants:
   multimodal_safe_rl_e400:
     method: multimodal_safe_rl
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_400.pt
+  multimodal_mse_e100:
+    method: multimodal
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_mse/episodes_100.pt
+  multimodal_mse_e200:
+    method: multimodal
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_mse/episodes_200.pt
+  multimodal_mse_e400:
+    method: multimodal
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_mse/episodes_400.pt
   multimodal_unbounded_e1600:
     method: multimodal
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_unbounded/episodes_1600.pt
@@ -148,6 +157,12 @@ study:
       - multimodal_safe_rl_e100
       - multimodal_safe_rl_e200
       - multimodal_safe_rl_e400
+    multimodal_mse_long:
+      x: sim_b_trajectories
+      rows:
+      - multimodal_mse_e100
+      - multimodal_mse_e200
+      - multimodal_mse_e400
     multimodal_unbounded:
       x: sim_b_trajectories
       rows:
