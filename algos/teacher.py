@@ -23,6 +23,11 @@ TARGET_EDGE = 0.02
 """The teacher's targets are pulled this far inside the action box (see :func:`teacher_nll`)."""
 
 
+def _target(batch: TensorDictBase) -> torch.Tensor:
+    """The teacher's action, pulled ``TARGET_EDGE`` inside the action box."""
+    return batch[TEACHER_KEY].clamp(-1 + TARGET_EDGE, 1 - TARGET_EDGE)
+
+
 def teacher_nll(actor: ProbabilisticActor, batch: TensorDictBase) -> torch.Tensor:
     """Mean ``-log pi(teacher_action | o)`` under the actor's ``TanhNormal``.
 
@@ -31,7 +36,7 @@ def teacher_nll(actor: ProbabilisticActor, batch: TensorDictBase) -> torch.Tenso
     unbounded mean, which would swamp the fit of the other dimensions.
     """
     dist = actor.get_dist(batch.copy())  # a shallow copy: loc and scale stay out of the batch
-    return -dist.log_prob(batch[TEACHER_KEY].clamp(-1 + TARGET_EDGE, 1 - TARGET_EDGE)).mean()
+    return -dist.log_prob(_target(batch)).mean()
 
 
 def teacher_mse(actor: ProbabilisticActor, batch: TensorDictBase) -> torch.Tensor:
@@ -44,8 +49,7 @@ def teacher_mse(actor: ProbabilisticActor, batch: TensorDictBase) -> torch.Tenso
     the box as in :func:`teacher_nll`.
     """
     dist = actor.get_dist(batch.copy())
-    target = batch[TEACHER_KEY].clamp(-1 + TARGET_EDGE, 1 - TARGET_EDGE)
-    return (dist.deterministic_sample - target).pow(2).sum(-1).mean()
+    return (dist.deterministic_sample - _target(batch)).pow(2).sum(-1).mean()
 
 
 BC_LOSSES = {"nll": teacher_nll, "mse": teacher_mse}

@@ -28,7 +28,7 @@ from fcvp_rl.algos.sac import (
     train_sac,
     worker_share,
 )
-from fcvp_rl.algos.teacher import TEACHER_KEY, TeacherLabel, teacher_mse, teacher_nll
+from fcvp_rl.algos.teacher import BC_LOSSES, TEACHER_KEY, TeacherLabel, teacher_mse
 from fcvp_rl.checkpoint import CheckpointError, load_checkpoint
 from fcvp_rl.envs import DressingEnv
 from fcvp_rl.envs.keys import ACTION_DIM, METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS
@@ -495,8 +495,6 @@ def test_the_mse_anchor_leaves_the_scale_to_the_temperature() -> None:
                                in_keys=["loc", "scale"], distribution_class=TanhNormal)  # fmt: skip
     batch = TensorDict({"features": torch.zeros(4, 3),
                         TEACHER_KEY: TEACHER.expand(4, ACTION_DIM).clone()}, [4])  # fmt: skip
-    losses = {"nll": teacher_nll, "mse": teacher_mse}
-
     def grads(bc) -> tuple[torch.Tensor, torch.Tensor]:
         net.zero_grad()
         bc(actor, batch).backward()
@@ -505,15 +503,15 @@ def test_the_mse_anchor_leaves_the_scale_to_the_temperature() -> None:
 
     # from a zero mean both pull the mean toward the teacher (descent moves loc its way)
     moving = TEACHER != 0
-    for bc in losses.values():
+    for bc in BC_LOSSES.values():
         loc_grad, _ = grads(bc)
         assert torch.equal(torch.sign(-loc_grad[moving]), torch.sign(TEACHER[moving]))
     # with the mean at the teacher's action the likelihood still narrows the scale (toward
     # its floor); the squared error is zero and leaves the scale alone
     with torch.no_grad():
         net.loc.copy_(torch.atanh(TEACHER))
-    assert (grads(losses["nll"])[1] > 0).all()
-    assert torch.equal(grads(losses["mse"])[1], torch.zeros(ACTION_DIM))
+    assert (grads(BC_LOSSES["nll"])[1] > 0).all()
+    assert torch.equal(grads(BC_LOSSES["mse"])[1], torch.zeros(ACTION_DIM))
     assert teacher_mse(actor, batch).item() == pytest.approx(0.0, abs=1e-10)
 
 
