@@ -470,5 +470,12 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     return paths
 
 
-__all__ = ["build_methods", "figure_rows", "finished", "method_config", "run", "study_stages",
-           "train_parts"]
+__all__ = [
+    "build_methods",
+    "figure_rows",
+    "finished",
+    "method_config",
+    "run",
+    "study_stages",
+    "train_parts",
+]

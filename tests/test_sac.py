@@ -495,6 +495,7 @@ def test_the_mse_anchor_leaves_the_scale_to_the_temperature() -> None:
                                in_keys=["loc", "scale"], distribution_class=TanhNormal)  # fmt: skip
     batch = TensorDict({"features": torch.zeros(4, 3),
                         TEACHER_KEY: TEACHER.expand(4, ACTION_DIM).clone()}, [4])  # fmt: skip
+
     def grads(bc) -> tuple[torch.Tensor, torch.Tensor]:
         net.zero_grad()
         bc(actor, batch).backward()
