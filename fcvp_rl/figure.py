@@ -18,6 +18,13 @@ resolved config.
   yaml found on ``hydra.searchpath``, which the stages inherit. ``stage_overrides`` go to
   every stage (``env.horizon=...``). ``resume=true`` (same ``hydra.run.dir``) skips the
   finished stages and continues an interrupted one from its checkpoints.
+- ``resume=true`` also keeps a row the folder's earlier figure evaluated when nothing it
+  depends on changed (:func:`row_key`: the built method's options, its files by their
+  contents, the env, the row's schedule, the seeds, the env slots), so adding a row to a
+  study evaluates that row only; ``metrics.json``'s ``meta.rows`` names each row's key
+  and the commit that evaluated it, and the card lists the reused ones. The code is not
+  in the key: after a change to the evaluation, run without ``resume`` (or in a fresh
+  folder).
   ``stage_launcher.cluster=slurm`` (or ``local``) runs each stage as a job of
   submitit's executor (the engine of hydra's submitit launcher), with
   ``stage_launcher.parameters`` (``timeout_min``, ``slurm_partition``, ``gpus_per_node``,
@@ -50,6 +57,8 @@ own trained file (``checkpoints.<name>``), when the method has that option and
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import logging
 import subprocess
 import sys
@@ -309,6 +318,61 @@ def finished(stage: Stage) -> bool:
     return stage.done.is_file()
 
 
+def _fingerprint(value: Any) -> Any:
+    """``value`` with every path of an existing file replaced by its contents' digest and
+    every function by its name (its address changes from run to run)."""
+    if callable(value):
+        return f"{getattr(value, '__module__', '')}.{getattr(value, '__qualname__', value)}"
+    if isinstance(value, dict):
+        return {k: _fingerprint(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_fingerprint(v) for v in value]
+    if isinstance(value, str | Path) and Path(value).is_file():
+        return "sha256:" + hashlib.sha256(Path(value).read_bytes()).hexdigest()
+    return value
+
+
+def row_key(method: Any, env: dict[str, Any], episodes: list, seeds: list[int],
+            num_envs: int) -> str:  # fmt: skip
+    """The digest of what a row's evaluation depends on (``resume=true`` keeps a row whose
+    key is unchanged): the built method's options, a file among them by its contents (a
+    checkpoint moved keeps its key, one retrained changes it), the env's config, the row's
+    schedule, the seeds and the env slots (a batch of another size steps the cloth in
+    other float order).
+
+    Examples:
+        >>> from fcvp_rl.baselines import make_method
+        >>> a = row_key(make_method({"name": "vision_random"}), {}, [], [0], 4)
+        >>> a == row_key(make_method({"name": "vision_random"}), {}, [], [1], 4)
+        False
+    """
+    options = {f.name: getattr(method, f.name) for f in dataclasses.fields(method)}
+    payload = {"method": type(method).__name__, "options": options, "env": env,
+               "episodes": episodes, "seeds": seeds, "num_envs": num_envs}  # fmt: skip
+    text = json.dumps(_fingerprint(payload), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _earlier_rows(out: Path) -> dict[str, tuple[dict, Any, float | None]]:
+    """The rows the figure already in ``out`` evaluated: row -> (its ``meta.rows`` entry,
+    its result, its evaluation's seconds); ``{}`` when there is none or it does not load
+    (then every row is evaluated again, and the files are rewritten whole)."""
+    from fcvp_rl.report import FILES, load_figure
+
+    if not (out / FILES["metrics"]).is_file():
+        return {}
+    try:
+        earlier = load_figure(out)
+    except (OSError, ValueError, KeyError) as err:
+        log.warning("resume: the figure in %s does not load (%s): evaluating every row",
+                    out, err)  # fmt: skip
+        return {}
+    rows = earlier["meta"].get("rows") or {}
+    walls = earlier["meta"].get("eval_wall_s") or {}
+    return {name: (rows[name], result, walls.get(name))
+            for name, result in earlier["results"].items() if name in rows}  # fmt: skip
+
+
 def _interrupted(root: Path, stage: Stage) -> bool:
     """Whether ``stage`` left checkpoints (a partial collection) to resume from."""
     if stage.args[0] == "collect":
@@ -425,13 +489,23 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
     options = schedule_env_options(env_cfg)
     seeds = [int(x) for x in (cfg.seeds if cfg.seeds is not None else [cfg.seed])]
-    results, wall = {}, {}
+    results, wall, rows = {}, {}, {}
+    earlier = _earlier_rows(out) if cfg.resume else {}
     by_seed = {s: build_methods(cfg, parts, seed=s) for s in seeds}  # each samples with its seed
     for name, method in tqdm(methods.items(), desc="figure", disable=not cfg.progress):
+        schedule_of_row = row_episodes(cfg, episodes, name)
+        key = row_key(method, env_cfg, schedule_of_row, seeds, int(cfg.num_envs))
+        entry, result, seconds = earlier.get(name, ({}, None, None))
+        if result is not None and entry.get("key") == key:
+            log.info("resume: %s evaluated before (commit %s), kept", name, entry.get("commit"))
+            results[name] = result
+            if seconds is not None:
+                wall[name] = seconds
+            rows[name] = {"key": key, "commit": entry.get("commit"), "reused": True}
+            continue
         start = time.perf_counter()
         records, forces = evaluate_seeds(lambda s, name=name: by_seed[s][name],
-                                         env_cfg["physics"], row_episodes(cfg, episodes, name),
-                                         seeds,
+                                         env_cfg["physics"], schedule_of_row, seeds,
                                          num_envs=int(cfg.num_envs), env_options=options,
                                          progress=bool(cfg.progress))  # fmt: skip
         wall[name] = round(time.perf_counter() - start, 1)
@@ -439,6 +513,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         trajectories = method.used_sim_b_trajectories()
         privileged = method.is_privileged()
         results[name] = MethodResult(records, forces, trajectories, privileged=privileged)
+        rows[name] = {"key": key, "commit": commit, "reused": False}
     meta = {
         "command": " ".join(["fcvp-rl figure", *sys.argv[1:]]),
         "commit": commit,
@@ -456,6 +531,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         "variants": _variants(cfg),
         "stages": commands,
         "eval_wall_s": wall,
+        "rows": rows,
         "wall_s": round(time.perf_counter() - started, 1),
     }
     paths = write_figure(out, results, meta, PAPER_SIM2SIM if cfg.paper else None)
@@ -475,6 +551,7 @@ __all__ = [
     "figure_rows",
     "finished",
     "method_config",
+    "row_key",
     "run",
     "study_stages",
     "train_parts",

@@ -312,6 +312,17 @@ def card_markdown(metrics: Mapping[str, Any]) -> str:
             else ""
         )
         + ".",
+    ]
+    reused: dict[str, list[str]] = {}  # commit -> the rows kept from an evaluation there
+    for row, entry in (meta.get("rows") or {}).items():
+        if entry.get("reused"):
+            reused.setdefault(str(entry.get("commit")), []).append(f"`{row}`")
+    if reused:
+        lines.append("- **Kept** (`resume=true`: same options, files, schedule and seeds as "
+                     "this folder's earlier evaluation): "
+                     + "; ".join(f"{', '.join(rows)} from commit `{c}`"
+                                 for c, rows in reused.items()) + ".")  # fmt: skip
+    lines += [
         f"- **Schedule**: the `{meta['split']}` split, size `{meta.get('size')}`, "
         f"{meta.get('episodes')} episodes per seed, seeds {seeds}, physics "
         f"`{meta.get('physics')}`; tau = {meta.get('tau')} N, safety limit "

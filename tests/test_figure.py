@@ -56,15 +56,25 @@ def test_figure_smoke_trains_every_part_and_writes_every_artefact(tmp_path):
     trajectories = {k: m["sim_b_trajectories"] for k, m in metrics["methods"].items()}
     assert trajectories["vision_only"] == 0 and trajectories["fcvp"] == 8  # collect size=smoke
     assert trajectories["multimodal"] > 0 and trajectories["force_only"] == trajectories["fcvp"]
-    # resume=true on the same folder: every stage is done, so only the evaluation runs
+    # resume=true on the same folder: every stage is done, the rows evaluated before are
+    # kept, and only the new one is evaluated
+    new_row = "+variants.fcvp_k2={method:fcvp,num_candidates:2}"
     proc = fcvp_rl_figure("scale=smoke", f"stage_overrides={stages}", *TINY, "resume=true",
-                          "methods=[fcvp,multimodal]", f"hydra.run.dir={run}",
+                          "methods=[fcvp,multimodal]", new_row, f"hydra.run.dir={run}",
                           cwd=tmp_path)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
-    again = check_artefacts(run, ["fcvp", "multimodal"])["meta"]
+    metrics_again = check_artefacts(run, ["fcvp", "multimodal", "fcvp_k2"])
+    again = metrics_again["meta"]
     assert again["stages"] == []
     for part in ("vision_only", "force_model", "multimodal"):
         assert again["parts"][part] == meta["parts"][part]
+    kept = {n: r["reused"] for n, r in again["rows"].items()}
+    assert kept == {"fcvp": True, "multimodal": True, "fcvp_k2": False}
+    for name in ("fcvp", "multimodal"):
+        assert again["rows"][name] == {**meta["rows"][name], "reused": True}
+        assert metrics_again["methods"][name] == metrics["methods"][name]
+    assert again["rows"]["fcvp_k2"]["key"] != again["rows"]["fcvp"]["key"]
+    assert "- **Kept** (`resume=true`" in (run / "card.md").read_text()
 
 
 def test_figure_from_committed_checkpoints_evaluates_only(tmp_path):
@@ -198,6 +208,26 @@ def test_resume_trains_again_a_stage_whose_output_is_gone(tmp_path):
     assert not finished(stage)  # its record, not its model
     stage.output.write_bytes(b"model")
     assert finished(stage)
+
+
+def test_a_rows_key_follows_its_files_contents_not_their_place(tmp_path):
+    """``resume=true`` keeps a row only while its key holds: a checkpoint moved (a clone in
+    another folder) keeps it, one retrained in place changes it, and so does the schedule."""
+    from fcvp_rl.baselines import make_method
+    from fcvp_rl.figure import row_key
+
+    def key(path: Path, episodes: list) -> str:
+        method = make_method({"name": "vision_only", "policy_path": str(path)})
+        return row_key(method, {"physics": "sim_b"}, episodes, [0], 4)
+
+    first, moved = tmp_path / "a.pt", tmp_path / "b.pt"
+    first.write_bytes(b"weights")
+    moved.write_bytes(b"weights")
+    before = key(first, [{"body": 30}])
+    assert key(moved, [{"body": 30}]) == before
+    assert key(first, [{"body": 31}]) != before
+    first.write_bytes(b"weights, retrained")
+    assert key(first, [{"body": 30}]) != before
 
 
 @pytest.mark.parametrize(
