@@ -32,6 +32,8 @@
 # (bc_loss=mse: TD3+BC's squared distance of the actor's mean to pi_v's action, which leaves
 # the actor's scale to the temperature), in both stages (P=...pretrain, F=...finetune):
 #     $P.bc_loss=mse +$P.max_alpha=0.1 $F.bc_loss=mse, then the finetune overrides above
+# and the `multimodal_safe_rl_mse_long` curve the same for multimodal_safe_rl, with the PID
+# multiplier's overrides above in both stages.
 methods: [multimodal, force_residual, multimodal_safe_rl]
 variants:
   fcvp_t5: {method: fcvp, parts: {force_model: force_model_t5}}
@@ -53,6 +55,9 @@ variants:
   multimodal_mse_e200: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_mse/episodes_200.pt}
   multimodal_mse_e400: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_mse/episodes_400.pt}
   multimodal_mse_e800: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_mse/episodes_800.pt}
+  multimodal_mse_e1600: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_mse/episodes_1600.pt}
+  multimodal_safe_rl_mse_e100: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_100.pt}
+  multimodal_safe_rl_mse_e200: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_200.pt}
   multimodal_unbounded_e1600: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_unbounded/episodes_1600.pt}
 paper: false
 study:
@@ -71,7 +76,8 @@ study:
     multimodal_long: {x: sim_b_trajectories, rows: [multimodal_e100, multimodal_e200, multimodal_e400, multimodal_e800]}
     force_residual_long: {x: sim_b_trajectories, rows: [force_residual_e100, force_residual_e200, force_residual_e400, force_residual_e800]}
     multimodal_safe_rl_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_e100, multimodal_safe_rl_e200, multimodal_safe_rl_e400]}
-    multimodal_mse_long: {x: sim_b_trajectories, rows: [multimodal_mse_e100, multimodal_mse_e200, multimodal_mse_e400, multimodal_mse_e800]}
+    multimodal_mse_long: {x: sim_b_trajectories, rows: [multimodal_mse_e100, multimodal_mse_e200, multimodal_mse_e400, multimodal_mse_e800, multimodal_mse_e1600]}
+    multimodal_safe_rl_mse_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_mse_e100, multimodal_safe_rl_mse_e200]}
     multimodal_unbounded: {x: sim_b_trajectories, rows: [multimodal_unbounded_e1600]}
   overlay: true            # one panel per metric, every method on it
   metrics: [paper.force_violation, paper.dressed_ratio, robot.force_violation, robot.dressed_ratio]
