@@ -102,6 +102,27 @@ variants:
   multimodal_mse_e400:
     method: multimodal
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_mse/episodes_400.pt
+  multimodal_mse_e800:
+    method: multimodal
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_mse/episodes_800.pt
+  multimodal_mse_e1600:
+    method: multimodal
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_mse/episodes_1600.pt
+  multimodal_mse_e2000:
+    method: multimodal
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_mse/episodes_2000.pt
+  multimodal_safe_rl_mse_e100:
+    method: multimodal_safe_rl
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_100.pt
+  multimodal_safe_rl_mse_e200:
+    method: multimodal_safe_rl
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_200.pt
+  multimodal_safe_rl_mse_e400:
+    method: multimodal_safe_rl
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_400.pt
+  multimodal_safe_rl_mse_e800:
+    method: multimodal_safe_rl
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_800.pt
   multimodal_unbounded_e1600:
     method: multimodal
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_unbounded/episodes_1600.pt
@@ -163,6 +184,16 @@ study:
       - multimodal_mse_e100
       - multimodal_mse_e200
       - multimodal_mse_e400
+      - multimodal_mse_e800
+      - multimodal_mse_e1600
+      - multimodal_mse_e2000
+    multimodal_safe_rl_mse_long:
+      x: sim_b_trajectories
+      rows:
+      - multimodal_safe_rl_mse_e100
+      - multimodal_safe_rl_mse_e200
+      - multimodal_safe_rl_mse_e400
+      - multimodal_safe_rl_mse_e800
     multimodal_unbounded:
       x: sim_b_trajectories
       rows:
