@@ -18,6 +18,10 @@ resolved config.
   yaml found on ``hydra.searchpath``, which the stages inherit. ``stage_overrides`` go to
   every stage (``env.horizon=...``). ``resume=true`` (same ``hydra.run.dir``) skips the
   finished stages and continues an interrupted one from its checkpoints.
+  ``stage_launcher.cluster=slurm`` (or ``local``) runs each stage as a job of
+  submitit's executor (the engine of hydra's submitit launcher), with
+  ``stage_launcher.parameters`` (``timeout_min``, ``slurm_partition``, ``gpus_per_node``,
+  ...); the figure waits for each before the next, which takes its output.
 - ``resume=true`` also keeps a row the folder's earlier figure evaluated when nothing it
   depends on changed (:func:`row_key`: the built method's options, its files by their
   contents, the env, the row's schedule, the seeds, the env slots), so adding a row to a
@@ -25,10 +29,6 @@ resolved config.
   and the commit that evaluated it, and the card lists the reused ones. The code is not
   in the key: after a change to the evaluation, run without ``resume`` (or in a fresh
   folder).
-  ``stage_launcher.cluster=slurm`` (or ``local``) runs each stage as a job of
-  submitit's executor (the engine of hydra's submitit launcher), with
-  ``stage_launcher.parameters`` (``timeout_min``, ``slurm_partition``, ``gpus_per_node``,
-  ...); the figure waits for each before the next, which takes its output.
 
 ``variants`` adds rows that run a method again with other options: row name ->
 ``{method: <registered name>, <option>: <value>, ...}``, e.g.
