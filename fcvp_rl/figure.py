@@ -328,7 +328,9 @@ def _fingerprint(value: Any) -> Any:
     if isinstance(value, list | tuple):
         return [_fingerprint(v) for v in value]
     if isinstance(value, str | Path) and Path(value).is_file():
-        return "sha256:" + hashlib.sha256(Path(value).read_bytes()).hexdigest()
+        from fcvp_rl.collect import file_sha256
+
+        return "sha256:" + file_sha256(value)
     return value
 
 
