@@ -61,6 +61,7 @@ variants:
   multimodal_safe_rl_mse_e200: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_200.pt}
   multimodal_safe_rl_mse_e400: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_400.pt}
   multimodal_safe_rl_mse_e800: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_800.pt}
+  multimodal_safe_rl_mse_e1600: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_1600.pt}
   multimodal_unbounded_e1600: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_unbounded/episodes_1600.pt}
 paper: false
 study:
@@ -80,7 +81,7 @@ study:
     force_residual_long: {x: sim_b_trajectories, rows: [force_residual_e100, force_residual_e200, force_residual_e400, force_residual_e800]}
     multimodal_safe_rl_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_e100, multimodal_safe_rl_e200, multimodal_safe_rl_e400]}
     multimodal_mse_long: {x: sim_b_trajectories, rows: [multimodal_mse_e100, multimodal_mse_e200, multimodal_mse_e400, multimodal_mse_e800, multimodal_mse_e1600, multimodal_mse_e2000]}
-    multimodal_safe_rl_mse_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_mse_e100, multimodal_safe_rl_mse_e200, multimodal_safe_rl_mse_e400, multimodal_safe_rl_mse_e800]}
+    multimodal_safe_rl_mse_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_mse_e100, multimodal_safe_rl_mse_e200, multimodal_safe_rl_mse_e400, multimodal_safe_rl_mse_e800, multimodal_safe_rl_mse_e1600]}
     multimodal_unbounded: {x: sim_b_trajectories, rows: [multimodal_unbounded_e1600]}
   overlay: true            # one panel per metric, every method on it
   metrics: [paper.force_violation, paper.dressed_ratio, robot.force_violation, robot.dressed_ratio]
