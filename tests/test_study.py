@@ -41,6 +41,30 @@ def test_the_system_study_runs_at_smoke_size_and_writes_its_curves(tmp_path):
         }
 
 
+def test_the_margin_tuning_study_runs_on_training_bodies_only(tmp_path):
+    import csv
+
+    from fcvp_rl.splits import TRAIN_BODIES
+
+    run = tmp_path / "run"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", "+study=margin_tuning",
+                           "size=smoke", "train=false", *TINY, f"hydra.run.dir={run}"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["meta"]["split"] == "train"  # tuning never sees a held-out body
+    with open(run / "episodes.csv") as f:
+        assert {int(r["body"]) for r in csv.DictReader(f)} <= set(TRAIN_BODIES)
+    margins = {row: v.get("margin", 0.0) for row, v in metrics["meta"]["variants"].items()
+               if v["method"] == "fcvp"}  # fmt: skip
+    assert sorted(margins.values()) == [0.0, 0.5, 1.0, 1.5, 2.0, 3.0]
+    study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study)
+    assert set(metrics["methods"]) == {r for c in study["curves"].values() for r in c["rows"]}
+    assert (run / "study.md").read_text() == study_markdown(metrics, study) + "\n"
+
+
 def test_a_study_naming_missing_rows_fails_before_any_work():
     study = {"name": "x", "curves": {"K": {"x": [16, 64], "rows": ["fcvp_k16", "fcvp"]}},
              "metrics": ["paper.dressed_ratio"]}  # fmt: skip
