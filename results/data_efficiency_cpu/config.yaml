@@ -123,6 +123,9 @@ variants:
   multimodal_safe_rl_mse_e800:
     method: multimodal_safe_rl
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_800.pt
+  multimodal_safe_rl_mse_e1600:
+    method: multimodal_safe_rl
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_1600.pt
   multimodal_unbounded_e1600:
     method: multimodal
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_unbounded/episodes_1600.pt
@@ -194,6 +197,7 @@ study:
       - multimodal_safe_rl_mse_e200
       - multimodal_safe_rl_mse_e400
       - multimodal_safe_rl_mse_e800
+      - multimodal_safe_rl_mse_e1600
     multimodal_unbounded:
       x: sim_b_trajectories
       rows:
