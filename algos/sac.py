@@ -527,6 +527,8 @@ def train_sac(
 
     logger = None
     if cfg.logger:
+        if resume:
+            _drop_rows_after(out_dir / "logs", frames)
         logger = get_logger(cfg.logger, logger_name=str(out_dir), experiment_name="logs")
 
     def log(scalars: dict[str, float]) -> None:
@@ -686,6 +688,17 @@ def _remove_stale_buffers(out_dir: Path, keep: Path) -> None:
 
 
 # ---------------------------------------------------------------------- resume
+def _drop_rows_after(log_dir: Path, frames: int) -> None:
+    """Drops the CSV logger's rows past ``frames`` (the checkpoint a run resumes from): a
+    run stopped between checkpoints logged them already, and the resumed run logs those
+    steps again, so without this each would appear twice. Each file is rewritten whole."""
+    for path in log_dir.glob("scalars/**/*.csv"):
+        rows = path.read_text().splitlines(keepends=True)
+        kept = [row for row in rows if int(row.split(",", 1)[0]) <= frames]
+        if len(kept) < len(rows):
+            tmp = path.with_suffix(".csv.tmp")
+            tmp.write_text("".join(kept))
+            os.replace(tmp, path)
 
 
 _ALPHA_BOUNDS = ("min_log_alpha", "max_log_alpha")

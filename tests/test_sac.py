@@ -7,6 +7,7 @@ that mean-pools an MLP of each point and its class over ``point_mask`` and appen
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -282,6 +283,25 @@ def test_resume_continues_from_the_saved_frame_count(tmp_path: Path, storage: st
 
     done = run(tmp_path, make_modules(frozen=True), resume=True, total_frames=80, storage=storage)
     assert done["frames"] == 80 and done["updates"] == 16  # nothing left to do
+
+
+def test_a_run_resumed_from_an_older_checkpoint_logs_each_step_once(tmp_path: Path) -> None:
+    """A run stopped between checkpoints has logged steps its checkpoint does not hold;
+    resumed, it logs them again, and the CSV logs keep one row per step."""
+    torch.manual_seed(0)
+    run(tmp_path, make_modules(frozen=True), total_frames=20)
+    kept = tmp_path.parent / "at_20"
+    shutil.copytree(tmp_path, kept)
+    run(tmp_path, make_modules(frozen=True), resume=True, total_frames=40)
+    # stopped after logging 40, before its checkpoint there: the files of frame 20 back
+    for old in tmp_path.glob("buffer_*"):
+        shutil.rmtree(old)
+    shutil.copy(kept / "last.pt", tmp_path / "last.pt")
+    shutil.copytree(next(kept.glob("buffer_*")), tmp_path / next(kept.glob("buffer_*")).name)
+    run(tmp_path, make_modules(frozen=True), resume=True, total_frames=60)
+    for name in ("train/reward.csv", "train/loss_qvalue.csv"):
+        rows = (tmp_path / "logs" / "scalars" / name).read_text().split()
+        assert [int(r.split(",")[0]) for r in rows] == [20, 40, 60], name
 
 
 def test_a_resumed_run_takes_its_temperature_bound_from_the_config(tmp_path: Path) -> None:
