@@ -60,6 +60,11 @@ variants:
     method: fcvp
     parts:
       force_model: force_model_t35
+  fcvp_t35_m2:
+    method: fcvp
+    margin: 2.0
+    parts:
+      force_model: force_model_t35
   multimodal_e100:
     method: multimodal
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal/episodes_100.pt
@@ -149,6 +154,10 @@ study:
       - fcvp_t10
       - fcvp_t20
       - fcvp_t35
+    fcvp_margin_2:
+      x: sim_b_trajectories
+      rows:
+      - fcvp_t35_m2
     multimodal:
       x: sim_b_trajectories
       rows:
