@@ -112,11 +112,14 @@ def _trajectories_per_region(path: str) -> int:
 
 def _heads_dropped() -> list[str]:
     """Overrides that leave data_efficiency with FCVP's curve alone: the heads' curves and
-    their snapshot variants need the committed cpu heads, which a smoke run does not have."""
+    their snapshot variants need the committed cpu heads, which a smoke run does not have;
+    the other FCVP rows (a tuned margin, a second seed) and parts only they use go too."""
     preset = OmegaConf.load(files("fcvp_rl.configs") / "study" / "data_efficiency.yaml")
     keep = set(preset.study.curves.fcvp.rows)
+    used = {preset.variants[v].parts.force_model for v in keep}
     return [*(f"~study.curves.{c}" for c in preset.study.curves if c != "fcvp"),
-            *(f"~variants.{v}" for v in preset.variants if v not in keep)]  # fmt: skip
+            *(f"~variants.{v}" for v in preset.variants if v not in keep),
+            *(f"~study.parts.{p}" for p in preset.study.parts if p not in used)]  # fmt: skip
 
 
 STUDY_PARTS = {  # study -> what each part varies, read off its checkpoint, and the values

@@ -41,6 +41,8 @@ variants:
   fcvp_t20: {method: fcvp, parts: {force_model: force_model_t20}}
   fcvp_t35: {method: fcvp, parts: {force_model: force_model_t35}}
   fcvp_t35_m2: {method: fcvp, margin: 2.0, parts: {force_model: force_model_t35}}   # margin tuned on training bodies: results/margin_tuning_cpu
+  fcvp_t35_s1: {method: fcvp, parts: {force_model: force_model_t35_s1}}
+  fcvp_t35_m2_s1: {method: fcvp, margin: 2.0, parts: {force_model: force_model_t35_s1}}
   multimodal_e100: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal/episodes_100.pt}
   multimodal_e200: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal/episodes_200.pt}
   multimodal_e400: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal/episodes_400.pt}
@@ -73,9 +75,12 @@ study:
     force_model_t10: [trajectories_per_region=10]
     force_model_t20: [trajectories_per_region=20]
     force_model_t35: [trajectories_per_region=35]
+    force_model_t35_s1: [trajectories_per_region=35, seed=1]   # a second training seed
   curves:                  # x: each row's sim-B trajectories per region, as the figure records them
     fcvp: {x: sim_b_trajectories, rows: [fcvp_t5, fcvp_t10, fcvp_t20, fcvp_t35]}
     fcvp_margin_2: {x: sim_b_trajectories, rows: [fcvp_t35_m2]}
+    fcvp_seed_1: {x: sim_b_trajectories, rows: [fcvp_t35_s1]}
+    fcvp_margin_2_seed_1: {x: sim_b_trajectories, rows: [fcvp_t35_m2_s1]}
     multimodal: {x: sim_b_trajectories, rows: [multimodal]}
     force_residual: {x: sim_b_trajectories, rows: [force_residual]}
     multimodal_safe_rl: {x: sim_b_trajectories, rows: [multimodal_safe_rl]}
