@@ -447,8 +447,11 @@ def train_parts(
     commands = []
     stages = plan_stages(cfg, root) if stages is None else stages
     for stage in tqdm(stages, desc="train", disable=not cfg.progress):
-        budgets = [] if stage.args[0] == "collect" else [f"scale={cfg.scale.name}"]
-        args = [*stage.args, *budgets, *common, *_applicable(extra, stage.args[0])]
+        command, *own = stage.args
+        budgets = [] if command == "collect" else [f"scale={cfg.scale.name}"]
+        # the figure's defaults first, the stage's own overrides last: a part's own
+        # seed=1 (a study's second training seed) wins over the figure's seed
+        args = [command, *budgets, *common, *_applicable(extra, command), *own]
         if cfg.resume and finished(stage):
             log.info("resume: %s is done (%s)", stage.name, stage.done)
             continue

@@ -210,6 +210,25 @@ def test_resume_trains_again_a_stage_whose_output_is_gone(tmp_path):
     assert finished(stage)
 
 
+def test_a_stages_own_overrides_win_over_the_figures(tmp_path, monkeypatch):
+    """A study's part may set what the figure sets for every stage (``seed``, a budget):
+    the part's value is the one its command runs with (hydra takes the last)."""
+    import fcvp_rl.figure as figure
+
+    ran = []
+    monkeypatch.setattr(figure, "_stage", lambda args, log_path, launcher=None: ran.append(args))
+    folder = tmp_path / "force_model_s1"
+    stage = figure.Stage("force_model_s1",
+                         ("train-force-model", "data=d", "seed=1", "budgets.cpu.epochs=2"),
+                         folder / "force_model.pt", folder / "train.json")  # fmt: skip
+    cfg = _figure_cfg("seed=0", 'stage_overrides=["budgets.cpu.epochs=6"]')
+    figure.train_parts(cfg, tmp_path, [stage])
+    (args,) = ran
+    assert args[0] == "train-force-model"
+    assert [a for a in args if a.startswith("seed=")][-1] == "seed=1"
+    assert [a for a in args if a.startswith("budgets.cpu.epochs=")][-1] == "budgets.cpu.epochs=2"
+
+
 def test_a_rows_key_follows_its_files_contents_not_their_place(tmp_path):
     """``resume=true`` keeps a row only while its key holds: a checkpoint moved (a clone in
     another folder) keeps it, one retrained in place changes it, and so does the schedule."""
