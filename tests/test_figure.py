@@ -163,7 +163,7 @@ def test_a_toy_trained_method_from_a_temporary_file_trains_through_figure(tmp_pa
     assert proc.returncode == 0, proc.stderr[-3000:]
     metrics = check_artefacts(run, ["toy_trained"])
     (command,) = metrics["meta"]["stages"]  # its own stage only: it uses no other part
-    assert command.startswith("fcvp-rl train method=toy_trained env=sim_b")
+    assert command.startswith("fcvp-rl train ") and " method=toy_trained env=sim_b " in command
     card = json.loads((run / "train" / "toy_trained" / "train.json").read_text())
     assert card["result"]["steps"] == 2  # budgets.smoke of its yaml
     assert card["result"]["action"] in [[0, 0, 1, 0, 0, 0], [0, 0, -1, 0, 0, 0], [1, 0, 0, 0, 0, 0]]
