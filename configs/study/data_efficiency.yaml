@@ -33,7 +33,11 @@
 # the actor's scale to the temperature), in both stages (P=...pretrain, F=...finetune):
 #     $P.bc_loss=mse +$P.max_alpha=0.1 $F.bc_loss=mse, then the finetune overrides above
 # and the `multimodal_safe_rl_mse_long` curve the same for multimodal_safe_rl, with the PID
-# multiplier's overrides above in both stages.
+# multiplier's overrides above in both stages; `multimodal_safe_rl_mse_seed_1` is that run
+# again with seed=1 to $F.total_frames=54400 (400 sim-B episodes).
+# A second training seed at FCVP's largest subset: the part force_model_t35_s1 (seed=1),
+# FCVP with it at margin 0 and at the margin tuned on training bodies (2 N,
+# results/margin_tuning_cpu).
 methods: [multimodal, force_residual, multimodal_safe_rl]
 variants:
   fcvp_t5: {method: fcvp, parts: {force_model: force_model_t5}}
@@ -65,6 +69,10 @@ variants:
   multimodal_safe_rl_mse_e400: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_400.pt}
   multimodal_safe_rl_mse_e800: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_800.pt}
   multimodal_safe_rl_mse_e1600: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_1600.pt}
+  multimodal_safe_rl_mse_e2000: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_2000.pt}
+  multimodal_safe_rl_mse_s1_e100: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse_s1/episodes_100.pt}
+  multimodal_safe_rl_mse_s1_e200: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse_s1/episodes_200.pt}
+  multimodal_safe_rl_mse_s1_e400: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse_s1/episodes_400.pt}
   multimodal_unbounded_e1600: {method: multimodal, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_unbounded/episodes_1600.pt}
 paper: false
 study:
@@ -88,7 +96,8 @@ study:
     force_residual_long: {x: sim_b_trajectories, rows: [force_residual_e100, force_residual_e200, force_residual_e400, force_residual_e800]}
     multimodal_safe_rl_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_e100, multimodal_safe_rl_e200, multimodal_safe_rl_e400]}
     multimodal_mse_long: {x: sim_b_trajectories, rows: [multimodal_mse_e100, multimodal_mse_e200, multimodal_mse_e400, multimodal_mse_e800, multimodal_mse_e1600, multimodal_mse_e2000]}
-    multimodal_safe_rl_mse_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_mse_e100, multimodal_safe_rl_mse_e200, multimodal_safe_rl_mse_e400, multimodal_safe_rl_mse_e800, multimodal_safe_rl_mse_e1600]}
+    multimodal_safe_rl_mse_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_mse_e100, multimodal_safe_rl_mse_e200, multimodal_safe_rl_mse_e400, multimodal_safe_rl_mse_e800, multimodal_safe_rl_mse_e1600, multimodal_safe_rl_mse_e2000]}
+    multimodal_safe_rl_mse_seed_1: {x: sim_b_trajectories, rows: [multimodal_safe_rl_mse_s1_e100, multimodal_safe_rl_mse_s1_e200, multimodal_safe_rl_mse_s1_e400]}
     multimodal_unbounded: {x: sim_b_trajectories, rows: [multimodal_unbounded_e1600]}
   overlay: true            # one panel per metric, every method on it
   metrics: [paper.force_violation, paper.dressed_ratio, robot.force_violation, robot.dressed_ratio]
