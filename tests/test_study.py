@@ -18,14 +18,21 @@ from fcvp_rl.study import TRAJECTORIES, check_study, plot_study, study_markdown,
 TINY = ["env.horizon=4", "+env.settle_steps=3", "num_envs=4", "progress=false"]
 
 
-def test_the_system_study_runs_at_smoke_size_and_writes_its_curves(tmp_path):
+def _smoke_study(tmp_path, name: str):
+    """Runs ``fcvp-rl figure +study=<name>`` at smoke size on the committed checkpoints
+    and returns its run folder."""
     run = tmp_path / "run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", "+study=system",
+    proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", f"+study={name}",
                            "size=smoke", "train=false", *TINY, f"hydra.run.dir={run}"],
                           cwd=tmp_path, env=env, capture_output=True, text=True,
                           timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
+    return run
+
+
+def test_the_system_study_runs_at_smoke_size_and_writes_its_curves(tmp_path):
+    run = _smoke_study(tmp_path, "system")
     study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study)
     metrics = json.loads((run / "metrics.json").read_text())
     rows = {r for curve in study["curves"].values() for r in curve["rows"]}
@@ -46,13 +53,7 @@ def test_the_margin_tuning_study_runs_on_training_bodies_only(tmp_path):
 
     from fcvp_rl.splits import TRAIN_BODIES
 
-    run = tmp_path / "run"
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", "+study=margin_tuning",
-                           "size=smoke", "train=false", *TINY, f"hydra.run.dir={run}"],
-                          cwd=tmp_path, env=env, capture_output=True, text=True,
-                          timeout=600)  # fmt: skip
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    run = _smoke_study(tmp_path, "margin_tuning")
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["meta"]["split"] == "train"  # tuning never sees a held-out body
     with open(run / "episodes.csv") as f:
