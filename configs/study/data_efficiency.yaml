@@ -34,7 +34,8 @@
 #     $P.bc_loss=mse +$P.max_alpha=0.1 $F.bc_loss=mse, then the finetune overrides above
 # and the `multimodal_safe_rl_mse_long` curve the same for multimodal_safe_rl, with the PID
 # multiplier's overrides above in both stages; `multimodal_safe_rl_mse_seed_1` is that run
-# again with seed=1 to $F.total_frames=54400 (400 sim-B episodes).
+# again with seed=1 to $F.total_frames=54400 (400 sim-B episodes); `force_residual_mse_long`
+# a run of force_residual with $F.bc_loss=mse and the finetune overrides above.
 # A second training seed at FCVP's largest subset: the part force_model_t35_s1 (seed=1),
 # FCVP with it at margin 0 and at the margin tuned on training bodies (2 N,
 # results/margin_tuning_cpu).
@@ -55,6 +56,9 @@ variants:
   force_residual_e200: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual/episodes_200.pt}
   force_residual_e400: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual/episodes_400.pt}
   force_residual_e800: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual/episodes_800.pt}
+  force_residual_mse_e100: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_100.pt}
+  force_residual_mse_e200: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_200.pt}
+  force_residual_mse_e400: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_400.pt}
   multimodal_safe_rl_e100: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_100.pt}
   multimodal_safe_rl_e200: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_200.pt}
   multimodal_safe_rl_e400: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_400.pt}
@@ -94,6 +98,7 @@ study:
     multimodal_safe_rl: {x: sim_b_trajectories, rows: [multimodal_safe_rl]}
     multimodal_long: {x: sim_b_trajectories, rows: [multimodal_e100, multimodal_e200, multimodal_e400, multimodal_e800]}
     force_residual_long: {x: sim_b_trajectories, rows: [force_residual_e100, force_residual_e200, force_residual_e400, force_residual_e800]}
+    force_residual_mse_long: {x: sim_b_trajectories, rows: [force_residual_mse_e100, force_residual_mse_e200, force_residual_mse_e400]}
     multimodal_safe_rl_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_e100, multimodal_safe_rl_e200, multimodal_safe_rl_e400]}
     multimodal_mse_long: {x: sim_b_trajectories, rows: [multimodal_mse_e100, multimodal_mse_e200, multimodal_mse_e400, multimodal_mse_e800, multimodal_mse_e1600, multimodal_mse_e2000]}
     multimodal_safe_rl_mse_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_mse_e100, multimodal_safe_rl_mse_e200, multimodal_safe_rl_mse_e400, multimodal_safe_rl_mse_e800, multimodal_safe_rl_mse_e1600, multimodal_safe_rl_mse_e2000]}
