@@ -65,6 +65,15 @@ variants:
     margin: 2.0
     parts:
       force_model: force_model_t35
+  fcvp_t35_s1:
+    method: fcvp
+    parts:
+      force_model: force_model_t35_s1
+  fcvp_t35_m2_s1:
+    method: fcvp
+    margin: 2.0
+    parts:
+      force_model: force_model_t35_s1
   multimodal_e100:
     method: multimodal
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal/episodes_100.pt
@@ -89,6 +98,18 @@ variants:
   force_residual_e800:
     method: force_residual
     checkpoint_path: results/data_efficiency_cpu/heads/force_residual/episodes_800.pt
+  force_residual_mse_e100:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_100.pt
+  force_residual_mse_e200:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_200.pt
+  force_residual_mse_e400:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_400.pt
+  force_residual_mse_e800:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_800.pt
   multimodal_safe_rl_e100:
     method: multimodal_safe_rl
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_100.pt
@@ -131,6 +152,18 @@ variants:
   multimodal_safe_rl_mse_e1600:
     method: multimodal_safe_rl
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_1600.pt
+  multimodal_safe_rl_mse_e2000:
+    method: multimodal_safe_rl
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_2000.pt
+  multimodal_safe_rl_mse_s1_e100:
+    method: multimodal_safe_rl
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse_s1/episodes_100.pt
+  multimodal_safe_rl_mse_s1_e200:
+    method: multimodal_safe_rl
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse_s1/episodes_200.pt
+  multimodal_safe_rl_mse_s1_e400:
+    method: multimodal_safe_rl
+    checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse_s1/episodes_400.pt
   multimodal_unbounded_e1600:
     method: multimodal
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_unbounded/episodes_1600.pt
@@ -146,6 +179,9 @@ study:
     - trajectories_per_region=20
     force_model_t35:
     - trajectories_per_region=35
+    force_model_t35_s1:
+    - trajectories_per_region=35
+    - seed=1
   curves:
     fcvp:
       x: sim_b_trajectories
@@ -158,6 +194,14 @@ study:
       x: sim_b_trajectories
       rows:
       - fcvp_t35_m2
+    fcvp_seed_1:
+      x: sim_b_trajectories
+      rows:
+      - fcvp_t35_s1
+    fcvp_margin_2_seed_1:
+      x: sim_b_trajectories
+      rows:
+      - fcvp_t35_m2_s1
     multimodal:
       x: sim_b_trajectories
       rows:
@@ -184,6 +228,13 @@ study:
       - force_residual_e200
       - force_residual_e400
       - force_residual_e800
+    force_residual_mse_long:
+      x: sim_b_trajectories
+      rows:
+      - force_residual_mse_e100
+      - force_residual_mse_e200
+      - force_residual_mse_e400
+      - force_residual_mse_e800
     multimodal_safe_rl_long:
       x: sim_b_trajectories
       rows:
@@ -207,6 +258,13 @@ study:
       - multimodal_safe_rl_mse_e400
       - multimodal_safe_rl_mse_e800
       - multimodal_safe_rl_mse_e1600
+      - multimodal_safe_rl_mse_e2000
+    multimodal_safe_rl_mse_seed_1:
+      x: sim_b_trajectories
+      rows:
+      - multimodal_safe_rl_mse_s1_e100
+      - multimodal_safe_rl_mse_s1_e200
+      - multimodal_safe_rl_mse_s1_e400
     multimodal_unbounded:
       x: sim_b_trajectories
       rows:
