@@ -94,6 +94,17 @@ def study_markdown(metrics: Mapping[str, Any], study: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
+_MARKERS = ("o", "s", "^", "D")
+_LINES = ("-", "--", ":", "-.")
+
+
+def _style(k: int) -> dict[str, Any]:
+    """The ``k``-th curve's colour, marker and line: past the ten colours of the default
+    cycle a curve takes the next marker and line, so no two curves of a panel look alike."""
+    turn = k // 10 % len(_MARKERS)
+    return {"color": f"C{k % 10}", "marker": _MARKERS[turn], "linestyle": _LINES[turn]}
+
+
 def plot_study(metrics: Mapping[str, Any], study: Mapping[str, Any], path: Path) -> None:
     """One panel per curve (rows of panels) and metric (columns), with interval bars;
     with ``study["overlay"]``, one row of panels, every curve on each (a legend)."""
@@ -109,13 +120,13 @@ def plot_study(metrics: Mapping[str, Any], study: Mapping[str, Any], path: Path)
     for i, group in enumerate(panels):
         for j, metric in enumerate(names):
             ax, every_x, every_y = axes[i][j], [], []
-            for curve, spec in group:
+            for k, (curve, spec) in enumerate(group):
                 x = xs(metrics, spec)
                 points = [point(metrics, row, metric) for row in spec["rows"]]
                 values = [p["value"] for p in points]
                 low = [v - p["ci"][0] for v, p in zip(values, points, strict=True)]
                 high = [p["ci"][1] - v for v, p in zip(values, points, strict=True)]
-                ax.errorbar(x, values, yerr=[low, high], marker="o", capsize=3, label=curve)
+                ax.errorbar(x, values, yerr=[low, high], capsize=3, label=curve, **_style(k))
                 every_x += x
                 every_y += [p["ci"][0] for p in points] + values
             numeric = all(isinstance(x, int | float) for x in every_x)  # else categories
