@@ -34,7 +34,7 @@ methods: []
 train: false
 checkpoints:
   vision_only: results/vision_only_cpu/policy.pt
-  force_model: results/fcvp_cpu/force_model/force_model.pt
+  force_model: results/data_efficiency_cpu/train/force_model_t35/force_model.pt
   multimodal: results/multimodal_cpu/policy.pt
   force_residual: results/force_residual_cpu/policy.pt
   multimodal_safe_rl: results/multimodal_safe_rl_cpu/policy.pt
@@ -43,27 +43,21 @@ method_options: {}
 variants:
   fcvp_t35_m0:
     method: fcvp
-    force_model_path: results/data_efficiency_cpu/train/force_model_t35/force_model.pt
   fcvp_t35_m05:
     method: fcvp
     margin: 0.5
-    force_model_path: results/data_efficiency_cpu/train/force_model_t35/force_model.pt
   fcvp_t35_m1:
     method: fcvp
     margin: 1.0
-    force_model_path: results/data_efficiency_cpu/train/force_model_t35/force_model.pt
   fcvp_t35_m15:
     method: fcvp
     margin: 1.5
-    force_model_path: results/data_efficiency_cpu/train/force_model_t35/force_model.pt
   fcvp_t35_m2:
     method: fcvp
     margin: 2.0
-    force_model_path: results/data_efficiency_cpu/train/force_model_t35/force_model.pt
   fcvp_t35_m3:
     method: fcvp
     margin: 3.0
-    force_model_path: results/data_efficiency_cpu/train/force_model_t35/force_model.pt
   multimodal_safe_rl_mse_e200:
     method: multimodal_safe_rl
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl_mse/episodes_200.pt
