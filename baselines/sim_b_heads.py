@@ -87,8 +87,17 @@ class HeadMethod(Method):
             raise ValueError(
                 f"set checkpoint_path: the head trained by fcvp-rl train method={self.name}"
             )
+        from fcvp_rl.checkpoint import load_checkpoint
         from fcvp_rl.models.heads import load_head_actor
 
+        # a residual learned at one reach means another action at any other reach
+        trained = load_checkpoint(self.checkpoint_path, "sac")["config"].get("policy", {})
+        trained = trained.get("residual_scale", self.residual_scale)  # older heads: not recorded
+        if trained != self.residual_scale:
+            raise ValueError(
+                f"{self.checkpoint_path} was trained with residual_scale={trained}, this "
+                f"{self.name} has {self.residual_scale}: set residual_scale={trained}"
+            )
         return ModeActor(load_head_actor(self.checkpoint_path, str(env.device)))
 
     def used_sim_b_trajectories(self) -> int | None:
@@ -143,7 +152,8 @@ def train_head(
     head_cfg = HeadConfig.from_dict({**method.get("head", {}), **shape})
     residual_scale = float(method["residual_scale"]) if kind == "residual" else None
     actor = make_head_actor(head_cfg, net if kind == "multimodal" else None)
-    policy_config = {"head": head_cfg.to_dict(), "vision_policy": str(method["policy_path"])}
+    policy_config = {"head": head_cfg.to_dict(), "vision_policy": str(method["policy_path"]),
+                     "residual_scale": residual_scale}  # fmt: skip
     reward = {"force_weight": float(method["force_weight"])} if "force_weight" in method else {}
     torch.manual_seed(int(cfg.seed))
 

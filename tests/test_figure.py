@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from fcvp_rl.baselines import get_method, list_methods
+from fcvp_rl.checkpoint import load_checkpoint
 from fcvp_rl.report import FILES
 
 REPO = Path(__file__).resolve().parents[1]
@@ -53,6 +54,8 @@ def test_figure_smoke_trains_every_part_and_writes_every_artefact(tmp_path):
     assert len(meta["stages"]) == 6  # vision policy, data, force model, three RL heads
     for part in ("vision_only", "force_model", "multimodal", "force_residual"):
         assert Path(meta["parts"][part]).is_file() and str(run) in meta["parts"][part]
+    residual = load_checkpoint(meta["parts"]["force_residual"], "sac")["config"]["policy"]
+    assert residual["residual_scale"] == 0.5  # the reach it acts at, checked when it acts
     trajectories = {k: m["sim_b_trajectories"] for k, m in metrics["methods"].items()}
     assert trajectories["vision_only"] == 0 and trajectories["fcvp"] == 8  # collect size=smoke
     assert trajectories["multimodal"] > 0 and trajectories["force_only"] == trajectories["fcvp"]

@@ -66,7 +66,8 @@ def head_paths(tmp_path_factory) -> dict[str, str]:
         config = HeadConfig(kind=kind, feature_dim=net.net.feature_dim)
         head = make_head_actor(config, net if kind == "multimodal" else None)
         paths[kind] = str(tmp_path_factory.mktemp("ckpt") / f"{kind}.pt")
-        save_checkpoint(paths[kind], kind="sac", config={"policy": {"head": config.to_dict()}},
+        policy = {"head": config.to_dict(), "residual_scale": 0.5 if kind == "residual" else None}
+        save_checkpoint(paths[kind], kind="sac", config={"policy": policy},
                         state={"actor": head.state_dict()}, meta={"episodes": 12})  # fmt: skip
     return paths
 
@@ -194,6 +195,40 @@ def test_the_sim_b_baselines_report_the_trajectories_they_trained_on(head_paths)
     method = make_method("force_residual", checkpoint_path=head_paths["residual"])
     assert method.used_sim_b_trajectories() == 12
     assert make_method("vision_only").used_sim_b_trajectories() == 0
+
+
+def test_a_residual_head_acts_only_at_the_reach_it_was_trained_with(policy_path, head_paths):
+    env = small_env()
+    method = make_method("force_residual", policy_path=policy_path,
+                         checkpoint_path=head_paths["residual"], residual_scale=1.0)  # fmt: skip
+    with pytest.raises(ValueError, match=r"trained with residual_scale=0.5.*has 1.0"):
+        method.make_policy(method.wrap_env(env))
+    method = make_method("force_residual", policy_path=policy_path,
+                         checkpoint_path=head_paths["residual"], residual_scale=0.5)  # fmt: skip
+    method.make_policy(method.wrap_env(env))
+
+
+def test_a_head_strays_from_pi_v_only_as_far_as_its_kind_allows(policy_path, head_paths, tmp_path):
+    from fcvp_rl.envs import Episode
+    from fcvp_rl.reach import action_gaps, summarize
+
+    episodes, options = [Episode(0, 36, "gown"), Episode(1, 36, "gown")], dict(horizon=3, **FAST)
+    same = make_method("multimodal", policy_path=policy_path,
+                       checkpoint_path=head_paths["multimodal"])  # fmt: skip
+    assert summarize(action_gaps(same, "sim_b", episodes, options))["mean_gap"] < 1e-6  # pi_v
+    config = HeadConfig(kind="residual", feature_dim=vision_net(make_actor()).net.feature_dim)
+    head = make_head_actor(config)
+    with torch.no_grad():
+        head.module[0].module.mlp[-1].bias[:6].fill_(5.0)  # every residual at tanh(5): ~1
+    path = tmp_path / "far.pt"
+    save_checkpoint(path, kind="sac", config={"policy": {"head": config.to_dict(),
+                                                         "residual_scale": 0.5}},
+                    state={"actor": head.state_dict()})  # fmt: skip
+    far = make_method("force_residual", policy_path=policy_path, checkpoint_path=str(path))
+    gaps = action_gaps(far, "sim_b", episodes, options)
+    gap = gaps["gap"][gaps["before"]]
+    assert gap.max() <= 0.5 + 1e-6 and gap.min() > 0  # the residual's reach bounds the gap
+    assert summarize(gaps)["share_above"]["0.5"] == 0.0
 
 
 def test_vision_only_acts_in_its_mode_and_vision_random_replaces_with_probability_p(
