@@ -13,7 +13,8 @@ most steps, the residual cannot act as that head does.
 ``python -m fcvp_rl.reach <figure run folder> <row> [<row> ...] [--regions 1] [--out DIR]``
 runs the rows of a ``fcvp-rl figure`` folder (its ``config.yaml``: schedule, env options,
 trained parts) on its schedule's episodes of the given regions, with its first seed, the
-paper protocol (no stop), and writes ``reach.json`` and a generated ``reach.md``.
+paper protocol (no stop), and writes ``metrics.json`` and ``card.md`` (its generated part
+from ``metrics.json`` by :func:`card_markdown`; a discussion below it is kept).
 """
 
 from __future__ import annotations
@@ -76,16 +77,22 @@ def summarize(gaps: dict[str, torch.Tensor], thresholds: Sequence[float] = THRES
     }
 
 
-def markdown(result: dict) -> str:
-    """``reach.md``: one row per policy, generated from ``reach.json``."""
+def card_markdown(result: dict) -> str:
+    """The card's generated part: one row per policy, from ``metrics.json``."""
     thresholds = list(next(iter(result["rows"].values()))["share_above"])
     head = "| row | episodes | passed the safety limit | steps before it | mean gap |"
     head += "".join(f" gap > {t} |" for t in thresholds)
+    regions = ", ".join(result["regions"])
     lines = [
-        f"# Executed action against pi_v's ({', '.join(result['regions'])}; "
+        f"# How far each head's executed action strays from pi_v's ({regions}; "
         f"{result['split']} split, seed {result['seed']})",
         "",
         f"`{result['command']}` at commit `{result['commit']}`.",
+        "",
+        "Per step before the episode's force first passed the safety limit (the paper "
+        "protocol runs on; a trainer's episode ends there): the gap `max_i |a_i - a_v,i|` "
+        "between the executed action and pi_v's mode action at that state, its mean and the "
+        "share of steps above each threshold.",
         "",
         head,
         "|" + " --- |" * (5 + len(thresholds)),
@@ -104,6 +111,7 @@ def run(argv: Sequence[str] | None = None) -> dict:
 
     from fcvp_rl.checkpoint import git_commit
     from fcvp_rl.figure import build_methods, figure_rows
+    from fcvp_rl.report import write_generated
     from fcvp_rl.splits import schedule
 
     parser = argparse.ArgumentParser(prog="python -m fcvp_rl.reach", description=__doc__)
@@ -127,6 +135,7 @@ def run(argv: Sequence[str] | None = None) -> dict:
         rows[row] = summarize(action_gaps(methods[row], physics, episodes, options, seed))
         print(row, rows[row], flush=True)
     result = {
+        "reach": True,  # what tells this folder's metrics.json from a figure's
         "command": shlex.join(["python", "-m", "fcvp_rl.reach", *(argv or sys.argv[1:])]),
         "commit": git_commit(),
         "split": cfg.split,
@@ -136,8 +145,8 @@ def run(argv: Sequence[str] | None = None) -> dict:
     }
     out = args.out or args.run / "reach"
     out.mkdir(parents=True, exist_ok=True)
-    (out / "reach.json").write_text(json.dumps(result, indent=2) + "\n")
-    (out / "reach.md").write_text(markdown(result))
+    (out / "metrics.json").write_text(json.dumps(result, indent=2) + "\n")
+    write_generated(out / "card.md", card_markdown(result))
     return result
 
 

@@ -1,7 +1,8 @@
 """The committed results agree with the data they were generated from: every card's
 generated part is what ``fcvp-rl card`` writes from its ``metrics.json`` (a figure) or
 its ``train.json``, logs and ``policy.pt`` (a published head run) or what
-``fcvp_rl.diagnose.card_markdown`` writes from a diagnostics folder's ``metrics.json``, its
+``fcvp_rl.diagnose.card_markdown`` (``fcvp_rl.reach.card_markdown``) writes from a diagnostics
+(an action-gap) folder's ``metrics.json``, its
 hand-written discussion cites only numbers of the generated part, and the README's
 copy of the comparison tables is the committed figure's."""
 
@@ -15,6 +16,7 @@ import pytest
 
 from fcvp_rl.cards import train_card
 from fcvp_rl.diagnose import card_markdown as diagnose_card
+from fcvp_rl.reach import card_markdown as reach_card
 from fcvp_rl.report import DISCUSSION, FILES, README_BLOCK, card_markdown, readme_tables
 
 REPO = Path(__file__).resolve().parents[1]
@@ -50,6 +52,9 @@ def test_card_matches_its_data_and_cites_only_generated_numbers(folder):
         if "scores" in metrics:  # fcvp-rl diagnose: its own card, from its metrics.json
             expected = diagnose_card(metrics)
             regenerate = "fcvp_rl.report.write_generated(card, fcvp_rl.diagnose.card_markdown(...))"
+        elif metrics.get("reach"):  # python -m fcvp_rl.reach: its own card too
+            expected = reach_card(metrics)
+            regenerate = metrics["command"]
         else:
             expected = card_markdown(metrics)
     generated, discussion = (folder / FILES["card"]).read_text().split(DISCUSSION, 1)
