@@ -10,16 +10,18 @@ states a trainer sees: its episodes end there): the mean, and the shares of step
 the given thresholds. Where a head that avoids a snag strays past the residual's reach in
 most steps, the residual cannot act as that head does.
 
-``python -m fcvp_rl.reach <figure run folder> <row> [<row> ...] [--regions 1] [--out DIR]``
-runs the rows of a ``fcvp-rl figure`` folder (its ``config.yaml``: schedule, env options,
-trained parts) on its schedule's episodes of the given regions, with its first seed, the
-paper protocol (no stop), and writes ``metrics.json`` and ``card.md`` (its generated part
-from ``metrics.json`` by :func:`card_markdown`; a discussion below it is kept).
+``python -m fcvp_rl.reach <figure run folder> <row> [<row> ...] [--out DIR]`` runs rows of
+a ``fcvp-rl figure`` folder (its ``config.yaml``: schedule, env options, trained parts)
+again on its schedule with its first seed, as the figure ran them (the same episodes: the
+card sets the safety stops beside the figure's ``episodes.csv``), and writes
+``metrics.json`` and ``card.md`` (its generated part from ``metrics.json`` by
+:func:`card_markdown`; a discussion below it is kept).
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 from collections.abc import Sequence
 from pathlib import Path
@@ -38,69 +40,97 @@ THRESHOLDS = (0.5, 1.0)
 
 
 def action_gaps(
-    method: Any, physics: str, episodes: Sequence, env_options: dict, seed: int = 0
-) -> dict[str, torch.Tensor]:
-    """Runs ``method`` (a head behind ``pi_v``) once on ``episodes``, all in one batch.
+    method: Any,
+    physics: str | dict,
+    episodes: Sequence,
+    env_options: dict,
+    num_envs: int = 16,
+    seed: int = 0,
+) -> list[dict[str, Any]]:
+    """Runs ``method`` (a head behind ``pi_v``) once on every episode of a schedule, as
+    :func:`fcvp_rl.evaluate.evaluate` does (rounds of ``num_envs``, the env's seed and the
+    global RNG ``seed``, the policy's mode, no safety stop), so the episodes are a
+    figure's.
 
     Returns:
-        ``gap`` ``(T, B)``: ``max_i |a_i - a_v,i|`` of each step's executed action;
-        ``before`` ``(T, B)`` bool: the step came before the first force past the safety
-        limit; ``stopped`` ``(B,)`` bool: the episode's force passed it.
+        Per episode, in schedule order: ``gap`` ``(n,)``, ``max_i |a_i - a_v,i|`` of each
+        executed action before the force first passed the safety limit, and ``stopped``:
+        it passed it.
     """
     options = {**env_options, "stop_at_limit": False}  # the paper protocol: no stop
-    base = schedule_env(physics, episodes, len(episodes), seed, options)
+    B = min(num_envs, len(episodes))
+    base = schedule_env(physics, episodes, B, seed, options)
     env = method.wrap_env(base)
     policy = method.make_policy(env)
-    limit = base.task_config.safety_limit
-    safe = torch.ones(len(episodes), dtype=torch.bool)
-    gaps, before = [], []
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+    limit, horizon = base.task_config.safety_limit, base.task_config.horizon
+    out = []
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC), \
+            torch.random.fork_rng(devices=[]):  # fmt: skip
         torch.manual_seed(seed)
-        for td, _ in step_slots(env, policy, base.task_config.horizon):
-            executed = td["next"].get(EXECUTED_KEY, td["action"])  # a residual's sum, or the action
-            gaps.append((executed - td[VISION_ACTION_KEY]).abs().amax(-1).cpu())
-            before.append(safe.clone())
-            safe &= td["next", "force"].reshape(-1).cpu() <= limit
+        for start in range(0, len(episodes), B):
+            n = len(episodes[start : start + B])
+            safe = torch.ones(B, dtype=torch.bool)
+            gaps, before = [], []
+            for td, active in step_slots(env, policy, horizon, slots=n):
+                executed = td["next"].get(EXECUTED_KEY, td["action"])  # a residual's sum
+                gaps.append((executed - td[VISION_ACTION_KEY]).abs().amax(-1).cpu())
+                before.append(safe & active.cpu())
+                safe &= td["next", "force"].reshape(-1).cpu() <= limit
+            gap, before = torch.stack(gaps), torch.stack(before)
+            out += [{"gap": gap[before[:, i], i], "stopped": not bool(safe[i])} for i in range(n)]
     env.close()
-    return {"gap": torch.stack(gaps), "before": torch.stack(before), "stopped": ~safe}
+    return out
 
 
-def summarize(gaps: dict[str, torch.Tensor], thresholds: Sequence[float] = THRESHOLDS) -> dict:
-    """The mean gap and the share of steps above each threshold, before the stop."""
-    gap = gaps["gap"][gaps["before"]]
+def summarize(gaps: Sequence[dict], thresholds: Sequence[float] = THRESHOLDS) -> dict:
+    """The mean gap and the share of steps above each threshold, before the stop, over
+    the episodes of ``gaps``."""
+    gap = torch.cat([g["gap"] for g in gaps])
     return {
+        "episodes": len(gaps),
+        "stopped": sum(g["stopped"] for g in gaps),
         "steps": int(gap.numel()),
-        "episodes": int(gaps["stopped"].numel()),
-        "stopped": int(gaps["stopped"].sum()),
         "mean_gap": float(gap.mean()),
         "share_above": {str(t): float((gap > t).float().mean()) for t in thresholds},
     }
 
 
+def by_region(gaps: Sequence[dict], episodes: Sequence) -> dict[str, dict]:
+    """:func:`summarize` per region of the schedule, then over all of it (``"all"``)."""
+    regions = dict.fromkeys(e.region for e in episodes)
+    out = {REGIONS[r]: summarize([g for g, e in zip(gaps, episodes, strict=True) if e.region == r])
+           for r in regions}  # fmt: skip
+    return out | {"all": summarize(gaps)}
+
+
 def card_markdown(result: dict) -> str:
-    """The card's generated part: one row per policy, from ``metrics.json``."""
-    thresholds = list(next(iter(result["rows"].values()))["share_above"])
-    head = "| row | episodes | passed the safety limit | steps before it | mean gap |"
+    """The card's generated part: one row per policy and region, from ``metrics.json``."""
+    first = next(iter(result["rows"].values()))["all"]
+    thresholds = list(first["share_above"])
+    head = ("| row | region | episodes | passed the safety limit (the figure's) | "
+            "steps before it | mean gap |")  # fmt: skip
     head += "".join(f" gap > {t} |" for t in thresholds)
-    regions = ", ".join(result["regions"])
     lines = [
-        f"# How far each head's executed action strays from pi_v's ({regions}; "
-        f"{result['split']} split, seed {result['seed']})",
+        f"# How far each head's executed action strays from pi_v's ({result['split']} "
+        f"split, seed {result['seed']})",
         "",
         f"`{result['command']}` at commit `{result['commit']}`.",
         "",
-        "Per step before the episode's force first passed the safety limit (the paper "
-        "protocol runs on; a trainer's episode ends there): the gap `max_i |a_i - a_v,i|` "
-        "between the executed action and pi_v's mode action at that state, its mean and the "
-        "share of steps above each threshold.",
+        "The figure's episodes, run again: per step before the episode's force first "
+        "passed the safety limit (the paper protocol runs on; a trainer's episode ends "
+        "there), the gap `max_i |a_i - a_v,i|` between the executed action and pi_v's "
+        "mode action at that state; its mean and the share of steps above each threshold. "
+        "In brackets, the episodes that passed the limit in the figure's own run.",
         "",
         head,
-        "|" + " --- |" * (5 + len(thresholds)),
+        "|" + " --- |" * (6 + len(thresholds)),
     ]
-    for row, r in result["rows"].items():
-        shares = "".join(f" {100 * r['share_above'][t]:.1f}% |" for t in thresholds)
-        lines.append(f"| {row} | {r['episodes']} | {r['stopped']} | {r['steps']} | "
-                     f"{r['mean_gap']:.3f} |{shares}")  # fmt: skip
+    for row, regions in result["rows"].items():
+        for region, r in regions.items():
+            shares = "".join(f" {100 * r['share_above'][t]:.1f}% |" for t in thresholds)
+            figure = result["figure_stopped"][row][region]
+            lines.append(f"| {row} | {region} | {r['episodes']} | {r['stopped']} ({figure}) | "
+                         f"{r['steps']} | {r['mean_gap']:.3f} |{shares}")  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
@@ -111,13 +141,12 @@ def run(argv: Sequence[str] | None = None) -> dict:
 
     from fcvp_rl.checkpoint import git_commit
     from fcvp_rl.figure import build_methods, figure_rows
-    from fcvp_rl.report import write_generated
+    from fcvp_rl.report import FILES, write_generated
     from fcvp_rl.splits import schedule
 
     parser = argparse.ArgumentParser(prog="python -m fcvp_rl.reach", description=__doc__)
     parser.add_argument("run", type=Path, help="a fcvp-rl figure folder (its config.yaml)")
     parser.add_argument("rows", nargs="+", help="rows of that figure: heads behind pi_v")
-    parser.add_argument("--regions", type=int, nargs="+", default=list(range(len(REGIONS))))
     parser.add_argument("--out", type=Path, default=None, help="default: <run>/reach")
     args = parser.parse_args(argv)
     cfg = OmegaConf.load(args.run / "config.yaml")
@@ -127,21 +156,29 @@ def run(argv: Sequence[str] | None = None) -> dict:
     parts = json.loads((args.run / "metrics.json").read_text())["meta"]["parts"]
     methods = build_methods(cfg, parts)
     seed = int((cfg.seeds or [cfg.seed])[0])
-    episodes = schedule(cfg.split, str(cfg.size or cfg.scale.name), regions=args.regions)
+    commit = git_commit()  # the code that runs, whatever lands while it does
+    episodes = schedule(cfg.split, str(cfg.size or cfg.scale.name))
     options = schedule_env_options(OmegaConf.to_container(cfg.env, resolve=True))
     physics = OmegaConf.to_container(cfg.env.physics, resolve=True)
-    rows = {}
+    with open(args.run / FILES["episodes"]) as f:
+        records = [r for r in csv.DictReader(f) if r["seed"] == str(seed)]
+    rows, figure_stopped = {}, {}
     for row in args.rows:
-        rows[row] = summarize(action_gaps(methods[row], physics, episodes, options, seed))
-        print(row, rows[row], flush=True)
+        gaps = action_gaps(methods[row], physics, episodes, options, int(cfg.num_envs), seed)
+        rows[row] = by_region(gaps, episodes)
+        mine = [r for r in records if r["policy"] == row]
+        figure_stopped[row] = {region: sum(r["would_stop"] == "True" for r in mine
+                                           if region in ("all", r["region_name"]))
+                               for region in rows[row]}  # fmt: skip
+        print(row, rows[row]["all"], flush=True)
     result = {
         "reach": True,  # what tells this folder's metrics.json from a figure's
         "command": shlex.join(["python", "-m", "fcvp_rl.reach", *(argv or sys.argv[1:])]),
-        "commit": git_commit(),
+        "commit": commit,
         "split": cfg.split,
         "seed": seed,
-        "regions": [REGIONS[r] for r in args.regions],
         "rows": rows,
+        "figure_stopped": figure_stopped,
     }
     out = args.out or args.run / "reach"
     out.mkdir(parents=True, exist_ok=True)

@@ -210,7 +210,7 @@ def test_a_residual_head_acts_only_at_the_reach_it_was_trained_with(policy_path,
 
 def test_a_head_strays_from_pi_v_only_as_far_as_its_kind_allows(policy_path, head_paths, tmp_path):
     from fcvp_rl.envs import Episode
-    from fcvp_rl.reach import action_gaps, summarize
+    from fcvp_rl.reach import action_gaps, by_region, summarize
 
     episodes, options = [Episode(0, 36, "gown"), Episode(1, 36, "gown")], dict(horizon=3, **FAST)
     same = make_method("multimodal", policy_path=policy_path,
@@ -225,10 +225,13 @@ def test_a_head_strays_from_pi_v_only_as_far_as_its_kind_allows(policy_path, hea
                                                          "residual_scale": 0.5}},
                     state={"actor": head.state_dict()})  # fmt: skip
     far = make_method("force_residual", policy_path=policy_path, checkpoint_path=str(path))
-    gaps = action_gaps(far, "sim_b", episodes, options)
-    gap = gaps["gap"][gaps["before"]]
+    gaps = action_gaps(far, "sim_b", episodes, options, num_envs=1)  # two rounds of one
+    assert [g["gap"].numel() for g in gaps] == [3, 3]  # every step: no force past the limit
+    gap = torch.cat([g["gap"] for g in gaps])
     assert gap.max() <= 0.5 + 1e-6 and gap.min() > 0  # the residual's reach bounds the gap
-    assert summarize(gaps)["share_above"]["0.5"] == 0.0
+    regions = by_region(gaps, episodes)
+    assert list(regions) == ["forward", "bent", "all"] and regions["all"]["steps"] == 6
+    assert regions["all"]["share_above"]["0.5"] == 0.0
 
 
 def test_vision_only_acts_in_its_mode_and_vision_random_replaces_with_probability_p(
