@@ -35,7 +35,10 @@
 # and the `multimodal_safe_rl_mse_long` curve the same for multimodal_safe_rl, with the PID
 # multiplier's overrides above in both stages; `multimodal_safe_rl_mse_seed_1` is that run
 # again with seed=1 to $F.total_frames=54400 (400 sim-B episodes); `force_residual_mse_long`
-# a run of force_residual with $F.bc_loss=mse and the finetune overrides above.
+# a run of force_residual with $F.bc_loss=mse and the finetune overrides above;
+# `force_residual_mse_reach1` that run at method.residual_scale=1.0 (the residual's reach;
+# its anchor on delta then weighs the executed action's distance to pi_v's as the
+# multimodal head's does: results/data_efficiency_cpu/reach/ says why).
 # A second training seed at FCVP's largest subset: the part force_model_t35_s1 (seed=1),
 # FCVP with it at margin 0 and at the margin tuned on training bodies (2 N,
 # results/margin_tuning_cpu).
@@ -60,6 +63,8 @@ variants:
   force_residual_mse_e200: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_200.pt}
   force_residual_mse_e400: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_400.pt}
   force_residual_mse_e800: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_800.pt}
+  force_residual_mse_reach1_e100: {method: force_residual, residual_scale: 1.0, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_100.pt}
+  force_residual_mse_reach1_e200: {method: force_residual, residual_scale: 1.0, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_200.pt}
   multimodal_safe_rl_e100: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_100.pt}
   multimodal_safe_rl_e200: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_200.pt}
   multimodal_safe_rl_e400: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_400.pt}
@@ -100,6 +105,7 @@ study:
     multimodal_long: {x: sim_b_trajectories, rows: [multimodal_e100, multimodal_e200, multimodal_e400, multimodal_e800]}
     force_residual_long: {x: sim_b_trajectories, rows: [force_residual_e100, force_residual_e200, force_residual_e400, force_residual_e800]}
     force_residual_mse_long: {x: sim_b_trajectories, rows: [force_residual_mse_e100, force_residual_mse_e200, force_residual_mse_e400, force_residual_mse_e800]}
+    force_residual_mse_reach1: {x: sim_b_trajectories, rows: [force_residual_mse_reach1_e100, force_residual_mse_reach1_e200]}
     multimodal_safe_rl_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_e100, multimodal_safe_rl_e200, multimodal_safe_rl_e400]}
     multimodal_mse_long: {x: sim_b_trajectories, rows: [multimodal_mse_e100, multimodal_mse_e200, multimodal_mse_e400, multimodal_mse_e800, multimodal_mse_e1600, multimodal_mse_e2000]}
     multimodal_safe_rl_mse_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_mse_e100, multimodal_safe_rl_mse_e200, multimodal_safe_rl_mse_e400, multimodal_safe_rl_mse_e800, multimodal_safe_rl_mse_e1600, multimodal_safe_rl_mse_e2000]}
