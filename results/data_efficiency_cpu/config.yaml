@@ -110,6 +110,25 @@ variants:
   force_residual_mse_e800:
     method: force_residual
     checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_800.pt
+  force_residual_mse_e1600:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_1600.pt
+  force_residual_mse_reach1_e100:
+    method: force_residual
+    residual_scale: 1.0
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_100.pt
+  force_residual_mse_reach1_e200:
+    method: force_residual
+    residual_scale: 1.0
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_200.pt
+  force_residual_mse_reach1_e400:
+    method: force_residual
+    residual_scale: 1.0
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_400.pt
+  force_residual_mse_reach1_e800:
+    method: force_residual
+    residual_scale: 1.0
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_800.pt
   multimodal_safe_rl_e100:
     method: multimodal_safe_rl
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_100.pt
@@ -235,6 +254,14 @@ study:
       - force_residual_mse_e200
       - force_residual_mse_e400
       - force_residual_mse_e800
+      - force_residual_mse_e1600
+    force_residual_mse_reach1:
+      x: sim_b_trajectories
+      rows:
+      - force_residual_mse_reach1_e100
+      - force_residual_mse_reach1_e200
+      - force_residual_mse_reach1_e400
+      - force_residual_mse_reach1_e800
     multimodal_safe_rl_long:
       x: sim_b_trajectories
       rows:
