@@ -113,6 +113,9 @@ variants:
   force_residual_mse_e1600:
     method: force_residual
     checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_1600.pt
+  force_residual_mse_e2000:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse/episodes_2000.pt
   force_residual_mse_reach1_e100:
     method: force_residual
     residual_scale: 1.0
@@ -255,6 +258,7 @@ study:
       - force_residual_mse_e400
       - force_residual_mse_e800
       - force_residual_mse_e1600
+      - force_residual_mse_e2000
     force_residual_mse_reach1:
       x: sim_b_trajectories
       rows:
