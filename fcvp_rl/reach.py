@@ -31,11 +31,13 @@ import torch
 from omegaconf import OmegaConf
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from fcvp_rl.baselines.force_residual import ForceResidual
+from fcvp_rl.baselines.sim_b_heads import HeadMethod
 from fcvp_rl.envs.bodies import REGIONS
 from fcvp_rl.rollout import schedule_env, schedule_env_options, step_slots
 from fcvp_rl.transforms.vision import EXECUTED_KEY, VISION_ACTION_KEY
 
-THRESHOLDS = (0.5, 1.0)
+THRESHOLDS = (ForceResidual.residual_scale, 2 * ForceResidual.residual_scale)
 """Gaps whose shares are reported: force_residual's default reach, and twice it."""
 
 
@@ -155,6 +157,10 @@ def run(argv: Sequence[str] | None = None) -> dict:
         raise SystemExit(f"{args.run} has no rows {unknown}")
     parts = json.loads((args.run / "metrics.json").read_text())["meta"]["parts"]
     methods = build_methods(cfg, parts)
+    alone = [row for row in args.rows if not isinstance(methods[row], HeadMethod)]
+    if alone:
+        raise SystemExit(f"rows {alone} act without pi_v behind them: only the sim-B heads' "
+                         "rows have a gap to measure")  # fmt: skip
     seed = int((cfg.seeds or [cfg.seed])[0])
     commit = git_commit()  # the code that runs, whatever lands while it does
     episodes = schedule(cfg.split, str(cfg.size or cfg.scale.name))
