@@ -132,6 +132,10 @@ variants:
     method: force_residual
     residual_scale: 1.0
     checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_800.pt
+  force_residual_mse_reach1_e1600:
+    method: force_residual
+    residual_scale: 1.0
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_1600.pt
   multimodal_safe_rl_e100:
     method: multimodal_safe_rl
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_100.pt
@@ -266,6 +270,7 @@ study:
       - force_residual_mse_reach1_e200
       - force_residual_mse_reach1_e400
       - force_residual_mse_reach1_e800
+      - force_residual_mse_reach1_e1600
     multimodal_safe_rl_long:
       x: sim_b_trajectories
       rows:
