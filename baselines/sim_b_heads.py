@@ -87,18 +87,10 @@ class HeadMethod(Method):
             raise ValueError(
                 f"set checkpoint_path: the head trained by fcvp-rl train method={self.name}"
             )
-        from fcvp_rl.checkpoint import load_checkpoint
         from fcvp_rl.models.heads import load_head_actor
 
-        # a residual learned at one reach means another action at any other reach
-        trained = load_checkpoint(self.checkpoint_path, "sac")["config"].get("policy", {})
-        trained = trained.get("residual_scale", self.residual_scale)  # older heads: not recorded
-        if trained != self.residual_scale:
-            raise ValueError(
-                f"{self.checkpoint_path} was trained with residual_scale={trained}, this "
-                f"{self.name} has {self.residual_scale}: set residual_scale={trained}"
-            )
-        return ModeActor(load_head_actor(self.checkpoint_path, str(env.device)))
+        actor = load_head_actor(self.checkpoint_path, str(env.device), self.residual_scale)
+        return ModeActor(actor)
 
     def used_sim_b_trajectories(self) -> int | None:
         if self.checkpoint_path is None:

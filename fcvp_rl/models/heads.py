@@ -166,18 +166,34 @@ def make_head_critic(config: HeadConfig, out_key: str = "state_action_value") ->
                          out_keys=[out_key])  # fmt: skip
 
 
-def load_head_actor(path: str | Path, device: str = "cpu") -> ProbabilisticActor:
+def load_head_actor(
+    path: str | Path, device: str = "cpu", residual_scale: float | None = None
+) -> ProbabilisticActor:
     """The head actor stored in a checkpoint that ``fcvp-rl train`` wrote for a sim-B
     baseline (:func:`fcvp_rl.algos.sac.train_sac`'s; ``config["policy"]["head"]`` holds
     the :class:`HeadConfig`).
 
+    Args:
+        path: the checkpoint.
+        device: where the actor goes.
+        residual_scale: the reach the caller executes the head's residual at (``None``:
+            the head's action is executed as it is). A residual learned at one reach
+            means other actions at any other, so a checkpoint that records another is
+            refused (heads trained before the reach was recorded are not checked).
+
     Raises:
         fcvp_rl.checkpoint.CheckpointError: missing, unreadable or mismatched checkpoint.
+        ValueError: the checkpoint was trained at another ``residual_scale``.
     """
     payload = load_checkpoint(path, ("sac",), map_location=device)
-    head = payload["config"].get("policy", {}).get("head")
+    policy = payload["config"].get("policy", {})
+    head = policy.get("head")
     if head is None:
         raise CheckpointError(f"{path} holds no head config: not a sim-B baseline's checkpoint")
+    trained = policy.get("residual_scale", residual_scale)
+    if trained != residual_scale:
+        raise ValueError(f"{path} was trained with residual_scale={trained}, the policy acting "
+                         f"with it has {residual_scale}: set residual_scale={trained}")  # fmt: skip
     actor = make_head_actor(HeadConfig.from_dict(head))
     load_state(actor, payload["state"]["actor"], path)
     return actor.to(device).eval()
