@@ -171,6 +171,7 @@ def evaluate(
     deterministic: bool = True,
     progress: bool = True,
     wrap_env: Callable[[DressingEnv], EnvBase] | None = None,
+    series: Mapping[str, Callable[[TensorDictBase], torch.Tensor]] | None = None,
 ) -> tuple[list[dict], list[dict[str, list[float]]]]:
     """Runs ``policy`` once on every episode of a schedule, ``num_envs`` at a time.
 
@@ -205,6 +206,9 @@ def evaluate(
             ``TransformedEnv`` with the FCVP action filter; it must keep the metric
             keys (the schedule walk and the horizon are the base env's). Not with a
             method, which brings its own.
+        series: more per-step series to return beside the forces: a name and a
+            function of each step's tensordict (the policy's input and action, its
+            ``"next"`` the env's step) returning one value per env slot, ``(B,)``.
 
     Returns:
         ``(records, forces)``: one dict per episode, in schedule order, with
@@ -219,13 +223,16 @@ def evaluate(
         whole batch of envs) and ``fcvp_infeasible_excess_n`` (in those steps, the mean
         of the executed candidate's predicted force minus the env's tau; NaN without
         such a step); and per episode the per-step series of
-        :data:`FORCE_COLUMNS`.
+        :data:`FORCE_COLUMNS` and of ``series``.
 
     Raises:
         ValueError: for an empty schedule, a keyword of :data:`SCHEDULE_OPTIONS`
             in ``env_options``, or ``wrap_env`` with a method.
     """
     episodes, options = checked_schedule(episodes, env_options, "evaluate()")
+    series = dict(series or {})
+    if clash := set(series) & {*_TRACED, *FORCE_COLUMNS, *_FCVP_TRACED}:
+        raise ValueError(f"series {sorted(clash)} are traced already: name them otherwise")
     options.setdefault("stop_at_limit", False)  # both protocols from the full episode
     method = policy if hasattr(policy, "make_policy") else None
     if method is not None:
@@ -246,41 +253,48 @@ def evaluate(
         torch.manual_seed(seed)
         for start in range(0, len(episodes), B):
             chunk = episodes[start : start + B]
-            trace, steps = _run_round(env, policy, len(chunk), base.task_config.horizon)
+            trace, steps = _run_round(env, policy, len(chunk), base.task_config.horizon, series)
             if base.episodes[: len(chunk)] != chunk:  # the env's schedule walk, checked
                 raise RuntimeError(f"env slots hold {base.episodes}, expected {chunk}")
             for i, ep in enumerate(chunk):
-                record, series = _record(start + i, ep, trace, i, int(steps[i]), base.task_config)
+                record, per_step = _record(start + i, ep, trace, i, int(steps[i]),
+                                           base.task_config, series)  # fmt: skip
                 records.append(record)
-                forces.append(series)
+                forces.append(per_step)
             bar.update(len(chunk))
     bar.close()
     env.close()
     return records, forces
 
 
-def _run_round(env: EnvBase, policy: Policy, n: int, horizon: int) -> tuple[dict, torch.Tensor]:
+def _run_round(env: EnvBase, policy: Policy, n: int, horizon: int,
+               series: Mapping[str, Callable]) -> tuple[dict, torch.Tensor]:  # fmt: skip
     """One round: resets every slot, steps until slots ``0..n-1`` are all done.
 
     Returns:
-        Per-step ``(T, B)`` series (:data:`_TRACED` and :data:`FORCE_COLUMNS`) and the
-        steps each slot executed ``(B,)``.
+        Per-step ``(T, B)`` series (:data:`_TRACED`, :data:`FORCE_COLUMNS` and
+        ``series``) and the steps each slot executed ``(B,)``.
     """
     B = env.batch_size[0]
     steps = torch.zeros(B, dtype=torch.long, device=env.device)
     trace = {k: [] for k in (*_TRACED, *FORCE_COLUMNS)}
     trace.update({k: [] for k in _FCVP_TRACED if k in env.observation_spec})
+    trace.update({k: [] for k in series})
     for td, active in step_slots(env, policy, horizon, slots=n):
         nxt = td["next"]
-        for key in trace.keys() - {"ee_force"}:
+        for key in trace.keys() - {"ee_force", *series}:
             trace[key].append(nxt[key].reshape(B).float())
         trace["ee_force"].append(nxt["ee_force"].norm(dim=-1))
+        for key, read in series.items():
+            trace[key].append(read(td).reshape(B).float())
         steps += active.long()
     return {k: torch.stack(v).cpu() for k, v in trace.items()}, steps.cpu()
 
 
-def _record(index: int, ep: Episode, trace: dict, slot: int, n: int, task) -> tuple[dict, dict]:
-    """The record and the per-step forces of the episode in ``slot``, ``n`` steps long."""
+def _record(index: int, ep: Episode, trace: dict, slot: int, n: int, task,
+            series: Mapping[str, Callable]) -> tuple[dict, dict]:  # fmt: skip
+    """The record and the per-step series (forces, ``series``) of the episode in ``slot``,
+    ``n`` steps long."""
     force = trace["force"][:n, slot]
     record = {
         "episode": index,
@@ -311,7 +325,18 @@ def _record(index: int, ep: Episode, trace: dict, slot: int, n: int, task) -> tu
         stuck = filtered & ~trace["fcvp_feasible"][:n, slot].bool()
         over = trace["fcvp_predicted_force"][:n, slot][stuck] - task.tau
         record["fcvp_infeasible_excess_n"] = float(over.mean()) if len(over) else math.nan
-    return record, {k: trace[k][:n, slot].tolist() for k in FORCE_COLUMNS}
+    return record, {k: trace[k][:n, slot].tolist() for k in (*FORCE_COLUMNS, *series)}
+
+
+def config_seeds(cfg: Mapping[str, Any]) -> list[int]:
+    """The seeds a run evaluates with: its ``seeds`` list, else its one ``seed``
+    (``configs/eval.yaml``, ``configs/figure.yaml``).
+
+    Examples:
+        >>> config_seeds({"seed": 3, "seeds": None}), config_seeds({"seed": 3, "seeds": [0, 1]})
+        ([3], [0, 1])
+    """
+    return [int(x) for x in (cfg["seeds"] if cfg["seeds"] is not None else [cfg["seed"]])]
 
 
 def evaluate_seeds(
@@ -520,7 +545,7 @@ def run(cfg) -> dict[str, Path]:
     # the env yaml's other keys (and env.<key> overrides) are env options; num_envs and the
     # sampling fields are ours
     options = schedule_env_options(env_cfg)
-    seeds = [int(x) for x in (cfg.seeds if cfg.seeds is not None else [cfg.seed])]
+    seeds = config_seeds(cfg)
     summaries, records, forces, wall = {}, [], [], {}
     for spec, what in runs.items():
         start = time.perf_counter()

@@ -189,6 +189,15 @@ ROW_KEYS = ("parts", "elastic_scales")
 instead of the figure's, and the spring scales its episodes take in turn."""
 
 
+def figure_schedule(cfg: DictConfig) -> tuple[str, list]:
+    """The figure's schedule size (``size``, else the scale's name) and its episodes on
+    its split (:func:`fcvp_rl.splits.schedule`)."""
+    from fcvp_rl.splits import schedule
+
+    size = str(cfg.size or cfg.scale.name)
+    return size, schedule(cfg.split, size)
+
+
 def row_episodes(cfg: DictConfig, episodes: list, row: str) -> list:
     """The schedule of ``row``: the figure's, with the variant's ``elastic_scales`` (if it
     has any) in turn (:func:`~fcvp_rl.splits.cycle_scales`)."""
@@ -466,14 +475,12 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     """The ``fcvp-rl figure`` app (``configs/figure.yaml``); returns the written files."""
     from hydra.core.hydra_config import HydraConfig
 
-    from fcvp_rl.evaluate import evaluate_seeds, schedule_env_options
+    from fcvp_rl.evaluate import config_seeds, evaluate_seeds, schedule_env_options
     from fcvp_rl.report import PAPER_SIM2SIM, MethodResult, write_figure
-    from fcvp_rl.splits import schedule
 
     started, commit = time.perf_counter(), git_commit()
     out = Path(HydraConfig.get().runtime.output_dir)
-    size = str(cfg.size or cfg.scale.name)
-    episodes = schedule(cfg.split, size)
+    size, episodes = figure_schedule(cfg)
     parts = {k: _resolve(v) for k, v in cfg.checkpoints.items()}
     own = study_stages(cfg, out / "train", parts)
     parts.update(part_outputs(own))
@@ -493,7 +500,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
 
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
     options = schedule_env_options(env_cfg)
-    seeds = [int(x) for x in (cfg.seeds if cfg.seeds is not None else [cfg.seed])]
+    seeds = config_seeds(cfg)
     results, wall, rows = {}, {}, {}
     earlier = _earlier_rows(out) if cfg.resume else {}
     by_seed = {s: build_methods(cfg, parts, seed=s) for s in seeds}  # each samples with its seed

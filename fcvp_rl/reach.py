@@ -29,16 +29,22 @@ from typing import Any
 
 import torch
 from omegaconf import OmegaConf
-from torchrl.envs.utils import ExplorationType, set_exploration_type
+from tensordict import TensorDictBase
 
 from fcvp_rl.baselines.force_residual import ForceResidual
 from fcvp_rl.baselines.sim_b_heads import HeadMethod
 from fcvp_rl.envs.bodies import REGIONS
-from fcvp_rl.rollout import schedule_env, schedule_env_options, step_slots
+from fcvp_rl.evaluate import config_seeds, evaluate, schedule_env_options
 from fcvp_rl.transforms.vision import EXECUTED_KEY, VISION_ACTION_KEY
 
 THRESHOLDS = (ForceResidual.residual_scale, 2 * ForceResidual.residual_scale)
 """Gaps whose shares are reported: force_residual's default reach, and twice it."""
+
+
+def _gap(td: TensorDictBase) -> torch.Tensor:
+    """Per env slot, ``max_i |a_i - a_v,i|`` of the step's executed action."""
+    executed = td["next"].get(EXECUTED_KEY, td["action"])  # a residual's sum, else the action
+    return (executed - td[VISION_ACTION_KEY]).abs().amax(-1)
 
 
 def action_gaps(
@@ -49,39 +55,22 @@ def action_gaps(
     num_envs: int = 16,
     seed: int = 0,
 ) -> list[dict[str, Any]]:
-    """Runs ``method`` (a head behind ``pi_v``) once on every episode of a schedule, as
-    :func:`fcvp_rl.evaluate.evaluate` does (rounds of ``num_envs``, the env's seed and the
-    global RNG ``seed``, the policy's mode, no safety stop), so the episodes are a
-    figure's.
+    """Runs ``method`` (a head behind ``pi_v``) once on every episode of a schedule by
+    :func:`fcvp_rl.evaluate.evaluate` (the paper protocol: no safety stop), so with a
+    figure's ``num_envs`` and seed the episodes are that figure's.
 
     Returns:
         Per episode, in schedule order: ``gap`` ``(n,)``, ``max_i |a_i - a_v,i|`` of each
-        executed action before the force first passed the safety limit, and ``stopped``:
-        it passed it.
+        executed action before the force first passed the safety limit (the step that
+        passed it included), and ``stopped``: it passed it.
     """
-    options = {**env_options, "stop_at_limit": False}  # the paper protocol: no stop
-    B = min(num_envs, len(episodes))
-    base = schedule_env(physics, episodes, B, seed, options)
-    env = method.wrap_env(base)
-    policy = method.make_policy(env)
-    limit, horizon = base.task_config.safety_limit, base.task_config.horizon
-    out = []
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC), \
-            torch.random.fork_rng(devices=[]):  # fmt: skip
-        torch.manual_seed(seed)
-        for start in range(0, len(episodes), B):
-            n = len(episodes[start : start + B])
-            safe = torch.ones(B, dtype=torch.bool)
-            gaps, before = [], []
-            for td, active in step_slots(env, policy, horizon, slots=n):
-                executed = td["next"].get(EXECUTED_KEY, td["action"])  # a residual's sum
-                gaps.append((executed - td[VISION_ACTION_KEY]).abs().amax(-1).cpu())
-                before.append(safe & active.cpu())
-                safe &= td["next", "force"].reshape(-1).cpu() <= limit
-            gap, before = torch.stack(gaps), torch.stack(before)
-            out += [{"gap": gap[before[:, i], i], "stopped": not bool(safe[i])} for i in range(n)]
-    env.close()
-    return out
+    options = {**env_options, "stop_at_limit": False}
+    records, series = evaluate(method, physics, episodes, num_envs, seed, options,
+                               progress=False, series={"action_gap": _gap})  # fmt: skip
+    # the robot protocol's steps: up to the first past the safety limit (fcvp_rl.stats)
+    return [{"gap": torch.tensor(steps["action_gap"][: record["robot_steps"]]),
+             "stopped": record["would_stop"]}
+            for record, steps in zip(records, series, strict=True)]  # fmt: skip
 
 
 def summarize(gaps: Sequence[dict], thresholds: Sequence[float] = THRESHOLDS) -> dict:
@@ -142,9 +131,8 @@ def run(argv: Sequence[str] | None = None) -> dict:
     import sys
 
     from fcvp_rl.checkpoint import git_commit
-    from fcvp_rl.figure import build_methods, figure_rows
+    from fcvp_rl.figure import build_methods, figure_rows, figure_schedule
     from fcvp_rl.report import FILES, write_generated
-    from fcvp_rl.splits import schedule
 
     parser = argparse.ArgumentParser(prog="python -m fcvp_rl.reach", description=__doc__)
     parser.add_argument("run", type=Path, help="a fcvp-rl figure folder (its config.yaml)")
@@ -161,9 +149,9 @@ def run(argv: Sequence[str] | None = None) -> dict:
     if alone:
         raise SystemExit(f"rows {alone} act without pi_v behind them: only the sim-B heads' "
                          "rows have a gap to measure")  # fmt: skip
-    seed = int((cfg.seeds or [cfg.seed])[0])
+    seed = config_seeds(cfg)[0]
     commit = git_commit()  # the code that runs, whatever lands while it does
-    episodes = schedule(cfg.split, str(cfg.size or cfg.scale.name))
+    episodes = figure_schedule(cfg)[1]
     options = schedule_env_options(OmegaConf.to_container(cfg.env, resolve=True))
     physics = OmegaConf.to_container(cfg.env.physics, resolve=True)
     with open(args.run / FILES["episodes"]) as f:

@@ -98,7 +98,7 @@ _MARKERS = ("o", "s", "^", "D")
 _LINES = ("-", "--", ":", "-.")
 
 
-def _style(k: int) -> dict[str, Any]:
+def curve_style(k: int) -> dict[str, Any]:
     """The ``k``-th curve's colour, marker and line: past the ten colours of the default
     cycle a curve takes the next marker and line, so no two curves of a panel look alike."""
     turn = k // 10 % len(_MARKERS)
@@ -126,7 +126,7 @@ def plot_study(metrics: Mapping[str, Any], study: Mapping[str, Any], path: Path)
                 values = [p["value"] for p in points]
                 low = [v - p["ci"][0] for v, p in zip(values, points, strict=True)]
                 high = [p["ci"][1] - v for v, p in zip(values, points, strict=True)]
-                ax.errorbar(x, values, yerr=[low, high], capsize=3, label=curve, **_style(k))
+                ax.errorbar(x, values, yerr=[low, high], capsize=3, label=curve, **curve_style(k))
                 every_x += x
                 every_y += [p["ci"][0] for p in points] + values
             numeric = all(isinstance(x, int | float) for x in every_x)  # else categories

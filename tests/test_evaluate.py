@@ -190,6 +190,15 @@ def test_evaluate_takes_a_callable_under_deterministic_exploration_and_wraps_the
                           wrap_env=lambda env: TransformedEnv(env, StepCounter()))  # fmt: skip
     assert len(records) == 1 and records[0]["steps"] == 3
     assert seen == [(ExplorationType.DETERMINISTIC, t) for t in range(3)]
+    # a series of the caller's own, read off each step's input and the env's "next"
+    series = {"step": lambda td: td["step_count"], "next_step": lambda td: td["next", "step_count"]}
+    counted = lambda env: TransformedEnv(env, StepCounter())  # noqa: E731
+    _, steps = evaluate(still, "sim_a", eps, env_options=dict(FAST, horizon=3), progress=False,
+                        wrap_env=counted, series=series)  # fmt: skip
+    assert steps[0]["step"] == [0.0, 1.0, 2.0] and steps[0]["next_step"] == [1.0, 2.0, 3.0]
+    assert set(steps[0]) == {*FORCE_COLUMNS, "step", "next_step"}
+    with pytest.raises(ValueError, match=r"series \['force'\] are traced already"):
+        evaluate(still, "sim_a", eps, progress=False, series={"force": lambda td: td["action"]})
     with pytest.raises(ValueError, match=r"may not set \['garments'\]"):
         evaluate(still, "sim_a", eps, env_options=dict(garments=("gown",)), progress=False)
 
