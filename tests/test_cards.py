@@ -3,7 +3,8 @@ generated part is what ``fcvp-rl card`` writes from its ``metrics.json`` (a figu
 its ``train.json``, logs and ``policy.pt`` (a published head run) or what
 ``fcvp_rl.diagnose.card_markdown`` (``fcvp_rl.reach.card_markdown``) writes from a diagnostics
 (an action-gap) folder's ``metrics.json``, its
-hand-written discussion cites only numbers of the generated part, and the README's
+hand-written discussion cites only numbers of the generated part (and of a study's
+``study.md``, generated from the same ``metrics.json``), and the README's
 copy of the comparison tables is the committed figure's."""
 
 from __future__ import annotations
@@ -59,8 +60,11 @@ def test_card_matches_its_data_and_cites_only_generated_numbers(folder):
             expected = card_markdown(metrics)
     generated, discussion = (folder / FILES["card"]).read_text().split(DISCUSSION, 1)
     assert generated.rstrip() == expected.rstrip(), f"regenerate it: {regenerate}"
-    cited = set(NUMBER.findall(CODE.sub("", discussion)))  # a config value in `...` is no result
-    missing = sorted(n for n in cited if n not in set(NUMBER.findall(generated)))
+    # a config value, or the paper's own number, in `...` is no result of ours
+    cited = set(NUMBER.findall(CODE.sub("", discussion)))
+    study = folder / "study.md"  # a study's curves: generated too (checked below)
+    known = NUMBER.findall(generated + (study.read_text() if study.is_file() else ""))
+    missing = sorted(n for n in cited if n not in set(known))
     assert not missing, f"the discussion cites numbers the generated part does not have: {missing}"
 
 

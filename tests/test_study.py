@@ -13,6 +13,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from fcvp_rl.envs.bodies import REGIONS
+from fcvp_rl.report import FILES
 from fcvp_rl.study import TRAJECTORIES, check_study, curve_style, plot_study, study_markdown, xs
 
 TINY = ["env.horizon=4", "+env.settle_steps=3", "num_envs=4", "progress=false"]
@@ -31,6 +32,14 @@ def _smoke_study(tmp_path, name: str):
     return run
 
 
+def _assert_every_artefact(run) -> None:
+    """The figure's files, its config, and the study's curves, each written and not empty."""
+    for name in (*FILES.values(), "config.yaml", "study.md", "study.png"):
+        assert (run / name).is_file() and (run / name).stat().st_size > 0, name
+    for name in ("tradeoff.png", "force_density.png", "force_box.png", "study.png"):
+        assert (run / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+
+
 def test_the_system_study_runs_at_smoke_size_and_writes_its_curves(tmp_path):
     run = _smoke_study(tmp_path, "system")
     study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study)
@@ -40,7 +49,7 @@ def test_the_system_study_runs_at_smoke_size_and_writes_its_curves(tmp_path):
     table = (run / "study.md").read_text()
     assert table == study_markdown(metrics, study) + "\n"  # generated from metrics.json
     assert table.count("\n| K |") == 4 and table.count("\n| margin (N) |") == 3
-    assert (run / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    _assert_every_artefact(run)
     for row in rows:  # the FCVP system metrics reach every row
         assert set(metrics["methods"][row]["summary"]["all"]["fcvp"]) >= {
             "infeasible_ratio",
@@ -64,6 +73,7 @@ def test_the_margin_tuning_study_runs_on_training_bodies_only(tmp_path):
     study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study)
     assert set(metrics["methods"]) == {r for c in study["curves"].values() for r in c["rows"]}
     assert (run / "study.md").read_text() == study_markdown(metrics, study) + "\n"
+    _assert_every_artefact(run)
 
 
 def test_a_study_naming_missing_rows_fails_before_any_work():
@@ -91,7 +101,7 @@ def test_curves_in_sim_b_trajectories_read_each_rows_count_and_share_one_axis(tm
     assert "| rl | 75.0 | rl | 0.7000 [0.6000, 0.8000] |" in study_markdown(metrics, study)
     plot_study(metrics, study, tmp_path / "study.png")
     assert (tmp_path / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    styles = [tuple(curve_style(k).values()) for k in range(16)]  # data_efficiency draws 15
+    styles = [tuple(curve_style(k).values()) for k in range(16)]  # data_efficiency draws 16
     assert len(set(styles)) == len(styles)  # no two curves of an overlay look alike
     study["curves"]["rl"]["rows"] = ["v"]  # a row that trained nothing it can count
     with pytest.raises(ValueError, match="no sim-B trajectories"):
@@ -163,6 +173,7 @@ def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(tmp_path
         assert path == str(run / "train" / part / "force_model.pt")  # trained by the study
         assert read(path) == value
     assert (run / "study.md").read_text() == study_markdown(metrics, study) + "\n"
+    _assert_every_artefact(run)
     assert any(c.startswith("fcvp-rl collect") for c in metrics["meta"]["stages"])
 
 
@@ -204,5 +215,6 @@ def test_the_elasticity_study_trains_on_seen_scales_and_tests_on_both(tmp_path):
         assert got == scales[: len(got)], row
     metrics = json.loads((run / "metrics.json").read_text())
     assert (run / "study.md").read_text() == study_markdown(metrics, study) + "\n"
+    _assert_every_artefact(run)
     trained = json.loads((run / "train" / "force_model_elastic" / "train.json").read_text())
     assert trained["result"]["epochs"] == 1
