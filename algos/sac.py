@@ -112,7 +112,8 @@ class SACConfig:
         snapshot_episodes: training-env episode counts at which the collect policy is
             saved as ``snapshots/episodes_<n>.pt`` (``best.pt``'s format, so a head's
             ``checkpoint_path``): points of a learning curve in episodes, whatever the
-            early stopping picks.
+            early stopping picks. ``last.pt`` is saved with each, so a resumed run
+            never writes one twice.
         logger: a TorchRL logger type (``"csv"``, ``"tensorboard"``, ``"wandb"``,
             ``"mlflow"``) or ``""`` for none.
         seed: seed of torch and of the env (offset by the frame count on resume).
@@ -601,14 +602,16 @@ def train_sac(
             bar.update(frames - before)
             bar.set_postfix(reward=f"{reward:.3f}", updates=updates)
 
-            for n in cfg.snapshot_episodes:  # once past n episodes, after their updates
-                if begun < n <= episodes:
-                    path = out_dir / "snapshots" / f"episodes_{n}.pt"
-                    path.parent.mkdir(exist_ok=True)
-                    checkpoint(path, {"actor": collect_policy.state_dict()})
+            snapped = [n for n in cfg.snapshot_episodes if begun < n <= episodes]
+            for n in snapped:  # once past n episodes, after their updates
+                path = out_dir / "snapshots" / f"episodes_{n}.pt"
+                path.parent.mkdir(exist_ok=True)
+                checkpoint(path, {"actor": collect_policy.state_dict()})
             if evaluate is not None and _crossed(before, frames, cfg.eval_every):
                 run_evaluation()
-            if _crossed(before, frames, cfg.checkpoint_every):
+            # checkpointed at a snapshot too: resumed, the run never passes its count again,
+            # which would write over it with another branch's policy
+            if snapped or _crossed(before, frames, cfg.checkpoint_every):
                 save_last()
             if cfg.patience and stale >= cfg.patience:
                 break  # the evaluation stopped improving: the budget is what ran

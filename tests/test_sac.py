@@ -258,6 +258,30 @@ def test_snapshots_at_episode_counts_for_learning_curves(tmp_path: Path) -> None
     assert all(torch.equal(v, modules["actor"].state_dict()[k]) for k, v in last.items())
 
 
+def test_a_resumed_run_never_writes_a_snapshot_twice(tmp_path: Path) -> None:
+    """A run stopped after a snapshot resumes from a checkpoint at least as late, so the
+    snapshot stays the one the run's own history wrote."""
+    torch.manual_seed(0)
+    calls = []
+
+    def dies_second(policy) -> dict:  # the run stops at 40 frames, after the snapshot at 20
+        calls.append(policy)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return {"score": 1.0}
+
+    with pytest.raises(KeyboardInterrupt):  # checkpoints only at the end, but for snapshots
+        run(tmp_path, make_modules(), dies_second, checkpoint_every=0, snapshot_episodes=(3,))
+    shot = tmp_path / "snapshots" / "episodes_3.pt"
+    written = shot.read_bytes()
+    assert load_checkpoint(tmp_path / "last.pt", "sac")["meta"]["frames"] == 20
+    result = run(tmp_path, make_modules(), resume=True, total_frames=60, checkpoint_every=0,
+                 snapshot_episodes=(3, 8))  # fmt: skip
+    assert result["frames"] == 60 and shot.read_bytes() == written
+    # resumed at 4 episodes begun, its envs begin 2 more: 6, then 8 at 40 frames
+    assert load_checkpoint(tmp_path / "snapshots" / "episodes_8.pt", "sac")["meta"]["frames"] == 40
+
+
 @pytest.mark.parametrize("storage", ["memory", "memmap"])
 def test_resume_continues_from_the_saved_frame_count(tmp_path: Path, storage: str) -> None:
     torch.manual_seed(0)
