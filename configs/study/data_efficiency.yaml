@@ -70,6 +70,7 @@ variants:
   force_residual_mse_reach1_e400: {method: force_residual, residual_scale: 1.0, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_400.pt}
   force_residual_mse_reach1_e800: {method: force_residual, residual_scale: 1.0, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_800.pt}
   force_residual_mse_reach1_e1600: {method: force_residual, residual_scale: 1.0, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_1600.pt}
+  force_residual_mse_reach1_e2000: {method: force_residual, residual_scale: 1.0, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_2000.pt}
   multimodal_safe_rl_e100: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_100.pt}
   multimodal_safe_rl_e200: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_200.pt}
   multimodal_safe_rl_e400: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_400.pt}
@@ -110,7 +111,7 @@ study:
     multimodal_long: {x: sim_b_trajectories, rows: [multimodal_e100, multimodal_e200, multimodal_e400, multimodal_e800]}
     force_residual_long: {x: sim_b_trajectories, rows: [force_residual_e100, force_residual_e200, force_residual_e400, force_residual_e800]}
     force_residual_mse_long: {x: sim_b_trajectories, rows: [force_residual_mse_e100, force_residual_mse_e200, force_residual_mse_e400, force_residual_mse_e800, force_residual_mse_e1600, force_residual_mse_e2000]}
-    force_residual_mse_reach1: {x: sim_b_trajectories, rows: [force_residual_mse_reach1_e100, force_residual_mse_reach1_e200, force_residual_mse_reach1_e400, force_residual_mse_reach1_e800, force_residual_mse_reach1_e1600]}
+    force_residual_mse_reach1: {x: sim_b_trajectories, rows: [force_residual_mse_reach1_e100, force_residual_mse_reach1_e200, force_residual_mse_reach1_e400, force_residual_mse_reach1_e800, force_residual_mse_reach1_e1600, force_residual_mse_reach1_e2000]}
     multimodal_safe_rl_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_e100, multimodal_safe_rl_e200, multimodal_safe_rl_e400]}
     multimodal_mse_long: {x: sim_b_trajectories, rows: [multimodal_mse_e100, multimodal_mse_e200, multimodal_mse_e400, multimodal_mse_e800, multimodal_mse_e1600, multimodal_mse_e2000]}
     multimodal_safe_rl_mse_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_mse_e100, multimodal_safe_rl_mse_e200, multimodal_safe_rl_mse_e400, multimodal_safe_rl_mse_e800, multimodal_safe_rl_mse_e1600, multimodal_safe_rl_mse_e2000]}
