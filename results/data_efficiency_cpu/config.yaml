@@ -136,6 +136,26 @@ variants:
     method: force_residual
     residual_scale: 1.0
     checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_1600.pt
+  force_residual_mse_reach1_e2000:
+    method: force_residual
+    residual_scale: 1.0
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1/episodes_2000.pt
+  force_residual_mse_reach1_bc8_e100:
+    method: force_residual
+    residual_scale: 1.0
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1_bc8/episodes_100.pt
+  force_residual_mse_reach1_bc8_e200:
+    method: force_residual
+    residual_scale: 1.0
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1_bc8/episodes_200.pt
+  force_residual_mse_reach1_bc8_e400:
+    method: force_residual
+    residual_scale: 1.0
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1_bc8/episodes_400.pt
+  force_residual_mse_reach1_bc8_e800:
+    method: force_residual
+    residual_scale: 1.0
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1_bc8/episodes_800.pt
   multimodal_safe_rl_e100:
     method: multimodal_safe_rl
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_100.pt
@@ -271,6 +291,14 @@ study:
       - force_residual_mse_reach1_e400
       - force_residual_mse_reach1_e800
       - force_residual_mse_reach1_e1600
+      - force_residual_mse_reach1_e2000
+    force_residual_mse_reach1_bc8:
+      x: sim_b_trajectories
+      rows:
+      - force_residual_mse_reach1_bc8_e100
+      - force_residual_mse_reach1_bc8_e200
+      - force_residual_mse_reach1_bc8_e400
+      - force_residual_mse_reach1_bc8_e800
     multimodal_safe_rl_long:
       x: sim_b_trajectories
       rows:
