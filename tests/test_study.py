@@ -101,7 +101,7 @@ def test_curves_in_sim_b_trajectories_read_each_rows_count_and_share_one_axis(tm
     assert "| rl | 75.0 | rl | 0.7000 [0.6000, 0.8000] |" in study_markdown(metrics, study)
     plot_study(metrics, study, tmp_path / "study.png")
     assert (tmp_path / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    styles = [tuple(curve_style(k).values()) for k in range(16)]  # data_efficiency draws 16
+    styles = [tuple(curve_style(k).values()) for k in range(17)]  # data_efficiency draws 17
     assert len(set(styles)) == len(styles)  # no two curves of an overlay look alike
     study["curves"]["rl"]["rows"] = ["v"]  # a row that trained nothing it can count
     with pytest.raises(ValueError, match="no sim-B trajectories"):

@@ -41,7 +41,9 @@
 # multimodal head's does: results/data_efficiency_cpu/reach/ says why), and
 # `force_residual_mse_reach1_bc8` at reach 1.0 with $F.bc_weight=8.0 (its anchor then weighs
 # as at reach 0.5: against force_residual_mse_long only the reach differs) to
-# $F.total_frames=100000.
+# $F.total_frames=100000; `force_residual_mse_bc05` at reach 0.5 with $F.bc_weight=0.5 (its
+# anchor then weighing as the multimodal head's: against force_residual_mse_reach1 only the
+# reach differs) to $F.total_frames=100000.
 # A second training seed at FCVP's largest subset: the part force_model_t35_s1 (seed=1),
 # FCVP with it at margin 0 and at the margin tuned on training bodies (2 N,
 # results/margin_tuning_cpu).
@@ -78,6 +80,10 @@ variants:
   force_residual_mse_reach1_bc8_e200: {method: force_residual, residual_scale: 1.0, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1_bc8/episodes_200.pt}
   force_residual_mse_reach1_bc8_e400: {method: force_residual, residual_scale: 1.0, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1_bc8/episodes_400.pt}
   force_residual_mse_reach1_bc8_e800: {method: force_residual, residual_scale: 1.0, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1_bc8/episodes_800.pt}
+  force_residual_mse_bc05_e100: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_bc05/episodes_100.pt}
+  force_residual_mse_bc05_e200: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_bc05/episodes_200.pt}
+  force_residual_mse_bc05_e400: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_bc05/episodes_400.pt}
+  force_residual_mse_bc05_e800: {method: force_residual, checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_bc05/episodes_800.pt}
   multimodal_safe_rl_e100: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_100.pt}
   multimodal_safe_rl_e200: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_200.pt}
   multimodal_safe_rl_e400: {method: multimodal_safe_rl, checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_400.pt}
@@ -120,6 +126,7 @@ study:
     force_residual_mse_long: {x: sim_b_trajectories, rows: [force_residual_mse_e100, force_residual_mse_e200, force_residual_mse_e400, force_residual_mse_e800, force_residual_mse_e1600, force_residual_mse_e2000]}
     force_residual_mse_reach1: {x: sim_b_trajectories, rows: [force_residual_mse_reach1_e100, force_residual_mse_reach1_e200, force_residual_mse_reach1_e400, force_residual_mse_reach1_e800, force_residual_mse_reach1_e1600, force_residual_mse_reach1_e2000]}
     force_residual_mse_reach1_bc8: {x: sim_b_trajectories, rows: [force_residual_mse_reach1_bc8_e100, force_residual_mse_reach1_bc8_e200, force_residual_mse_reach1_bc8_e400, force_residual_mse_reach1_bc8_e800]}
+    force_residual_mse_bc05: {x: sim_b_trajectories, rows: [force_residual_mse_bc05_e100, force_residual_mse_bc05_e200, force_residual_mse_bc05_e400, force_residual_mse_bc05_e800]}
     multimodal_safe_rl_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_e100, multimodal_safe_rl_e200, multimodal_safe_rl_e400]}
     multimodal_mse_long: {x: sim_b_trajectories, rows: [multimodal_mse_e100, multimodal_mse_e200, multimodal_mse_e400, multimodal_mse_e800, multimodal_mse_e1600, multimodal_mse_e2000]}
     multimodal_safe_rl_mse_long: {x: sim_b_trajectories, rows: [multimodal_safe_rl_mse_e100, multimodal_safe_rl_mse_e200, multimodal_safe_rl_mse_e400, multimodal_safe_rl_mse_e800, multimodal_safe_rl_mse_e1600, multimodal_safe_rl_mse_e2000]}
