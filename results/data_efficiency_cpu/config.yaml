@@ -156,6 +156,18 @@ variants:
     method: force_residual
     residual_scale: 1.0
     checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_reach1_bc8/episodes_800.pt
+  force_residual_mse_bc05_e100:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_bc05/episodes_100.pt
+  force_residual_mse_bc05_e200:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_bc05/episodes_200.pt
+  force_residual_mse_bc05_e400:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_bc05/episodes_400.pt
+  force_residual_mse_bc05_e800:
+    method: force_residual
+    checkpoint_path: results/data_efficiency_cpu/heads/force_residual_mse_bc05/episodes_800.pt
   multimodal_safe_rl_e100:
     method: multimodal_safe_rl
     checkpoint_path: results/data_efficiency_cpu/heads/multimodal_safe_rl/episodes_100.pt
@@ -299,6 +311,13 @@ study:
       - force_residual_mse_reach1_bc8_e200
       - force_residual_mse_reach1_bc8_e400
       - force_residual_mse_reach1_bc8_e800
+    force_residual_mse_bc05:
+      x: sim_b_trajectories
+      rows:
+      - force_residual_mse_bc05_e100
+      - force_residual_mse_bc05_e200
+      - force_residual_mse_bc05_e400
+      - force_residual_mse_bc05_e800
     multimodal_safe_rl_long:
       x: sim_b_trajectories
       rows:
