@@ -4,6 +4,7 @@ import pytest
 import torch
 
 from fcvp_rl.envs.cloth import ClothSolver
+from fcvp_rl.report import FILES
 
 
 def pytest_addoption(parser):
@@ -51,3 +52,19 @@ def one_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(threads)
+
+
+@pytest.fixture
+def figure_files():
+    """Checks that a ``fcvp-rl figure`` run folder holds every file the figure writes
+    (:data:`fcvp_rl.report.FILES`), its ``config.yaml`` and the ``extra`` names given,
+    none empty and every ``.png`` a PNG."""
+
+    def check(run, extra=()) -> None:
+        names = [*FILES.values(), "config.yaml", *extra]
+        for name in names:
+            assert (run / name).is_file() and (run / name).stat().st_size > 0, name
+            if name.endswith(".png"):
+                assert (run / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+
+    return check

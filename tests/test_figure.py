@@ -13,7 +13,6 @@ import pytest
 
 from fcvp_rl.baselines import get_method, list_methods
 from fcvp_rl.checkpoint import load_checkpoint
-from fcvp_rl.report import FILES
 
 REPO = Path(__file__).resolve().parents[1]
 TINY = ["env.horizon=4", "+env.settle_steps=3", "num_envs=4", "progress=false"]
@@ -25,11 +24,8 @@ def fcvp_rl_figure(*args: str, cwd) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=900)  # fmt: skip
 
 
-def check_artefacts(run: Path, methods: list[str]) -> dict:
-    for name in [*FILES.values(), "config.yaml"]:
-        assert (run / name).is_file() and (run / name).stat().st_size > 0, name
-    for png in ("tradeoff.png", "force_density.png", "force_box.png"):
-        assert (run / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+def check_artefacts(run: Path, methods: list[str], figure_files) -> dict:
+    figure_files(run)  # every file (conftest.py)
     metrics = json.loads((run / "metrics.json").read_text())
     assert list(metrics["methods"]) == methods
     table = (run / "table.md").read_text()
@@ -38,7 +34,7 @@ def check_artefacts(run: Path, methods: list[str]) -> dict:
     return metrics
 
 
-def test_figure_smoke_trains_every_part_and_writes_every_artefact(tmp_path):
+def test_figure_smoke_trains_every_part_and_writes_every_artefact(tmp_path, figure_files):
     run = tmp_path / "run"
     stages = '["env.horizon=4","+env.settle_steps=3"]'
     proc = fcvp_rl_figure("scale=smoke", f"stage_overrides={stages}", *TINY,
@@ -48,7 +44,7 @@ def test_figure_smoke_trains_every_part_and_writes_every_artefact(tmp_path):
                 "force_residual", "multimodal_safe_rl"]  # fmt: skip
     # the figure's default list: every method but the privileged (sim-only) upper bounds
     assert sorted(defaults) == [n for n in list_methods() if not get_method(n).training.privileged]
-    metrics = check_artefacts(run, defaults)
+    metrics = check_artefacts(run, defaults, figure_files)
     meta = metrics["meta"]
     assert meta["train"] and meta["split"] == "heldout" and meta["physics"] == "sim_b"
     assert len(meta["stages"]) == 6  # vision policy, data, force model, three RL heads
@@ -66,7 +62,7 @@ def test_figure_smoke_trains_every_part_and_writes_every_artefact(tmp_path):
                           "methods=[fcvp,multimodal]", new_row, f"hydra.run.dir={run}",
                           cwd=tmp_path)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
-    metrics_again = check_artefacts(run, ["fcvp", "multimodal", "fcvp_k2"])
+    metrics_again = check_artefacts(run, ["fcvp", "multimodal", "fcvp_k2"], figure_files)
     again = metrics_again["meta"]
     assert again["stages"] == []
     for part in ("vision_only", "force_model", "multimodal"):
@@ -80,12 +76,12 @@ def test_figure_smoke_trains_every_part_and_writes_every_artefact(tmp_path):
     assert "- **Kept** (`resume=true`" in (run / "card.md").read_text()
 
 
-def test_figure_from_committed_checkpoints_evaluates_only(tmp_path):
+def test_figure_from_committed_checkpoints_evaluates_only(tmp_path, figure_files):
     run = tmp_path / "run"
     proc = fcvp_rl_figure("scale=smoke", "train=false", "methods=[fcvp,vision_only,force_only]",
                           "paper=false", *TINY, f"hydra.run.dir={run}", cwd=tmp_path)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
-    metrics = check_artefacts(run, ["fcvp", "vision_only", "force_only"])
+    metrics = check_artefacts(run, ["fcvp", "vision_only", "force_only"], figure_files)
     parts = metrics["meta"]["parts"]
     assert parts["vision_only"] == str(REPO / "results/vision_only_cpu/policy.pt")
     assert metrics["meta"]["stages"] == [] and metrics["paper"] is None
@@ -150,7 +146,7 @@ budgets:
 """
 
 
-def test_a_toy_trained_method_from_a_temporary_file_trains_through_figure(tmp_path):
+def test_a_toy_trained_method_from_a_temporary_file_trains_through_figure(tmp_path, figure_files):
     """README, Add a baseline: a trained method is one file and one yaml, outside the
     package; ``figure train=true`` runs its trainer as a stage and evaluates its output."""
     (tmp_path / "toy_trained.py").write_text(TOY_TRAINED)
@@ -164,7 +160,7 @@ def test_a_toy_trained_method_from_a_temporary_file_trains_through_figure(tmp_pa
                           f"stage_overrides={stages}", *TINY, f"hydra.run.dir={run}",
                           cwd=tmp_path)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
-    metrics = check_artefacts(run, ["toy_trained"])
+    metrics = check_artefacts(run, ["toy_trained"], figure_files)
     (command,) = metrics["meta"]["stages"]  # its own stage only: it uses no other part
     assert command.startswith("fcvp-rl train ") and " method=toy_trained env=sim_b " in command
     card = json.loads((run / "train" / "toy_trained" / "train.json").read_text())

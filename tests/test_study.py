@@ -13,7 +13,6 @@ import pytest
 from omegaconf import OmegaConf
 
 from fcvp_rl.envs.bodies import REGIONS
-from fcvp_rl.report import FILES
 from fcvp_rl.study import TRAJECTORIES, check_study, curve_style, plot_study, study_markdown, xs
 
 TINY = ["env.horizon=4", "+env.settle_steps=3", "num_envs=4", "progress=false"]
@@ -32,15 +31,7 @@ def _smoke_study(tmp_path, name: str):
     return run
 
 
-def _assert_every_artefact(run) -> None:
-    """The figure's files, its config, and the study's curves, each written and not empty."""
-    for name in (*FILES.values(), "config.yaml", "study.md", "study.png"):
-        assert (run / name).is_file() and (run / name).stat().st_size > 0, name
-    for name in ("tradeoff.png", "force_density.png", "force_box.png", "study.png"):
-        assert (run / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
-
-
-def test_the_system_study_runs_at_smoke_size_and_writes_its_curves(tmp_path):
+def test_the_system_study_runs_at_smoke_size_and_writes_its_curves(tmp_path, figure_files):
     run = _smoke_study(tmp_path, "system")
     study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study)
     metrics = json.loads((run / "metrics.json").read_text())
@@ -49,7 +40,7 @@ def test_the_system_study_runs_at_smoke_size_and_writes_its_curves(tmp_path):
     table = (run / "study.md").read_text()
     assert table == study_markdown(metrics, study) + "\n"  # generated from metrics.json
     assert table.count("\n| K |") == 4 and table.count("\n| margin (N) |") == 3
-    _assert_every_artefact(run)
+    figure_files(run, extra=("study.md", "study.png"))
     for row in rows:  # the FCVP system metrics reach every row
         assert set(metrics["methods"][row]["summary"]["all"]["fcvp"]) >= {
             "infeasible_ratio",
@@ -57,7 +48,7 @@ def test_the_system_study_runs_at_smoke_size_and_writes_its_curves(tmp_path):
         }
 
 
-def test_the_margin_tuning_study_runs_on_training_bodies_only(tmp_path):
+def test_the_margin_tuning_study_runs_on_training_bodies_only(tmp_path, figure_files):
     import csv
 
     from fcvp_rl.splits import TRAIN_BODIES
@@ -73,7 +64,7 @@ def test_the_margin_tuning_study_runs_on_training_bodies_only(tmp_path):
     study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study)
     assert set(metrics["methods"]) == {r for c in study["curves"].values() for r in c["rows"]}
     assert (run / "study.md").read_text() == study_markdown(metrics, study) + "\n"
-    _assert_every_artefact(run)
+    figure_files(run, extra=("study.md", "study.png"))
 
 
 def test_a_study_naming_missing_rows_fails_before_any_work():
@@ -143,7 +134,9 @@ STUDY_PARTS = {  # study -> what each part varies, read off its checkpoint, and 
 
 
 @pytest.mark.parametrize("name", sorted(STUDY_PARTS))
-def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(tmp_path, name):
+def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(
+    tmp_path, name, figure_files
+):
     run = tmp_path / "run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     stages = '["env.horizon=4","+env.settle_steps=3"]'  # the collection of the parts' data
@@ -173,7 +166,7 @@ def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(tmp_path
         assert path == str(run / "train" / part / "force_model.pt")  # trained by the study
         assert read(path) == value
     assert (run / "study.md").read_text() == study_markdown(metrics, study) + "\n"
-    _assert_every_artefact(run)
+    figure_files(run, extra=("study.md", "study.png"))
     assert any(c.startswith("fcvp-rl collect") for c in metrics["meta"]["stages"])
 
 
@@ -189,7 +182,7 @@ def test_a_variant_naming_a_part_nobody_trains_fails_before_any_work():
         build_methods(cfg, {"vision_only": "v.pt", "force_model": "f.pt"})
 
 
-def test_the_elasticity_study_trains_on_seen_scales_and_tests_on_both(tmp_path):
+def test_the_elasticity_study_trains_on_seen_scales_and_tests_on_both(tmp_path, figure_files):
     import csv
 
     run = tmp_path / "run"
@@ -215,6 +208,6 @@ def test_the_elasticity_study_trains_on_seen_scales_and_tests_on_both(tmp_path):
         assert got == scales[: len(got)], row
     metrics = json.loads((run / "metrics.json").read_text())
     assert (run / "study.md").read_text() == study_markdown(metrics, study) + "\n"
-    _assert_every_artefact(run)
+    figure_files(run, extra=("study.md", "study.png"))
     trained = json.loads((run / "train" / "force_model_elastic" / "train.json").read_text())
     assert trained["result"]["epochs"] == 1
