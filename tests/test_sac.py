@@ -270,13 +270,19 @@ def test_a_resumed_run_never_writes_a_snapshot_twice(tmp_path: Path) -> None:
             raise KeyboardInterrupt
         return {"score": 1.0}
 
+    def full_episodes() -> DressingEnv:  # episode counts that no cloth path can change
+        env = DressingEnv(num_envs=2, garments=("gown",), settle_steps=3, substeps=10,
+                          horizon=10, stop_at_limit=False)  # fmt: skip
+        return env.policy_view()
+
+    once = dict(make_env=full_episodes, checkpoint_every=0)
     with pytest.raises(KeyboardInterrupt):  # checkpoints only at the end, but for snapshots
-        run(tmp_path, make_modules(), dies_second, checkpoint_every=0, snapshot_episodes=(3,))
+        run(tmp_path, make_modules(), dies_second, snapshot_episodes=(3,), **once)
     shot = tmp_path / "snapshots" / "episodes_3.pt"
     written = shot.read_bytes()
     assert load_checkpoint(tmp_path / "last.pt", "sac")["meta"]["frames"] == 20
-    result = run(tmp_path, make_modules(), resume=True, total_frames=60, checkpoint_every=0,
-                 snapshot_episodes=(3, 8))  # fmt: skip
+    result = run(tmp_path, make_modules(), resume=True, total_frames=60,
+                 snapshot_episodes=(3, 8), **once)  # fmt: skip
     assert result["frames"] == 60 and shot.read_bytes() == written
     # resumed at 4 episodes begun, its envs begin 2 more: 6, then 8 at 40 frames
     assert load_checkpoint(tmp_path / "snapshots" / "episodes_8.pt", "sac")["meta"]["frames"] == 40
