@@ -19,6 +19,11 @@ from .cloth import capsule_sdf, segment_crosses_triangle
 
 _EPS = 1e-9
 
+SNAG_MARGIN = 0.02
+"""Metres the cone test (:func:`dressed_distance`) widens the ring by: less than any
+limb's radius (the hand's is at least 0.022 m), so an arm axis that passes this close
+to the ring passes through the cloth's edge, which is caught on the arm."""
+
 
 def polyline_lengths(polyline: Tensor) -> tuple[Tensor, Tensor]:
     """Segment lengths ``(..., S)`` and cumulative lengths at the vertices ``(..., S + 1)``."""
@@ -79,17 +84,92 @@ def winding_number(points: Tensor, ring: Tensor, centre: Tensor, normal: Tensor)
     return torch.atan2(cross, dot).sum(-1) / (2 * torch.pi)
 
 
+def _plane_crossing(polyline: Tensor, ring: Tensor, centre: Tensor, normal: Tensor) -> Tensor:
+    """The dressed distance where the arm crosses the armhole's fitted plane inside the
+    projected ring (the measure for a ring that lies in its plane; see
+    :func:`dressed_distance`)."""
+    side = ((polyline - centre.unsqueeze(1)) * normal.unsqueeze(1)).sum(-1)  # (B, V)
+    s0, s1 = side[:, :-1], side[:, 1:]
+    seg, cum = polyline_lengths(polyline)
+    t = (s0 / (s0 - s1).clamp(min=_EPS)).clamp(0, 1)
+    hit = polyline[:, :-1] + t.unsqueeze(-1) * (polyline[:, 1:] - polyline[:, :-1])
+    inside = winding_number(torch.cat([hit, polyline[:, -1:]], 1), ring, centre, normal)
+    inside = inside.abs() > 0.5
+    crossing = (s0 > 0) & (s1 <= 0) & inside[:, :-1]
+    dressed = _nearest_crossing(cum[:, :-1] + t * seg, crossing, hit, centre)
+    at_end = (side > 0).all(-1) & inside[:, -1]
+    return torch.where(at_end, cum[:, -1], dressed)
+
+
+def _cone_crossing(polyline: Tensor, ring: Tensor, centre: Tensor, normal: Tensor) -> Tensor:
+    """The dressed distance where the arm passes, out of the sleeve, through the cone
+    that the ring spans from its centre: the fan of triangles ``(centre, r_j, r_j+1)``,
+    each ring vertex pushed :data:`SNAG_MARGIN` further out (Moeller-Trumbore, every
+    arm segment against every fan triangle at once)."""
+    seg, cum = polyline_lengths(polyline)
+    out = ring - centre.unsqueeze(1)
+    ring = ring + SNAG_MARGIN * out / out.norm(dim=-1, keepdim=True).clamp(min=_EPS)
+    start = polyline[:, :-1].unsqueeze(2)  # (B, S, 1, 3)
+    move = (polyline[:, 1:] - polyline[:, :-1]).unsqueeze(2)
+    apex = centre[:, None, None]  # (B, 1, 1, 3)
+    e1 = ring.unsqueeze(1) - apex  # (B, 1, R, 3)
+    e2 = ring.roll(-1, dims=1).unsqueeze(1) - apex
+    shape = torch.broadcast_shapes(move.shape, e2.shape)
+    h = torch.linalg.cross(move.expand(shape), e2.expand(shape))
+    det = (e1 * h).sum(-1)  # (B, S, R)
+    ok = det.abs() > _EPS**2
+    inv = 1.0 / torch.where(ok, det, torch.ones_like(det))
+    rel = start - apex
+    u = inv * (rel * h).sum(-1)
+    q = torch.linalg.cross(rel.expand(shape), e1.expand(shape))
+    v = inv * (move * q).sum(-1)
+    t = inv * (e2 * q).sum(-1)
+    # out of the sleeve: the segment runs against the fan's normal, which the ring's
+    # vector area orients along ``normal`` (det > 0 then, for either winding order)
+    area = torch.linalg.cross(e1, e2).sum(2, keepdim=True)  # (B, 1, 1, 3)
+    outward = det * (area * normal[:, None, None]).sum(-1).sign() > 0
+    hit = ok & outward & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
+    crossing = hit.any(-1)  # (B, S)
+    t = torch.where(hit, t, torch.inf).amin(-1).clamp(max=1.0)
+    point = polyline[:, :-1] + t.unsqueeze(-1) * (polyline[:, 1:] - polyline[:, :-1])
+    return _nearest_crossing(cum[:, :-1] + t * seg, crossing, point, centre)
+
+
+def _nearest_crossing(along: Tensor, crossing: Tensor, point: Tensor, centre: Tensor) -> Tensor:
+    """``along`` ``(B, S)`` at the counted crossing nearest the centre, 0 with none."""
+    off = torch.where(crossing, (point - centre.unsqueeze(1)).norm(dim=-1), torch.inf)
+    nearest = off.argmin(-1, keepdim=True)
+    return torch.where(crossing, along, torch.zeros_like(along)).gather(1, nearest).squeeze(1)
+
+
 def dressed_distance(polyline: Tensor, ring: Tensor, centre: Tensor, normal: Tensor) -> Tensor:
     """Arm length inside the sleeve, measured along the polyline from its first vertex.
 
-    The dressed point is where the polyline passes from the sleeve side of the
-    armhole plane (``normal . (p - centre) > 0``) to the other side through the
-    opening: the ring itself must wind around the crossing point
-    (:func:`winding_number`), so a ring stretched or pulled out of round by a snag
-    still counts and a crossing beside the garment does not. Should a bent arm cross
-    the plane through the opening twice, the crossing nearest the centre counts. An
-    arm whose every vertex is on the sleeve side with its last vertex (the shoulder)
-    inside the opening is fully dressed; one that never enters the opening has 0.
+    The dressed point is where the polyline passes out of the sleeve through the
+    opening. Two tests find it, the second only where the first finds nothing:
+
+    1. **The plane.** The crossing from the sleeve side of the armhole's fitted plane
+       (``normal . (p - centre) > 0``) to the other side, where the ring winds around
+       the crossing point (:func:`winding_number`), so a ring stretched out of round
+       still counts and a crossing beside the garment does not. Should a bent arm
+       cross the plane through the opening twice, the crossing nearest the centre
+       counts. An arm whose every vertex is on the sleeve side with its last vertex
+       (the shoulder) inside the opening is fully dressed.
+    2. **The cone.** A sleeve snagged on the arm and pulled hard bends its ring out of
+       any plane: the fitted plane tilts until it lies almost along the arm, and the
+       arm crosses it outside the projected opening although the ring is still around
+       the arm (the dressed ratio fell from 0.55 to 0 in one step while the force on
+       the arm kept rising). The cone the ring spans from its centre is a surface
+       whose boundary is the ring itself, so the arm cannot stop passing through it
+       without the ring passing over the arm: the outward crossing nearest the
+       centre counts. A snagged ring's edge often runs through the arm itself (the
+       limb pokes between two stretched ring particles), so the cone is widened by
+       :data:`SNAG_MARGIN`, less than any limb's radius. For a flat ring the cone is
+       the opening in the plane and the two tests agree but for the margin; the
+       plane's value is kept where it has one, so a round ring reads as it did.
+
+    An arm that passes through neither (the garment not yet on, or pulled back past
+    the fingertips) has 0.
 
     Args:
         polyline: ``(B, V, 3)`` arm vertices, fingertip first, shoulder last.
@@ -107,20 +187,8 @@ def dressed_distance(polyline: Tensor, ring: Tensor, centre: Tensor, normal: Ten
         >>> dressed_distance(arm, ring, torch.tensor([[0.3, 0, 0]]), torch.tensor([[-1.0, 0, 0]]))
         tensor([0.3000])
     """
-    side = ((polyline - centre.unsqueeze(1)) * normal.unsqueeze(1)).sum(-1)  # (B, V)
-    s0, s1 = side[:, :-1], side[:, 1:]
-    seg, cum = polyline_lengths(polyline)
-    t = (s0 / (s0 - s1).clamp(min=_EPS)).clamp(0, 1)
-    hit = polyline[:, :-1] + t.unsqueeze(-1) * (polyline[:, 1:] - polyline[:, :-1])
-    inside = winding_number(torch.cat([hit, polyline[:, -1:]], 1), ring, centre, normal)
-    inside = inside.abs() > 0.5
-    crossing = (s0 > 0) & (s1 <= 0) & inside[:, :-1]
-    along = cum[:, :-1] + t * seg
-    off = torch.where(crossing, (hit - centre.unsqueeze(1)).norm(dim=-1), torch.inf)
-    nearest = off.argmin(-1, keepdim=True)
-    dressed = torch.where(crossing, along, torch.zeros_like(along)).gather(1, nearest).squeeze(1)
-    at_end = (side > 0).all(-1) & inside[:, -1]
-    return torch.where(at_end, cum[:, -1], dressed)
+    plane = _plane_crossing(polyline, ring, centre, normal)
+    return torch.where(plane > 0, plane, _cone_crossing(polyline, ring, centre, normal))
 
 
 def capsule_distance(
