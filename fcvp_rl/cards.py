@@ -18,7 +18,7 @@ from pathlib import Path
 
 import torch
 
-from fcvp_rl.report import write_generated
+from fcvp_rl.report import card_markdown, write_generated, write_readme_tables
 
 STAGES = {"pretrain": "sim A", "finetune": "sim B"}
 """A head run's stages, in order, and the sim each trains in."""
@@ -169,15 +169,117 @@ def force_model_card(folder: str | Path) -> str:
 
 def train_card(folder: str | Path) -> str:
     """The generated card of a published training run: :func:`force_model_card` for
-    ``fcvp-rl train-force-model``'s, else :func:`head_card`."""
+    ``fcvp-rl train-force-model``'s, :func:`head_card` for a head's (its stages in
+    :data:`STAGES`), else :func:`folder_card`."""
     run = json.loads((Path(folder) / "train.json").read_text())
-    return force_model_card(folder) if run["method"] == "force_model" else head_card(folder)
+    if run["method"] == "force_model":
+        return force_model_card(folder)
+    if any(stage in run.get("result", {}) for stage in STAGES):
+        return head_card(folder)
+    return folder_card(folder)
+
+
+def _recorded(folder: Path) -> list[tuple[str, dict]]:
+    """The ``*.json`` files of ``folder`` and its sub-folders that record a command."""
+    found = []
+    for path in sorted([*folder.glob("*.json"), *folder.glob("*/*.json")]):
+        data = json.loads(path.read_text())
+        meta = data.get("meta", data) if isinstance(data, dict) else {}
+        if isinstance(meta, dict) and meta.get("command"):
+            found.append((path.relative_to(folder).as_posix(), meta))
+    return found
+
+
+def _protocols(value: object, depth: int = 5) -> set[str]:
+    """The figure's protocol names (``paper``, ``robot``) among ``value``'s keys."""
+    if not isinstance(value, dict) or depth == 0:
+        return set()
+    found = {k for k in value if k in ("paper", "robot")}
+    for v in value.values():
+        found |= _protocols(v, depth - 1)
+    return found
+
+
+def folder_card(folder: str | Path) -> str:
+    """The generated part of a results folder that several commands wrote (a training
+    run with its evaluations, a calibration): each recorded command with its commit, and
+    for each evaluation (a ``metrics.json``) whether it used the figure's protocols
+    (``paper`` and ``robot``) or an earlier one."""
+    folder = Path(folder)
+    lines = [f"# `{folder.name}`", "", "## What wrote this folder", ""]
+    lines += [f"- `{name}`: `{meta['command']}`, commit `{meta.get('commit')}`"
+              for name, meta in _recorded(folder)] or ["- no file records its command"]  # fmt: skip
+    evaluations = sorted([*folder.glob("metrics.json"), *folder.glob("*/metrics.json")])
+    if evaluations:
+        lines += ["", "## Protocols", ""]
+    for path in evaluations:
+        found = _protocols(json.loads(path.read_text()))
+        name = path.relative_to(folder).as_posix()
+        lines.append(
+            f"- `{name}`: the figure's protocols ({', '.join(f'`{p}`' for p in sorted(found))})"
+            if found
+            else f"- `{name}`: **an earlier protocol**, before the figure's `paper` and `robot` "
+            "(`docs/evaluation.md`): its numbers stand as measured then and compare with no "
+            "`results/figure_cpu/` row"
+        )
+    return "\n".join([*lines, ""])
+
+
+def card_markdown_for(folder: str | Path) -> str:
+    """The generated part of any card: by what the folder holds, a training run's
+    (:func:`train_card`), a figure's or study's (:func:`fcvp_rl.report.card_markdown`),
+    a force model's diagnostics (:func:`fcvp_rl.diagnose.card_markdown`), an action-gap
+    folder's (:func:`fcvp_rl.reach.card_markdown`), else :func:`folder_card`."""
+    folder = Path(folder)
+    if (folder / "train.json").is_file():
+        return train_card(folder)
+    metrics_path = folder / "metrics.json"
+    if not metrics_path.is_file():
+        return folder_card(folder)
+    metrics = json.loads(metrics_path.read_text())
+    if "scores" in metrics:
+        from fcvp_rl.diagnose import card_markdown as diagnose_card  # torch and the env
+
+        return diagnose_card(metrics)
+    if metrics.get("reach"):
+        from fcvp_rl.reach import card_markdown as reach_card  # torch and the heads
+
+        return reach_card(metrics)
+    if "methods" in metrics:
+        return card_markdown(metrics)
+    return folder_card(folder)
 
 
 def write_train_card(folder: str | Path) -> Path:
-    """Rewrites ``card.md``'s generated part (:func:`train_card`), keeping the
-    hand-written discussion after :data:`~fcvp_rl.report.DISCUSSION`."""
+    """Rewrites a training run's ``card.md`` (:func:`train_card`, then its rendered
+    discussion template)."""
     return write_generated(Path(folder) / "card.md", train_card(folder))
 
 
-__all__ = ["STAGES", "force_model_card", "head_card", "train_card", "write_train_card"]
+def run_card(cfg) -> Path:
+    """``fcvp-rl card folder=<folder> [readme=README.md]``: rewrites any card
+    (:func:`card_markdown_for`, then the folder's rendered discussion template), and
+    the README's blocks for the folder (:func:`fcvp_rl.report.write_readme_tables`)
+    when ``readme`` is given."""
+    if cfg.folder is None:
+        raise ValueError("give the folder: fcvp-rl card folder=<folder>")
+    folder = Path(cfg.folder)
+    if not folder.is_dir():
+        raise ValueError(f"folder={cfg.folder}: no such folder")
+    path = write_generated(folder / "card.md", card_markdown_for(folder))
+    print(f"wrote {path}")
+    if cfg.readme is not None:
+        print(f"wrote {write_readme_tables(cfg.readme, folder)}")
+    return path
+
+
+__all__ = [
+    "STAGES",
+    "card_markdown_for",
+    "folder_card",
+    "force_model_card",
+    "head_card",
+    "run_card",
+    "train_card",
+    "write_train_card",
+]

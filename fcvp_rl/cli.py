@@ -84,8 +84,8 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     ),
     "card": Subcommand(
         config_name="card",
-        target="fcvp_rl.report:run_card",
-        help="Regenerate a figure folder's card.md from its metrics.json (discussion kept).",
+        target="fcvp_rl.cards:run_card",
+        help="Regenerate a results folder's card.md (and README blocks) from its data.",
     ),
     "methods": Subcommand(
         config_name="methods",

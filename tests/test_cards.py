@@ -1,83 +1,97 @@
-"""The committed results agree with the data they were generated from: every card's
-generated part is what ``fcvp-rl card`` writes from its ``metrics.json`` (a figure) or
-its ``train.json``, logs and ``policy.pt`` (a published head run) or what
-``fcvp_rl.diagnose.card_markdown`` (``fcvp_rl.reach.card_markdown``) writes from a diagnostics
-(an action-gap) folder's ``metrics.json``, its
-hand-written discussion cites only numbers of the generated part (and of a study's
-``study.md``, generated from the same ``metrics.json``), and the README's
-copy of the comparison tables is the committed figure's."""
+"""The committed results agree with the data they were generated from: every card is,
+byte for byte, what ``fcvp-rl card`` writes from its folder's data (the generated part of
+its kind, then its ``card.template.md`` rendered), no template or README paragraph carries
+a measured number or an interval word outside a placeholder, and the README's blocks are
+the committed folders' tables and rendered paragraphs."""
 
 from __future__ import annotations
 
 import json
 import re
+import shutil
 from pathlib import Path
 
 import pytest
 
-from fcvp_rl.cards import train_card
-from fcvp_rl.diagnose import card_markdown as diagnose_card
-from fcvp_rl.reach import card_markdown as reach_card
-from fcvp_rl.report import DISCUSSION, FILES, README_BLOCK, card_markdown, readme_tables
+from fcvp_rl.cards import card_markdown_for
+from fcvp_rl.prose import README_TEMPLATE, TEMPLATE, check_literals, render_folder
+from fcvp_rl.report import (
+    DISCUSSION,
+    FILES,
+    README_BLOCK,
+    README_PROSE,
+    card_text,
+    readme_tables,
+    write_card,
+)
 
 REPO = Path(__file__).resolve().parents[1]
-GENERATED = sorted(
-    p.parent for p in (REPO / "results").rglob(FILES["card"]) if DISCUSSION in p.read_text()
-)
-# a decimal or a percentage: what a discussion may only cite from the generated part
-CODE = re.compile(r"`[^`\n]*`")
-NUMBER = re.compile(r"(?<![\w.])\d+\.\d+%?|(?<![\w.])\d+%")
+CARDS = sorted(p.parent for p in (REPO / "results").rglob(FILES["card"]))
+README = (REPO / "README.md").read_text()
 
 
 def test_the_figure_and_head_cards_are_generated():
-    for name in (
-        "figure",
-        "multimodal",
-        "force_residual",
-        "multimodal_safe_rl",
-        "force_model_diagnostics",
-        "force_model_h3",
-        "force_model_h5",
-        "force_model_delta",
-    ):
-        assert REPO / "results" / f"{name}_cpu" in GENERATED, name
+    for name in ("figure", "multimodal", "force_residual", "multimodal_safe_rl", "fcvp",
+                 "vision_only", "tau_calibration", "force_model_diagnostics", "force_model_h3",
+                 "force_model_h5", "force_model_delta"):  # fmt: skip
+        assert REPO / "results" / f"{name}_cpu" in CARDS, name
 
 
-@pytest.mark.parametrize("folder", GENERATED, ids=lambda p: p.relative_to(REPO).as_posix())
-def test_card_matches_its_data_and_cites_only_generated_numbers(folder):
-    regenerate = f"fcvp-rl card folder={folder.relative_to(REPO)}"
-    if (folder / "train.json").is_file():
-        expected = train_card(folder)
-    else:
-        metrics = json.loads((folder / FILES["metrics"]).read_text())
-        if "scores" in metrics:  # fcvp-rl diagnose: its own card, from its metrics.json
-            expected = diagnose_card(metrics)
-            regenerate = "fcvp_rl.report.write_generated(card, fcvp_rl.diagnose.card_markdown(...))"
-        elif metrics.get("reach"):  # python -m fcvp_rl.reach: its own card too
-            expected = reach_card(metrics)
-            regenerate = metrics["command"]
-        else:
-            expected = card_markdown(metrics)
-    generated, discussion = (folder / FILES["card"]).read_text().split(DISCUSSION, 1)
-    assert generated.rstrip() == expected.rstrip(), f"regenerate it: {regenerate}"
-    # a config value, or the paper's own number, in `...` is no result of ours
-    cited = set(NUMBER.findall(CODE.sub("", discussion)))
-    study = folder / "study.md"  # a study's curves: generated too (checked below)
-    known = NUMBER.findall(generated + (study.read_text() if study.is_file() else ""))
-    missing = sorted(n for n in cited if n not in set(known))
-    assert not missing, f"the discussion cites numbers the generated part does not have: {missing}"
+@pytest.mark.parametrize("folder", CARDS, ids=lambda p: p.relative_to(REPO).as_posix())
+def test_card_is_what_the_card_command_writes_from_its_data(folder):
+    expected = card_text(folder, card_markdown_for(folder))
+    assert (folder / FILES["card"]).read_text() == expected, (
+        f"regenerate it: fcvp-rl card folder={folder.relative_to(REPO)}"
+    )
+
+
+@pytest.mark.parametrize(
+    "template",
+    sorted([*(REPO / "results").rglob(TEMPLATE), *(REPO / "results").rglob(README_TEMPLATE)]),
+    ids=lambda p: p.relative_to(REPO).as_posix(),
+)
+def test_a_template_carries_no_literal_measured_number(template):
+    check_literals(template.read_text(), str(template))  # raises, naming the line
+
+
+def _blocks(lines: tuple[str, str]) -> dict[str, str]:
+    begin = re.escape(lines[0]).replace(re.escape("{folder}"), "(?P<folder>[^ ]+?)")
+    found = {}
+    for match in re.finditer(begin, README):
+        folder = match.group("folder")
+        end = lines[1].format(folder=folder)
+        found[folder] = README[match.end() :].split(end, 1)[0]
+    return found
 
 
 def test_readme_tables_are_the_committed_figures():
-    readme = (REPO / "README.md").read_text()
-    folder = "results/figure_cpu"
-    begin, end = (line.format(folder=folder) for line in README_BLOCK)
-    assert begin in readme, "the README has no generated copy of the figure's tables"
-    block = readme.split(begin, 1)[1].split(end, 1)[0]
-    metrics = json.loads((REPO / folder / FILES["metrics"]).read_text())
-    assert block.strip() == readme_tables(metrics).strip(), (
-        f"regenerate it: fcvp-rl card folder={folder} readme=README.md"
-    )
+    blocks = _blocks(README_BLOCK)
+    assert "results/figure_cpu" in blocks, "the README has no generated copy of the figure's tables"
+    for folder, block in blocks.items():
+        metrics = json.loads((REPO / folder / FILES["metrics"]).read_text())
+        assert block.strip() == readme_tables(metrics).strip(), (
+            f"regenerate it: fcvp-rl card folder={folder} readme=README.md"
+        )
+
+
+def test_readme_paragraphs_are_rendered_from_their_folders():
+    blocks = _blocks(README_PROSE)
+    assert "results/figure_cpu" in blocks
+    for folder, block in blocks.items():
+        rendered = render_folder(REPO / folder, README_TEMPLATE)
+        assert rendered is not None, f"{folder} has no {README_TEMPLATE}"
+        assert block.strip() == rendered.strip(), (
+            f"regenerate it: fcvp-rl card folder={folder} readme=README.md"
+        )
+
+
+def test_the_rest_of_the_readme_carries_no_literal_measured_number():
+    text = README
+    for lines in (README_BLOCK, README_PROSE):
+        for _folder, block in _blocks(lines).items():
+            text = text.replace(block, "\n")
+    text = re.sub(r"```.*?```", "", text, flags=re.S)  # commands and code
+    check_literals(text, "README.md")
 
 
 STUDIES = sorted(p.parent for p in (REPO / "results").rglob("study.md"))
@@ -92,3 +106,45 @@ def test_a_studys_curves_are_generated_from_its_metrics(folder):
     study = OmegaConf.to_container(OmegaConf.load(folder / "config.yaml").study)
     metrics = json.loads((folder / FILES["metrics"]).read_text())
     assert (folder / "study.md").read_text() == study_markdown(metrics, study) + "\n"
+
+
+# ------------------------------------------------------------ the discussion follows the data
+
+
+def _copy_figure(tmp_path: Path) -> tuple[Path, dict]:
+    copy = tmp_path / "figure_cpu"
+    shutil.copytree(REPO / "results" / "figure_cpu", copy)
+    return copy, json.loads((copy / FILES["metrics"]).read_text())
+
+
+def _discussion(folder: Path) -> str:
+    write_card(folder)
+    return (folder / FILES["card"]).read_text().split(DISCUSSION, 1)[1]
+
+
+def test_a_changed_number_changes_the_discussion_everywhere_it_stood(tmp_path):
+    copy, metrics = _copy_figure(tmp_path)
+    entry = metrics["methods"]["fcvp"]["summary"]["all"]["paper"]["force_violation"]
+    old = f"{entry['value']:.3f}"
+    before = _discussion(copy)
+    assert old in before
+    entry["value"] = 0.0123
+    (copy / FILES["metrics"]).write_text(json.dumps(metrics))
+    after = _discussion(copy)
+    assert before.count(old) == after.count("0.012") and old not in after
+
+
+def test_intervals_moved_together_flip_the_comparison_word(tmp_path):
+    copy, metrics = _copy_figure(tmp_path)
+    rows = metrics["methods"]
+    fcvp = rows["fcvp"]["summary"]["all"]["paper"]["force_violation"]
+    assert "lower, the intervals apart" in _discussion(copy)
+    # every other row's violation interval now overlaps FCVP's
+    for name, row in rows.items():
+        if name != "fcvp":
+            wide = [fcvp["ci"][0], fcvp["ci"][1] * 1.5]
+            row["summary"]["all"]["paper"]["force_violation"] = {"value": fcvp["value"], "ci": wide}
+    (copy / FILES["metrics"]).write_text(json.dumps(metrics))
+    after = _discussion(copy)
+    assert "lower, the intervals apart" not in after.split("robot")[0]
+    assert "overlapping" in after

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from fcvp_rl.evaluate import FORCE_COLUMNS, cell
+from fcvp_rl.prose import TEMPLATE, TemplateError
 from fcvp_rl.report import (
     DISCUSSION,
     FILES,
@@ -173,7 +174,7 @@ def test_metrics_round_trip_and_replot_rewrites_the_same_folder(written, tmp_pat
     assert again["tradeoff"].stat().st_size > 10_000
 
 
-def test_card_is_generated_from_metrics_and_keeps_its_discussion(written, tmp_path):
+def test_card_is_generated_from_metrics_and_renders_its_discussion(written, tmp_path):
     _, results, paths = written
     card = paths["card"].read_text()
     assert card.startswith("# Methods compared in sim_b")
@@ -187,9 +188,20 @@ def test_card_is_generated_from_metrics_and_keeps_its_discussion(written, tmp_pa
     copy.mkdir()
     (copy / FILES["metrics"]).write_bytes(paths["metrics"].read_bytes())
     (copy / FILES["card"]).write_text("stale numbers 0.123\n" + DISCUSSION + "\nBy hand.\n")
+    # a discussion with no template would be lost: refused, the card left as it was
+    with pytest.raises(TemplateError, match="write the discussion there"):
+        write_card(copy)
+    assert "By hand." in (copy / FILES["card"]).read_text()
+    (copy / TEMPLATE).write_text(
+        "FCVP: {{ fcvp.paper.force_violation }} N, "
+        "{{ compare fcvp vision_only paper.force_violation }}.\n"
+    )
     text = write_card(copy).read_text()
-    assert "0.123" not in text and text.endswith(DISCUSSION + "\nBy hand.\n")
-    assert text.split(DISCUSSION)[0] == card.split(DISCUSSION)[0]
+    assert "0.123" not in text and text.split(DISCUSSION)[0] == card.split(DISCUSSION)[0]
+    assert text.endswith("N, lower, the intervals apart.\n")
+    (copy / TEMPLATE).write_text("FCVP's violation is 0.123 N.\n")  # a literal: refused
+    with pytest.raises(TemplateError, match=r"card.template.md:1: '0.123' is literal"):
+        write_card(copy)
 
 
 def test_bad_input_raises(tmp_path):

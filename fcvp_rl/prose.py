@@ -1,0 +1,437 @@
+"""Prose rendered from data: a card's discussion (and a README paragraph) as a template
+whose every measured number and comparison word is a placeholder filled in from the
+folder's files.
+
+A template is markdown with placeholders ``{{ ... }}`` (the syntax: ``docs/templates.md``).
+:func:`render` fills them in; :func:`check_literals` refuses a template (or a
+hand-written discussion) that carries a measured number or a comparison word outside a
+placeholder, naming its line. Numbers quoted from the paper, and config values, stay
+literal inside backticks.
+
+The data of a folder: every ``*.json`` in it by its stem (``metrics``, ``train``, ...),
+its sub-folders' (``force_model/train``), the comparison rows of a figure's
+``metrics.json`` (``methods``) and the scalar logs of a training run
+(``logs/<stage>/logs/scalars/<kind>/<name>.csv``). A placeholder can read another folder
+with a leading ``@<folder>`` (relative to the repository root).
+
+Examples:
+    >>> data = FolderData.from_metrics({"methods": {
+    ...     "a": {"label": "A", "summary": {"all": {"paper": {"force_violation":
+    ...         {"value": 0.5, "ci": [0.4, 0.6]}}}}},
+    ...     "b": {"label": "B", "summary": {"all": {"paper": {"force_violation":
+    ...         {"value": 2.0, "ci": [1.5, 2.5]}}}}}}})
+    >>> render("A's violation ({{ a.paper.force_violation }} N) is {{ compare a b "
+    ...        "paper.force_violation }}; {{ lowest paper.force_violation }} is lowest.", data)
+    "A's violation (0.500 [0.400, 0.600] N) is lower, the intervals apart; A is lowest."
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fcvp_rl.stats import separated
+
+TEMPLATE = "card.template.md"
+"""A folder's card discussion template; its rendering follows the card's generated part."""
+
+README_TEMPLATE = "readme.template.md"
+"""A folder's README paragraph template, rendered into the README's block for the folder."""
+
+PLACEHOLDER = re.compile(r"\{\{(.*?)\}\}", re.S)
+CODE = re.compile(r"`[^`\n]*`")
+LITERAL = re.compile(
+    r"(?<![\w.])\d+\.\d+(?![\w.])%?"  # a decimal
+    r"|(?<![\w.])\d+%"  # a percentage
+    r"|(?<![\w.-])\d+\s*-\s*\d+(?![\w.])"  # a range of integers
+    r"|\b(?:apart|overlap\w*|separated|distinguishable|indistinguishable)\b",
+    re.I,
+)
+"""What prose may not carry outside a placeholder (or backticks): decimals, percentages,
+integer ranges and the words that compare intervals."""
+
+EXTREME = re.compile(r"\b(?:lowest|highest)\b", re.I)
+"""Words a paragraph may carry only beside a ``lowest`` / ``highest`` placeholder."""
+
+PERCENT_METRICS = frozenset(
+    {"above_tau", "would_stop", "stop", "success", "infeasible_ratio", "stopped_share"}
+)
+"""Summary metrics shown as percentages (as the figure's tables show them)."""
+
+PROTOCOLS = ("paper", "robot", "fcvp")
+"""The groups of a row's summary: the two protocols and FCVP's own metrics."""
+
+
+class TemplateError(ValueError):
+    """A template that does not render: an unknown name, a bad placeholder, a literal."""
+
+
+@dataclass
+class FolderData:
+    """What a folder's placeholders read.
+
+    Args:
+        files: stem -> the parsed ``*.json`` of the folder.
+        folder: the folder (for its logs); ``None`` for data without files.
+        root: where ``@<folder>`` placeholders are resolved from.
+    """
+
+    files: dict[str, Any]
+    folder: Path | None = None
+    root: Path = Path(".")
+    _others: dict[str, FolderData] = field(default_factory=dict)
+
+    @classmethod
+    def load(cls, folder: str | Path, root: str | Path | None = None) -> FolderData:
+        """The data of ``folder``: its ``*.json`` files and its sub-folders', by their
+        path without ``.json`` (``metrics``, ``force_model/train``)."""
+        folder = Path(folder)
+        files = {}
+        for path in sorted([*folder.glob("*.json"), *folder.glob("*/*.json")]):
+            try:
+                files[path.relative_to(folder).with_suffix("").as_posix()] = json.loads(
+                    path.read_text()
+                )
+            except json.JSONDecodeError as err:
+                raise TemplateError(f"{path}: not JSON ({err})") from err
+        return cls(files, folder, Path(root) if root is not None else _repo_root(folder))
+
+    @classmethod
+    def from_metrics(cls, metrics: Mapping[str, Any]) -> FolderData:
+        """Data of one ``metrics.json`` only (no folder)."""
+        return cls({"metrics": dict(metrics)})
+
+    def other(self, folder: str) -> FolderData:
+        if folder not in self._others:
+            path = self.root / folder
+            if not path.is_dir():
+                raise TemplateError(f"@{folder}: no such folder under {self.root}")
+            self._others[folder] = FolderData.load(path, self.root)
+        return self._others[folder]
+
+    @property
+    def rows(self) -> dict[str, Mapping]:
+        return (self.files.get("metrics") or {}).get("methods") or {}
+
+    def row(self, name: str) -> Mapping:
+        if name not in self.rows:
+            raise TemplateError(f"no row {name!r}; rows: {sorted(self.rows)}")
+        return self.rows[name]
+
+    def entry(self, row: str, metric: str, region: str | None = None) -> dict:
+        """A row's ``{"value", "ci"}`` of ``<protocol>.<metric>`` (all regions, or one)."""
+        protocol, _, name = metric.partition(".")
+        if protocol not in PROTOCOLS or not name:
+            raise TemplateError(f"{metric!r}: a metric is <protocol>.<name>, protocol one of "
+                                f"{PROTOCOLS}")  # fmt: skip
+        summary = self.row(row)["summary"]
+        scope = summary["all"] if region is None else summary["regions"].get(region)
+        if scope is None:
+            raise TemplateError(
+                f"{row}: no region {region!r}; regions: {sorted(summary['regions'])}"
+            )
+        group = scope.get(protocol) or {}
+        if name not in group:
+            raise TemplateError(f"{row}: no metric {metric!r}; {protocol} has {sorted(group)}")
+        return group[name]
+
+    def log(self, spec: str) -> dict[int, float]:
+        """A scalar log ``<stage>/<kind>/<name>`` of a training run: frames -> value."""
+        parts = spec.split("/")
+        if len(parts) != 3 or self.folder is None:
+            raise TemplateError(f"log:{spec}: a log is log:<stage>/<kind>/<name> of a run folder")
+        path = self.folder / "logs" / parts[0] / "logs" / "scalars" / parts[1] / f"{parts[2]}.csv"
+        if not path.is_file():
+            raise TemplateError(f"log:{spec}: no file {path}")
+        with open(path, newline="") as f:
+            return {int(float(frames)): float(value) for frames, value in csv.reader(f)}
+
+
+def _repo_root(folder: Path) -> Path:
+    for parent in [folder.resolve(), *folder.resolve().parents]:
+        if (parent / "pyproject.toml").is_file():
+            return parent
+    return Path(".")
+
+
+def metric_format(metric: str) -> Callable[[float], str]:
+    """How a summary metric's numbers read: a percentage or three decimals."""
+    name = metric.rpartition(".")[2]
+    return (lambda x: f"{x:.1%}") if name in PERCENT_METRICS else (lambda x: f"{x:.3f}")
+
+
+def _cell(entry: Mapping, fmt: Callable[[float], str]) -> str:
+    ci = entry.get("ci")
+    return (
+        fmt(entry["value"]) if ci is None else f"{fmt(entry['value'])} [{fmt(ci[0])}, {fmt(ci[1])}]"
+    )
+
+
+def _join(labels: Sequence[str]) -> str:
+    labels = list(labels)
+    if not labels:
+        return "none"
+    return labels[0] if len(labels) == 1 else ", ".join(labels[:-1]) + " and " + labels[-1]
+
+
+def _path(value: Any, dotted: str, where: str) -> Any:
+    for key in dotted.split(".") if dotted else []:
+        if isinstance(value, list) and key.lstrip("-").isdigit():
+            value = value[int(key)]
+        elif isinstance(value, Mapping) and key in value:
+            value = value[key]
+        else:
+            keys = sorted(value) if isinstance(value, Mapping) else type(value).__name__
+            raise TemplateError(f"{where}: no key {key!r} (there: {keys})")
+    return value
+
+
+def _scalar(value: Any, spec: str | None) -> str:
+    if spec:
+        try:
+            return format(value, spec)
+        except (TypeError, ValueError) as err:
+            raise TemplateError(f"cannot format {value!r} with {spec!r}: {err}") from err
+    if isinstance(value, float):
+        return f"{value:.3f}"
+    if isinstance(value, list):
+        return ", ".join(str(v) for v in value)
+    return str(value)
+
+
+def _rows(data: FolderData, names: Sequence[str], exclude: str | None = None) -> list[str]:
+    chosen = list(names) or list(data.rows)
+    for n in chosen:
+        data.row(n)
+    return [n for n in chosen if n != exclude]
+
+
+def _value_of(data: FolderData, row: str, metric: str) -> float:
+    return data.entry(row, metric)["value"]
+
+
+def _log_value(data: FolderData, spec: str) -> Any:
+    spec, _, at = spec.partition("@")
+    series = data.log(spec)
+    if not series:
+        raise TemplateError(f"log:{spec}: empty")
+    if at in ("", "last"):
+        return series[max(series)]
+    if at == "first":
+        return series[min(series)]
+    if at in ("max", "min"):
+        return (max if at == "max" else min)(series.values())
+    if at in ("argmax", "argmin"):
+        return (max if at == "argmax" else min)(series, key=series.get)
+    if at == "frames":
+        return max(series)
+    if at.startswith("<="):  # the last value logged at or before these frames
+        frames = [f for f in series if f <= int(at[2:])]
+        if not frames:
+            raise TemplateError(f"log:{spec}@{at}: nothing logged by then")
+        return series[max(frames)]
+    if not at.isdigit() or int(at) not in series:
+        raise TemplateError(f"log:{spec}@{at}: logged at {sorted(series)}")
+    return series[int(at)]
+
+
+def _compare(data: FolderData, a: str, b: str, metric: str) -> int:
+    return separated(data.entry(a, metric), data.entry(b, metric))
+
+
+FUNCTIONS: dict[str, str] = {
+    "compare": "A B METRIC: 'lower, the intervals apart' | 'higher, the intervals apart' "
+    "| 'overlapping'",
+    "apart": "A B METRIC: 'apart' | 'overlapping'",
+    "lower": "A B METRIC: 'lower' | 'higher' | 'equal', by the point estimates",
+    "lowest": "METRIC [ROW ...]: the label of the row lowest on the metric (all rows)",
+    "highest": "METRIC [ROW ...]: the label of the row highest on the metric",
+    "below": "A METRIC [ROW ...]: the labels of the rows whose interval lies wholly below A's",
+    "above": "A METRIC [ROW ...]: the labels of the rows whose interval lies wholly above A's",
+    "overlapping": "A METRIC [ROW ...]: the labels of the rows whose interval overlaps A's",
+    "count_below": "A METRIC [ROW ...]: how many rows lie wholly below A's interval",
+    "count_above": "A METRIC [ROW ...]: how many rows lie wholly above A's interval",
+    "count_overlapping": "A METRIC [ROW ...]: how many rows overlap A's interval",
+    "range": "METRIC ROW [ROW ...]: 'min-max' of the rows' values",
+    "count": "ROW [ROW ...] | all: how many rows",
+    "include": "FILE: a file of the folder that a command generated (an eval's table.md), verbatim",
+}
+"""The placeholder functions (a word first, then its arguments), with what they give."""
+
+
+def _call(data: FolderData, name: str, args: list[str]) -> str:
+    def need(n: int) -> None:
+        if len(args) < n:
+            raise TemplateError(f"{name} takes {FUNCTIONS[name]}; got {args}")
+
+    if name in ("compare", "apart", "lower"):
+        need(3)
+        a, b, metric = args[:3]
+        if name == "lower":
+            va, vb = _value_of(data, a, metric), _value_of(data, b, metric)
+            return "lower" if va < vb else "higher" if va > vb else "equal"
+        side = _compare(data, a, b, metric)
+        if name == "apart":
+            return "overlapping" if side == 0 else "apart"
+        return (
+            "overlapping"
+            if side == 0
+            else f"{'lower' if side < 0 else 'higher'}, the intervals apart"
+        )
+    if name in ("lowest", "highest"):
+        need(1)
+        rows = _rows(data, args[1:])
+        pick = (min if name == "lowest" else max)(rows, key=lambda r: _value_of(data, r, args[0]))
+        return data.row(pick)["label"]
+    if name in ("below", "above", "overlapping", "count_below", "count_above",
+                "count_overlapping"):  # fmt: skip
+        need(2)
+        a, metric = args[:2]
+        want = {"below": 1, "above": -1, "overlapping": 0}[name.removeprefix("count_")]
+        hits = [r for r in _rows(data, args[2:], exclude=a) if _compare(data, a, r, metric) == want]
+        if name.startswith("count_"):
+            return str(len(hits))
+        return _join([data.row(r)["label"] for r in hits])
+    if name == "range":
+        need(2)
+        values = [_value_of(data, r, args[0]) for r in _rows(data, args[1:])]
+        fmt = metric_format(args[0])
+        return f"{fmt(min(values))}-{fmt(max(values))}"
+    if name == "include":
+        need(1)
+        path = (data.folder or Path(".")) / args[0]
+        if not path.is_file() or data.folder is None or ".." in Path(args[0]).parts:
+            raise TemplateError(f"include {args[0]}: no such file in the folder")
+        return path.read_text().strip()
+    if name == "count":
+        return str(len(_rows(data, [] if args == ["all"] else args)))
+    raise TemplateError(f"unknown function {name!r}; known: {sorted(FUNCTIONS)}")
+
+
+def placeholder(expression: str, data: FolderData) -> str:
+    """The text of one placeholder's ``expression`` (what is between ``{{`` and ``}}``)."""
+    text, _, spec = expression.partition("|")
+    words = text.split()
+    spec = spec.strip() or None
+    if not words:
+        raise TemplateError("an empty placeholder")
+    if words[0].startswith("@"):
+        data, words = data.other(words[0][1:]), words[1:]
+        if not words:
+            raise TemplateError(f"{expression!r}: nothing after the folder")
+    head = words[0]
+    if head in FUNCTIONS:
+        return _call(data, head, words[1:])
+    if len(words) > 1:
+        raise TemplateError(
+            f"{expression!r}: unknown function {head!r}; known: {sorted(FUNCTIONS)}"
+        )
+    if head.startswith("log:"):
+        return _scalar(_log_value(data, head[4:]), spec)
+    stem, colon, dotted = head.partition(":")
+    if colon:
+        if stem not in data.files:
+            raise TemplateError(f"{head}: no {stem}.json here; files: {sorted(data.files)}")
+        return _scalar(_path(data.files[stem], dotted, head), spec)
+    return _row_reference(data, head, spec)
+
+
+def _row_reference(data: FolderData, head: str, spec: str | None) -> str:
+    """``ROW.label``, ``ROW.<key>`` or ``ROW.PROTOCOL.METRIC[@REGION][.value|.low|.high]``."""
+    ref, _, region = head.partition("@")
+    parts = ref.split(".")
+    row = data.row(parts[0])
+    if len(parts) == 2 and not region:
+        return _scalar(_path(row, parts[1], head), spec)
+    part = None
+    if len(parts) == 4 and parts[3] in ("value", "low", "high"):
+        part, parts = parts[3], parts[:3]
+    if region:
+        region, _, tail = region.partition(".")
+        if tail:
+            part = tail
+    if len(parts) != 3:
+        raise TemplateError(f"{head!r}: a row reference is ROW.PROTOCOL.METRIC[@REGION]"
+                            "[.value|.low|.high], ROW.label or ROW.<key>")  # fmt: skip
+    metric = f"{parts[1]}.{parts[2]}"
+    entry = data.entry(parts[0], metric, region or None)
+    fmt = (lambda x: format(x, spec)) if spec else metric_format(metric)
+    if part is None:
+        return _cell(entry, fmt)
+    if part == "value":
+        return fmt(entry["value"])
+    if entry.get("ci") is None:
+        raise TemplateError(f"{head}: no interval")
+    return fmt(entry["ci"][0 if part == "low" else 1])
+
+
+def check_literals(text: str, where: str = "template") -> None:
+    """Refuses prose with a measured number or an interval word outside a placeholder
+    (or backticks), or ``lowest``/``highest`` in a paragraph with no such placeholder.
+
+    Raises:
+        TemplateError: naming the first offending line and what it carries.
+    """
+    for number, line in enumerate(text.splitlines(), 1):
+        bare = CODE.sub("", PLACEHOLDER.sub("", line))
+        bad = LITERAL.search(bare)
+        if bad:
+            raise TemplateError(f"{where}:{number}: {bad.group(0)!r} is literal; write it as a "
+                                f"placeholder (docs/templates.md), or quote a config value or "
+                                f"the paper's number in backticks: {line.strip()}")  # fmt: skip
+    for paragraph in re.split(r"\n\s*\n", text):
+        bare = CODE.sub("", PLACEHOLDER.sub("", paragraph))
+        word = EXTREME.search(bare)
+        if word and not re.search(r"\{\{\s*(@\S+\s+)?(lowest|highest)\b", paragraph):
+            line = (
+                text[: text.find(paragraph)].count("\n") + 1 + paragraph[: word.start()].count("\n")
+            )
+            raise TemplateError(f"{where}:{line}: {word.group(0)!r} in a paragraph without a "
+                                f"{{{{ {word.group(0).lower()} ... }}}} placeholder")  # fmt: skip
+
+
+def render(template: str, data: FolderData, where: str = "template") -> str:
+    """``template`` with every placeholder filled in from ``data``, after
+    :func:`check_literals`.
+
+    Raises:
+        TemplateError: a literal outside a placeholder, or a placeholder that does not
+            resolve (naming its line).
+    """
+    check_literals(template, where)
+
+    def fill(match: re.Match) -> str:
+        try:
+            return placeholder(match.group(1), data)
+        except TemplateError as err:
+            line = template[: match.start()].count("\n") + 1
+            raise TemplateError(f"{where}:{line}: {{{{{match.group(1)}}}}}: {err}") from None
+
+    return PLACEHOLDER.sub(fill, template)
+
+
+def render_folder(folder: str | Path, name: str = TEMPLATE) -> str | None:
+    """The rendering of ``folder``'s template ``name``; ``None`` when it has none."""
+    path = Path(folder) / name
+    if not path.is_file():
+        return None
+    return render(path.read_text(), FolderData.load(folder), where=str(path))
+
+
+__all__ = [
+    "FUNCTIONS",
+    "FolderData",
+    "README_TEMPLATE",
+    "TEMPLATE",
+    "TemplateError",
+    "check_literals",
+    "metric_format",
+    "placeholder",
+    "render",
+    "render_folder",
+]

@@ -1,0 +1,130 @@
+"""Templates rendered from data (:mod:`fcvp_rl.prose`), on hand-made rows: every
+placeholder kind, the comparison words against the intervals, the literal check, and
+clear errors for names that do not resolve."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from fcvp_rl.prose import FolderData, TemplateError, check_literals, render, render_folder
+
+
+def _row(label, violation, ci, ratio=0.8, stop=0.1):
+    entry = {"paper": {"force_violation": {"value": violation, "ci": ci},
+                       "dressed_ratio": {"value": ratio, "ci": [ratio - 0.05, ratio + 0.05]}},
+             "robot": {"stop": {"value": stop, "ci": [stop / 2, stop * 2]}}}  # fmt: skip
+    return {"label": label, "sim_b_trajectories": 180,
+            "summary": {"all": entry, "regions": {"bent": entry}}}  # fmt: skip
+
+
+METRICS = {"methods": {"a": _row("A", 0.5, [0.4, 0.6]), "b": _row("B", 2.0, [1.5, 2.5]),
+                       "c": _row("C", 0.55, [0.45, 0.7], ratio=0.9)}}  # fmt: skip
+DATA = FolderData.from_metrics(METRICS)
+
+
+@pytest.mark.parametrize(
+    "template, text",
+    [
+        ("{{ a.paper.force_violation }}", "0.500 [0.400, 0.600]"),
+        ("{{ a.paper.force_violation.value }}", "0.500"),
+        ("{{ a.paper.force_violation.high }}", "0.600"),
+        ("{{ a.paper.force_violation@bent.low }}", "0.400"),
+        ("{{ a.robot.stop }}", "10.0% [5.0%, 20.0%]"),
+        ("{{ a.paper.force_violation.value | .1f }}", "0.5"),
+        ("{{ b.label }} {{ b.sim_b_trajectories }}", "B 180"),
+        ("{{ compare a b paper.force_violation }}", "lower, the intervals apart"),
+        ("{{ compare b a paper.force_violation }}", "higher, the intervals apart"),
+        ("{{ compare a c paper.force_violation }}", "overlapping"),
+        ("{{ apart a c paper.force_violation }}", "overlapping"),
+        ("{{ lower c a paper.force_violation }}", "higher"),
+        ("{{ lowest paper.force_violation }}", "A"),
+        ("{{ highest paper.dressed_ratio a b }}", "A"),
+        ("{{ highest paper.dressed_ratio }}", "C"),
+        ("{{ above a paper.force_violation }}", "B"),
+        ("{{ overlapping a paper.force_violation }}", "C"),
+        ("{{ below b paper.force_violation }}", "A and C"),
+        ("{{ below a paper.force_violation }}", "none"),
+        ("{{ count_above a paper.force_violation }}", "1"),
+        ("{{ range paper.force_violation a c }}", "0.500-0.550"),
+        ("{{ count all }}", "3"),
+        ("{{ metrics:methods.b.summary.all.paper.force_violation.ci.1 | .2f }}", "2.50"),
+    ],
+)
+def test_each_placeholder_renders_from_the_data(template, text):
+    assert render(template, DATA) == text
+
+
+def test_the_comparison_word_follows_the_intervals():
+    metrics = json.loads(json.dumps(METRICS))
+    template = "A is {{ compare a b paper.force_violation }}."
+    assert render(template, FolderData.from_metrics(metrics)) == "A is lower, the intervals apart."
+    metrics["methods"]["b"]["summary"]["all"]["paper"]["force_violation"]["ci"] = [0.55, 2.5]
+    assert render(template, FolderData.from_metrics(metrics)) == "A is overlapping."
+
+
+@pytest.mark.parametrize(
+    "line, literal",
+    [
+        ("FCVP's violation is 0.474 N.", "0.474"),
+        ("it stops in 3% of episodes", "3%"),
+        ("after 28-64 trajectories", "28-64"),
+        ("the intervals are apart", "apart"),
+        ("the two overlap", "overlap"),
+        ("not distinguishable from it", "distinguishable"),
+    ],
+)
+def test_a_literal_outside_a_placeholder_is_refused_naming_its_line(line, literal):
+    with pytest.raises(TemplateError, match=rf"t.md:2: '{literal}' is literal"):
+        render("A first line.\n" + line, DATA, where="t.md")
+
+
+def test_backticks_and_placeholders_may_hold_what_prose_may_not():
+    check_literals("the paper's `2.65` at `tau = 5.4 N`, ours {{ a.paper.force_violation }}")
+    check_literals("3 seeds, K = 64 candidates, 15 N")
+    check_literals("{{ lowest paper.force_violation }} is lowest.")
+    with pytest.raises(TemplateError, match="'lowest' in a paragraph without"):
+        check_literals("FCVP is lowest.")
+
+
+@pytest.mark.parametrize(
+    "template, error",
+    [
+        ("{{ z.paper.force_violation }}", "no row 'z'"),
+        ("{{ a.paper.nothing }}", "no metric 'paper.nothing'"),
+        ("{{ a.sim.force_violation }}", "protocol one of"),
+        ("{{ frobnicate a b }}", "unknown function 'frobnicate'"),
+        ("{{ compare a b }}", "compare takes"),
+        ("{{ train:wall_s }}", "no train.json here"),
+        ("{{ metrics:methods.a.nope }}", "no key 'nope'"),
+        ("{{ }}", "an empty placeholder"),
+    ],
+)
+def test_a_placeholder_that_does_not_resolve_names_itself(template, error):
+    with pytest.raises(TemplateError, match=error):
+        render("line one\n" + template, DATA, where="t.md")
+
+
+def test_a_folder_renders_its_json_files_logs_and_other_folders(tmp_path):
+    run = tmp_path / "results" / "run"
+    (run / "logs" / "finetune" / "logs" / "scalars" / "eval").mkdir(parents=True)
+    (tmp_path / "pyproject.toml").write_text("")
+    (run / "train.json").write_text(json.dumps({"wall_s": 125.0, "result": {"frames": 4000}}))
+    (run / "sub").mkdir()
+    (run / "sub" / "metrics.json").write_text(json.dumps(METRICS))
+    (run / "sub" / "table.md").write_text("| a |\n|---|\n")
+    (run / "logs/finetune/logs/scalars/eval/score.csv").write_text("1000,0.2\n2000,0.7\n3000,0.5\n")
+    (tmp_path / "results" / "other").mkdir()
+    (tmp_path / "results" / "other" / "metrics.json").write_text(json.dumps(METRICS))
+    (run / "card.template.md").write_text(
+        "{{ train:wall_s | .0f }} s, {{ train:result.frames }} frames; best "
+        "{{ log:finetune/eval/score@max }} at {{ log:finetune/eval/score@argmax }}, "
+        "{{ log:finetune/eval/score@<=2500 }} by 2500; "
+        "{{ sub/metrics:methods.a.label }}; {{ @results/other lowest paper.force_violation }}\n"
+        "{{ include sub/table.md }}\n"
+    )
+    assert render_folder(run) == (
+        "125 s, 4000 frames; best 0.700 at 2000, 0.700 by 2500; A; A\n| a |\n|---|\n"
+    )
+    assert render_folder(run, "readme.template.md") is None
