@@ -105,8 +105,10 @@ class SACConfig:
             action to the teacher's (:func:`~fcvp_rl.algos.teacher.teacher_mse`, TD3+BC's;
             the scale is left to the temperature).
         eval_every: frames between calls of ``evaluate`` (and once at the end); 0: never.
-        patience: evaluations without a better score before training stops early
-            (the budget is then the frames collected so far); 0: train to ``total_frames``.
+        patience: evaluations in a row without an improvement beyond the last
+            improvement's 95% interval before training stops as converged
+            (:class:`Convergence`; the budget is then the frames collected so far); 0:
+            train to ``total_frames``, the frame cap.
         checkpoint_every: frames between ``last.pt`` checkpoints (and one at the end);
             0: only at the end.
         snapshot_episodes: training-env episode counts at which the collect policy is
@@ -414,6 +416,50 @@ def stored_keys(
     return ["action", "teacher_action", *obs, *[("next", k) for k in obs], *flags]
 
 
+@dataclass
+class Convergence:
+    """The convergence rule of every RL trainer (``docs/training.md``): a validation
+    improves only when its score lies above the 95% interval of the score that last
+    improved; after ``patience`` validations in a row without one, training has
+    converged (and stops; the frame cap stops it otherwise).
+
+    A validator that reports no interval (``score_high``) is judged on its point score.
+
+    Args:
+        patience: validations in a row without an improvement that stop training
+            (0: never; train to the frame cap).
+        reference: the score that last improved, ``None`` before the first validation.
+        reference_high: the upper end of its interval.
+        stale: validations since it.
+
+    Examples:
+        >>> rule = Convergence(patience=2)
+        >>> [rule.update(s, s + 0.1) for s in (0.5, 0.55, 0.7, 0.75, 0.76)]
+        [True, False, True, False, False]
+        >>> rule.converged, rule.reference
+        (True, 0.7)
+    """
+
+    patience: int
+    reference: float | None = None
+    reference_high: float | None = None
+    stale: int = 0
+
+    def update(self, score: float, high: float | None = None) -> bool:
+        """Takes one validation's score (and its interval's upper end); whether it improved."""
+        bar = self.reference_high if self.reference_high is not None else self.reference
+        if bar is None or score > bar:
+            self.reference, self.stale = score, 0
+            self.reference_high = high if high is not None else score
+            return True
+        self.stale += 1
+        return False
+
+    @property
+    def converged(self) -> bool:
+        return bool(self.patience) and self.stale >= self.patience
+
+
 def train_sac(
     cfg: SACConfig,
     make_env: Callable[[], EnvBase],
@@ -494,6 +540,7 @@ def train_sac(
     keys = stored_keys(actor, qvalue, cost_critic, shared_encoder)
 
     frames, updates, best_score, past_wall, stale = 0, 0, None, 0.0, 0
+    meta: dict[str, Any] = {}
     episodes = int(env.batch_size.numel()) * workers  # the episodes the envs begin with
     if resume:
         meta = _restore(out_dir, collect_policy, loss_module, optimizers, replay_buffer)
@@ -502,13 +549,17 @@ def train_sac(
         )  # fmt: skip
         episodes += meta.get("episodes", 0)  # the resumed env begins its episodes anew
         stale = meta.get("stale_evaluations", 0)
+    # a checkpoint of before the rule's interval resumes against its best score
+    rule = Convergence(cfg.patience, meta.get("reference_score", meta.get("best_score")),
+                       meta.get("reference_high"), stale)  # fmt: skip
     evaluated_at, saved_at = frames, frames
 
     def checkpoint(path: Path, state: dict[str, Any]) -> None:
         wall_s = past_wall + time.perf_counter() - started
         meta = {"frames": frames, "updates": updates, "best_score": best_score,
                 "commit": commit, "wall_s": wall_s, "episodes": episodes,
-                "stale_evaluations": stale}  # fmt: skip
+                "stale_evaluations": rule.stale, "reference_score": rule.reference,
+                "reference_high": rule.reference_high}  # fmt: skip
         save_checkpoint(path, "sac", {"policy": policy_config, "sac": asdict(cfg)}, state, meta)
 
     def save_last() -> None:
@@ -538,17 +589,16 @@ def train_sac(
                 logger.log_scalar(name, value, step=frames)
 
     def run_evaluation() -> None:
-        nonlocal best_score, evaluated_at, stale
+        nonlocal best_score, evaluated_at
         evaluated_at = frames
         scores = {k: float(v) for k, v in evaluate(collect_policy).items()}
         if "score" not in scores:
             raise KeyError(f"evaluate must return a 'score', got {sorted(scores)}")
         log({f"eval/{k}": v for k, v in scores.items()})
-        if best_score is None or scores["score"] > best_score:
-            best_score, stale = scores["score"], 0
+        rule.update(scores["score"], scores.get("score_high"))
+        if best_score is None or scores["score"] > best_score:  # the best head is kept
+            best_score = scores["score"]
             checkpoint(out_dir / "best.pt", {"actor": collect_policy.state_dict()})
-        else:
-            stale += 1
 
     if frames < cfg.total_frames:
         common = dict(
@@ -613,8 +663,8 @@ def train_sac(
             # which would write over it with another branch's policy
             if snapped or _crossed(before, frames, cfg.checkpoint_every):
                 save_last()
-            if cfg.patience and stale >= cfg.patience:
-                break  # the evaluation stopped improving: the budget is what ran
+            if rule.converged:
+                break  # converged (docs/training.md): the budget is what ran
         bar.close()
         collector.shutdown()
     if evaluate is not None and evaluated_at != frames:
@@ -629,7 +679,8 @@ def train_sac(
         "updates": updates,
         "episodes": episodes,
         "best_score": best_score,
-        "stopped_early": bool(cfg.patience and stale >= cfg.patience),
+        "stopped_early": rule.converged,
+        "stop_reason": "converged" if rule.converged else "frame cap",
         "wall_s": wall_s,
         "paths": {
             "last": out_dir / "last.pt",

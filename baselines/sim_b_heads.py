@@ -127,7 +127,7 @@ def train_head(
     from fcvp_rl.models.heads import HeadConfig, make_head_actor, make_head_critic
     from fcvp_rl.models.policies import load_policy, vision_net
     from fcvp_rl.schemas import structured
-    from fcvp_rl.stats import region_mean
+    from fcvp_rl.stats import region_mean, score_interval
 
     name = cfg.method.name
     if cfg.env.physics.name != "sim_b":
@@ -180,8 +180,13 @@ def train_head(
                                       env, vision_transforms(pi_v, residual_scale)))  # fmt: skip
             ratio = region_mean(records, "dressed_ratio")
             violation = region_mean(records, "avg_force_violation")
+            tau = float(sim.get("tau", 1.0))
+            score = score_interval(
+                records, lambda r: r["dressed_ratio"] - r["avg_force_violation"] / tau
+            )
             return {
-                "score": ratio - violation / float(sim.get("tau", 1.0)),
+                "score": ratio - violation / tau,
+                "score_high": score["ci"][1],  # the convergence rule's bar (algos.sac.Convergence)
                 "dressed_ratio": ratio,
                 "force_violation": violation,
                 "stop_rate": region_mean(records, "stopped"),

@@ -35,6 +35,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from fcvp_rl.stats import separated
 
 TEMPLATE = "card.template.md"
@@ -49,14 +51,24 @@ LITERAL = re.compile(
     r"(?<![\w.])\d+\.\d+(?![\w.])%?"  # a decimal
     r"|(?<![\w.])\d+%"  # a percentage
     r"|(?<![\w.-])\d+\s*-\s*\d+(?![\w.])"  # a range of integers
-    r"|\b(?:apart|overlap\w*|separated|distinguishable|indistinguishable)\b",
-    re.I,
 )
-"""What prose may not carry outside a placeholder (or backticks): decimals, percentages,
-integer ranges and the words that compare intervals."""
+"""Numbers prose may not carry outside a placeholder (or backticks): decimals,
+percentages and integer ranges."""
 
-EXTREME = re.compile(r"\b(?:lowest|highest)\b", re.I)
-"""Words a paragraph may carry only beside a ``lowest`` / ``highest`` placeholder."""
+WORDS: dict[str, tuple[re.Pattern, tuple[str, ...]]] = {
+    "interval": (
+        re.compile(r"\b(?:apart|separated|distinguishable|indistinguishable)\b", re.I),
+        ("above", "below", "count_above", "count_below"),
+    ),
+    "overlap": (re.compile(r"\boverlap\w*", re.I), ("overlapping", "count_overlapping")),
+    "extreme": (re.compile(r"\b(?:lowest|highest)\b", re.I), ("lowest", "highest")),
+}
+"""Comparison words: each may stand outside a placeholder only in a sentence that has a
+placeholder of the set functions that decide it (``the rows {{ below ... }} lie apart``,
+``{{ lowest ... }} is lowest``); elsewhere a computed word (``compare``, ``apart``)
+replaces it."""
+
+SENTENCE_END = re.compile(r"[.;!?](?=\s)|\n\s*\n|\n(?=\s*[-*] )")
 
 PERCENT_METRICS = frozenset(
     {"above_tau", "would_stop", "stop", "success", "infeasible_ratio", "stopped_share"}
@@ -99,6 +111,8 @@ class FolderData:
                 )
             except json.JSONDecodeError as err:
                 raise TemplateError(f"{path}: not JSON ({err})") from err
+        if (folder / "config.yaml").is_file():  # the run's config, as hydra saved it
+            files.setdefault("config", yaml.safe_load((folder / "config.yaml").read_text()))
         return cls(files, folder, Path(root) if root is not None else _repo_root(folder))
 
     @classmethod
@@ -141,11 +155,16 @@ class FolderData:
         return group[name]
 
     def log(self, spec: str) -> dict[int, float]:
-        """A scalar log ``<stage>/<kind>/<name>`` of a training run: frames -> value."""
+        """A scalar log of a training run, frames -> value: ``<stage>/<kind>/<name>``
+        (a head's ``logs/<stage>/logs/scalars/<kind>/<name>.csv``), else any
+        ``logs/<spec>.csv``."""
+        if self.folder is None:
+            raise TemplateError(f"log:{spec}: logs are a run folder's")
         parts = spec.split("/")
-        if len(parts) != 3 or self.folder is None:
-            raise TemplateError(f"log:{spec}: a log is log:<stage>/<kind>/<name> of a run folder")
-        path = self.folder / "logs" / parts[0] / "logs" / "scalars" / parts[1] / f"{parts[2]}.csv"
+        path = self.folder / "logs" / f"{spec}.csv"
+        if len(parts) == 3:
+            staged = self.folder / "logs" / parts[0] / "logs" / "scalars" / parts[1]
+            path = staged / f"{parts[2]}.csv" if not path.is_file() else path
         if not path.is_file():
             raise TemplateError(f"log:{spec}: no file {path}")
         with open(path, newline="") as f:
@@ -179,8 +198,13 @@ def _join(labels: Sequence[str]) -> str:
     return labels[0] if len(labels) == 1 else ", ".join(labels[:-1]) + " and " + labels[-1]
 
 
+KEY = re.compile(r"\[([^\]]*)\]|([^.\[\]]+)")
+"""One key of a dotted path; ``[...]`` holds a key with dots (``summary.[a/policy.pt]``)."""
+
+
 def _path(value: Any, dotted: str, where: str) -> Any:
-    for key in dotted.split(".") if dotted else []:
+    for match in KEY.finditer(dotted or ""):
+        key = match.group(1) if match.group(1) is not None else match.group(2)
         if isinstance(value, list) and key.lstrip("-").isdigit():
             value = value[int(key)]
         elif isinstance(value, Mapping) and key in value:
@@ -191,7 +215,37 @@ def _path(value: Any, dotted: str, where: str) -> Any:
     return value
 
 
+ARITHMETIC = {"div": lambda x, n: x / n, "mul": lambda x, n: x * n}
+"""Filters a placeholder may apply before its format: ``| div 4``, ``| mul 1000``."""
+
+
+def _filters(spec: str | None) -> tuple[Callable[[Any], Any], str | None]:
+    """``spec``'s arithmetic (``div N``, ``mul N``, in order) and its format spec."""
+    ops, fmt = [], None
+    for part in (p.strip() for p in (spec or "").split("|")):
+        word, _, number = part.partition(" ")
+        if word in ARITHMETIC:
+            try:
+                ops.append((ARITHMETIC[word], float(number)))
+            except ValueError:
+                raise TemplateError(f"{part!r}: {word} takes a number") from None
+        elif part:
+            fmt = part
+
+    def apply(x: Any) -> Any:
+        for op, n in ops:
+            x = op(x, n)
+        return x
+
+    return apply, fmt
+
+
 def _scalar(value: Any, spec: str | None) -> str:
+    apply, spec = _filters(spec)
+    try:
+        value = apply(value)
+    except TypeError as err:
+        raise TemplateError(f"cannot apply {spec!r} to {value!r}: {err}") from err
     if spec:
         try:
             return format(value, spec)
@@ -259,12 +313,34 @@ FUNCTIONS: dict[str, str] = {
     "count_overlapping": "A METRIC [ROW ...]: how many rows overlap A's interval",
     "range": "METRIC ROW [ROW ...]: 'min-max' of the rows' values",
     "count": "ROW [ROW ...] | all: how many rows",
+    "vs": "X Y: 'lower' | 'higher' | 'equal', two values (a JSON path, a log, a row's "
+    "ROW.PROTOCOL.METRIC) without intervals",
+    "ratio": "X Y: X / Y of two such values (its format after |, default .2f)",
     "include": "FILE: a file of the folder that a command generated (an eval's table.md), verbatim",
 }
 """The placeholder functions (a word first, then its arguments), with what they give."""
 
 
-def _call(data: FolderData, name: str, args: list[str]) -> str:
+def _number(data: FolderData, expression: str) -> float:
+    """The number of a value expression: ``log:...``, ``FILE:path`` or a row's
+    ``ROW.PROTOCOL.METRIC[@REGION]`` (its value)."""
+    if expression.startswith("log:"):
+        value = _log_value(data, expression[4:])
+    elif ":" in expression:
+        stem, _, dotted = expression.partition(":")
+        if stem not in data.files:
+            raise TemplateError(f"{expression}: no {stem}.json here; files: {sorted(data.files)}")
+        value = _path(data.files[stem], dotted, expression)
+    else:
+        ref, _, region = expression.partition("@")
+        row, _, metric = ref.partition(".")
+        value = data.entry(row, metric, region or None)["value"]
+    if not isinstance(value, int | float):
+        raise TemplateError(f"{expression}: {value!r} is not a number")
+    return float(value)
+
+
+def _call(data: FolderData, name: str, args: list[str], spec: str | None = None) -> str:
     def need(n: int) -> None:
         if len(args) < n:
             raise TemplateError(f"{name} takes {FUNCTIONS[name]}; got {args}")
@@ -302,6 +378,12 @@ def _call(data: FolderData, name: str, args: list[str]) -> str:
         values = [_value_of(data, r, args[0]) for r in _rows(data, args[1:])]
         fmt = metric_format(args[0])
         return f"{fmt(min(values))}-{fmt(max(values))}"
+    if name in ("vs", "ratio"):
+        need(2)
+        x, y = _number(data, args[0]), _number(data, args[1])
+        if name == "ratio":
+            return _scalar(x / y, spec or ".2f")
+        return "lower" if x < y else "higher" if x > y else "equal"
     if name == "include":
         need(1)
         path = (data.folder or Path(".")) / args[0]
@@ -326,7 +408,7 @@ def placeholder(expression: str, data: FolderData) -> str:
             raise TemplateError(f"{expression!r}: nothing after the folder")
     head = words[0]
     if head in FUNCTIONS:
-        return _call(data, head, words[1:])
+        return _call(data, head, words[1:], spec)
     if len(words) > 1:
         raise TemplateError(
             f"{expression!r}: unknown function {head!r}; known: {sorted(FUNCTIONS)}"
@@ -360,7 +442,12 @@ def _row_reference(data: FolderData, head: str, spec: str | None) -> str:
                             "[.value|.low|.high], ROW.label or ROW.<key>")  # fmt: skip
     metric = f"{parts[1]}.{parts[2]}"
     entry = data.entry(parts[0], metric, region or None)
-    fmt = (lambda x: format(x, spec)) if spec else metric_format(metric)
+    apply, spec = _filters(spec)
+    base = (lambda x: format(x, spec)) if spec else metric_format(metric)
+
+    def fmt(x: float) -> str:
+        return base(apply(x))
+
     if part is None:
         return _cell(entry, fmt)
     if part == "value":
@@ -371,28 +458,34 @@ def _row_reference(data: FolderData, head: str, spec: str | None) -> str:
 
 
 def check_literals(text: str, where: str = "template") -> None:
-    """Refuses prose with a measured number or an interval word outside a placeholder
-    (or backticks), or ``lowest``/``highest`` in a paragraph with no such placeholder.
+    """Refuses prose with a measured number outside a placeholder (or backticks), or a
+    comparison word (:data:`WORDS`) in a sentence without a placeholder that decides it.
 
     Raises:
         TemplateError: naming the first offending line and what it carries.
     """
     for number, line in enumerate(text.splitlines(), 1):
-        bare = CODE.sub("", PLACEHOLDER.sub("", line))
-        bad = LITERAL.search(bare)
+        bad = LITERAL.search(CODE.sub("", PLACEHOLDER.sub("", line)))
         if bad:
             raise TemplateError(f"{where}:{number}: {bad.group(0)!r} is literal; write it as a "
                                 f"placeholder (docs/templates.md), or quote a config value or "
                                 f"the paper's number in backticks: {line.strip()}")  # fmt: skip
-    for paragraph in re.split(r"\n\s*\n", text):
-        bare = CODE.sub("", PLACEHOLDER.sub("", paragraph))
-        word = EXTREME.search(bare)
-        if word and not re.search(r"\{\{\s*(@\S+\s+)?(lowest|highest)\b", paragraph):
-            line = (
-                text[: text.find(paragraph)].count("\n") + 1 + paragraph[: word.start()].count("\n")
-            )
-            raise TemplateError(f"{where}:{line}: {word.group(0)!r} in a paragraph without a "
-                                f"{{{{ {word.group(0).lower()} ... }}}} placeholder")  # fmt: skip
+    # placeholders and code masked to equal-length filler, so offsets stay the text's
+    masked = PLACEHOLDER.sub(lambda m: re.sub(r"[^\n]", "#", m.group(0)), text)
+    masked = CODE.sub(lambda m: "#" * len(m.group(0)), masked)
+    ends = [0, *(m.end() for m in SENTENCE_END.finditer(masked)), len(text)]
+    for start, end in zip(ends, ends[1:], strict=False):
+        functions = {m.group(1).split()[-1] for m in re.finditer(
+            r"\{\{\s*((?:@\S+\s+)?\w+)", text[start:end])}  # fmt: skip
+        for pattern, deciding in WORDS.values():
+            word = pattern.search(masked, start, end)
+            if word and not functions & set(deciding):
+                line = text[: word.start()].count("\n") + 1
+                raise TemplateError(
+                    f"{where}:{line}: {word.group(0)!r} is literal: compute it "
+                    f"({{{{ compare ... }}}}, {{{{ apart ... }}}}), or write it in a sentence "
+                    f"with a {' / '.join(deciding)} placeholder (docs/templates.md)"
+                )
 
 
 def render(template: str, data: FolderData, where: str = "template") -> str:

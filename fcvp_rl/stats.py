@@ -17,7 +17,10 @@ stop, so the ``robot`` numbers equal those of a run with the stop on.
 
 :func:`summarize` gives every mean a 95% percentile-bootstrap interval
 (``scipy.stats.bootstrap``) over episodes, stratified by region (each region's
-episodes resampled within it), and over seeds when records carry several; the
+episodes resampled within it), and over evaluation seeds when records carry several.
+Records of parts retrained with several training seeds (:data:`TRAIN_SEED`) get
+:func:`hierarchical_interval`'s instead: training seeds resampled, then episodes within
+each, so the interval covers retraining as well as evaluation. The
 interquartile mean (``scipy.stats.trim_mean``, 25%) sits beside the mean violation,
 whose distribution is heavy-tailed. :func:`separated` says whether two intervals
 separate, and :func:`comparison_sentences` turns that into the sentences a card
@@ -27,7 +30,7 @@ prints.
 from __future__ import annotations
 
 import statistics
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -140,6 +143,20 @@ def region_mean(records: Sequence[Mapping], key: str) -> float:
     return statistics.fmean(statistics.fmean(float(r[key]) for r in g) for g in groups)
 
 
+def score_interval(records: Sequence[Mapping], score: Callable[[Mapping], float],
+                   resamples: int = RESAMPLES) -> dict[str, Any]:  # fmt: skip
+    """A per-episode ``score`` of ``records``: the mean of region means with its 95%
+    interval (:func:`interval`, stratified by region), for trainers' validations.
+
+    Examples:
+        >>> recs = [dict(region=0, x=float(i % 2)) for i in range(8)]
+        >>> s = score_interval(recs, lambda r: r["x"])
+        >>> s["value"], s["ci"][0] < 0.5 < s["ci"][1]
+        (0.5, True)
+    """
+    return interval([[float(score(r)) for r in g] for g in _strata(records)], "mean", resamples)
+
+
 def _strata(records: Sequence[Mapping]) -> list[list[Mapping]]:
     """The records per region, in region order (regions without records left out)."""
     groups = [[r for r in records if r["region"] == g] for g in range(len(REGIONS))]
@@ -202,13 +219,99 @@ def interval(
     return {"value": value, "ci": [float(low), float(high)]}
 
 
+TRAIN_SEED = "train_seed"
+"""A record's key naming the training seed of the parts that acted (records of several
+training seeds get :func:`hierarchical_interval`'s intervals)."""
+
+
+def hierarchical_interval(
+    seeds: Sequence[Sequence[Sequence[float]]],
+    resamples: int = RESAMPLES,
+    rng: np.random.Generator | None = None,
+) -> dict[str, Any]:
+    """The mean of region means with a 95% interval over training seeds and episodes.
+
+    Two-level percentile bootstrap: each resample draws the training seeds with
+    replacement, then, within each drawn seed, each region's episodes with replacement
+    (stratified by region); its statistic is the mean over regions of the region's
+    mean over the drawn seeds' episodes. The interval thus holds the spread between
+    retrained parts as well as the evaluation's: with one seed it is the stratified
+    episode bootstrap of :func:`interval`.
+
+    Args:
+        seeds: ``seeds[s][r]``: the values of training seed ``s``'s episodes in region
+            ``r`` (every seed with the same regions, in one order).
+        resamples: bootstrap resamples (0: no interval).
+        rng: the resampling generator (default: seeded 0, the same numbers giving the
+            same interval).
+
+    Returns:
+        ``{"value": v, "ci": [low, high]}``; ``value`` is the mean of region means over
+        all seeds' episodes pooled.
+
+    Raises:
+        ValueError: no seeds, seeds with other regions, or an empty stratum.
+
+    Examples:
+        >>> tight = [[[1.0, 1.1], [2.0, 2.1]], [[1.0, 1.1], [2.0, 2.1]]]
+        >>> apart = [[[1.0, 1.1], [2.0, 2.1]], [[3.0, 3.1], [4.0, 4.1]]]
+        >>> a, b = hierarchical_interval(tight), hierarchical_interval(apart)
+        >>> round(a["value"], 3), round(b["value"], 3)
+        (1.55, 2.55)
+        >>> (b["ci"][1] - b["ci"][0]) > 10 * (a["ci"][1] - a["ci"][0])
+        True
+    """
+    if not seeds:
+        raise ValueError("no training seeds")
+    regions = len(seeds[0])
+    if any(len(s) != regions for s in seeds) or any(len(v) == 0 for s in seeds for v in s):
+        raise ValueError("every training seed needs the same regions, each with episodes")
+    data = [[np.asarray(v, dtype=float) for v in s] for s in seeds]
+    value = float(np.mean([np.concatenate([s[r] for s in data]).mean() for r in range(regions)]))
+    if resamples == 0:
+        return {"value": value, "ci": None}
+    rng = np.random.default_rng(0) if rng is None else rng
+    n_seeds = len(data)
+    drawn = rng.integers(0, n_seeds, size=(resamples, n_seeds))  # seeds of each resample
+    means = np.zeros(resamples)
+    for r in range(regions):
+        total, count = np.zeros(resamples), np.zeros(resamples)
+        for slot in range(n_seeds):
+            for s in range(n_seeds):
+                rows = drawn[:, slot] == s
+                if not rows.any():
+                    continue
+                episodes = data[s][r]
+                pick = rng.integers(0, episodes.size, size=(int(rows.sum()), episodes.size))
+                total[rows] += episodes[pick].sum(-1)
+                count[rows] += episodes.size
+        means += total / count
+    means /= regions
+    alpha = (1 - CONFIDENCE) / 2
+    low, high = np.quantile(means, [alpha, 1 - alpha])
+    return {"value": value, "ci": [float(low), float(high)]}
+
+
+def _by_train_seed(groups: list[list[Mapping]], key: str) -> list[list[list[float]]] | None:
+    """``groups``' values of ``key`` per training seed and region, or ``None`` unless
+    the records carry :data:`TRAIN_SEED` with several seeds."""
+    seeds = sorted({r.get(TRAIN_SEED) for g in groups for r in g}, key=str)
+    if len(seeds) < 2 or None in seeds:
+        return None
+    return [[[float(r[key]) for r in g if r[TRAIN_SEED] == s] for g in groups] for s in seeds]
+
+
 def _protocol_stats(groups: list[list[Mapping]], resamples: int) -> dict[str, dict]:
     out: dict[str, dict] = {}
     for protocol, metrics in PROTOCOLS.items():
         block = {}
         for name, key in metrics.items():
             strata = [[float(r[key]) for r in g] for g in groups]
-            block[name] = interval(strata, "mean", resamples)
+            seeds = _by_train_seed(groups, key)
+            if seeds is None:
+                block[name] = interval(strata, "mean", resamples)
+            else:  # parts retrained per seed: the interval covers retraining too
+                block[name] = hierarchical_interval(seeds, resamples)
             if name == "force_violation":
                 block["force_violation_iqm"] = interval(strata, "iqm", resamples)
         out[protocol] = block
@@ -344,12 +447,15 @@ def cell(entry: Mapping, digits: int = 3, percent: bool = False) -> str:
 __all__ = [
     "CONFIDENCE",
     "cell",
+    "hierarchical_interval",
+    "TRAIN_SEED",
     "FCVP_METRICS",
     "PROTOCOLS",
     "comparison_sentences",
     "episode_metrics",
     "interval",
     "region_mean",
+    "score_interval",
     "separated",
     "summarize",
 ]

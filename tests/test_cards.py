@@ -55,7 +55,9 @@ def test_a_template_carries_no_literal_measured_number(template):
 
 
 def _blocks(lines: tuple[str, str]) -> dict[str, str]:
-    begin = re.escape(lines[0]).replace(re.escape("{folder}"), "(?P<folder>[^ ]+?)")
+    first, *rest = re.escape(lines[0]).split(re.escape("{folder}"))
+    begin = first + "".join(f"{group}{part}" for group, part in zip(
+        ["(?P<folder>[^ ]+?)", *["(?P=folder)"] * (len(rest) - 1)], rest, strict=True))  # fmt: skip
     found = {}
     for match in re.finditer(begin, README):
         folder = match.group("folder")
@@ -134,17 +136,18 @@ def test_a_changed_number_changes_the_discussion_everywhere_it_stood(tmp_path):
     assert before.count(old) == after.count("0.012") and old not in after
 
 
-def test_intervals_moved_together_flip_the_comparison_word(tmp_path):
+def test_intervals_moved_apart_and_together_flip_the_comparison_words(tmp_path):
     copy, metrics = _copy_figure(tmp_path)
     rows = metrics["methods"]
-    fcvp = rows["fcvp"]["summary"]["all"]["paper"]["force_violation"]
-    assert "lower, the intervals apart" in _discussion(copy)
-    # every other row's violation interval now overlaps FCVP's
-    for name, row in rows.items():
-        if name != "fcvp":
-            wide = [fcvp["ci"][0], fcvp["ci"][1] * 1.5]
-            row["summary"]["all"]["paper"]["force_violation"] = {"value": fcvp["value"], "ci": wide}
+    phrase = "violation each is {}"
+    before = _discussion(copy)
+    word = "overlapping" if phrase.format("overlapping") in before else "lower, the intervals apart"
+    assert phrase.format(word) in before
+    # multimodal's violation interval moved wholly below Vision Only's, or onto it
+    vision = rows["vision_only"]["summary"]["all"]["paper"]["force_violation"]
+    moved = ({"value": 1.0, "ci": [0.9, 1.1]} if word == "overlapping"
+             else {"value": vision["value"], "ci": list(vision["ci"])})  # fmt: skip
+    rows["multimodal"]["summary"]["all"]["paper"]["force_violation"] = moved
     (copy / FILES["metrics"]).write_text(json.dumps(metrics))
-    after = _discussion(copy)
-    assert "lower, the intervals apart" not in after.split("robot")[0]
-    assert "overlapping" in after
+    flipped = "lower, the intervals apart" if word == "overlapping" else "overlapping"
+    assert phrase.format(flipped) in _discussion(copy)

@@ -49,6 +49,9 @@ DATA = FolderData.from_metrics(METRICS)
         ("{{ count_above a paper.force_violation }}", "1"),
         ("{{ range paper.force_violation a c }}", "0.500-0.550"),
         ("{{ count all }}", "3"),
+        ("{{ vs a.paper.force_violation b.paper.force_violation }}", "lower"),
+        ("{{ ratio b.paper.force_violation a.paper.force_violation | .1f }}", "4.0"),
+        ("{{ ratio metrics:methods.a.sim_b_trajectories c.paper.dressed_ratio }}", "200.00"),
         ("{{ metrics:methods.b.summary.all.paper.force_violation.ci.1 | .2f }}", "2.50"),
     ],
 )
@@ -76,7 +79,7 @@ def test_the_comparison_word_follows_the_intervals():
     ],
 )
 def test_a_literal_outside_a_placeholder_is_refused_naming_its_line(line, literal):
-    with pytest.raises(TemplateError, match=rf"t.md:2: '{literal}' is literal"):
+    with pytest.raises(TemplateError, match=rf"t.md:2: '{literal}\w*' is literal"):
         render("A first line.\n" + line, DATA, where="t.md")
 
 
@@ -84,8 +87,13 @@ def test_backticks_and_placeholders_may_hold_what_prose_may_not():
     check_literals("the paper's `2.65` at `tau = 5.4 N`, ours {{ a.paper.force_violation }}")
     check_literals("3 seeds, K = 64 candidates, 15 N")
     check_literals("{{ lowest paper.force_violation }} is lowest.")
-    with pytest.raises(TemplateError, match="'lowest' in a paragraph without"):
+    check_literals("The intervals of {{ overlapping a paper.force_violation }} overlap A's.")
+    check_literals("Those of {{ below a paper.force_violation }} lie wholly below, apart.")
+    with pytest.raises(TemplateError, match="'lowest' is literal"):
         check_literals("FCVP is lowest.")
+    # the deciding placeholder must be in the same sentence
+    with pytest.raises(TemplateError, match="'apart' is literal"):
+        check_literals("{{ below a paper.force_violation }} lie below. B and C are apart.")
 
 
 @pytest.mark.parametrize(
@@ -128,3 +136,20 @@ def test_a_folder_renders_its_json_files_logs_and_other_folders(tmp_path):
         "125 s, 4000 frames; best 0.700 at 2000, 0.700 by 2500; A; A\n| a |\n|---|\n"
     )
     assert render_folder(run, "readme.template.md") is None
+
+
+def test_filters_dotted_keys_and_config(tmp_path):
+    (tmp_path / "pyproject.toml").write_text("")
+    (tmp_path / "metrics.json").write_text(
+        json.dumps({"summary": {"a/policy.pt": {"x": 0.0571}}, "n": 180, **METRICS})
+    )
+    (tmp_path / "config.yaml").write_text("study:\n  values: [16, 1024]\n")
+    data = FolderData.load(tmp_path)
+    assert render("{{ metrics:summary.[a/policy.pt].x | mul 1000 | .0f }} ms", data) == "57 ms"
+    assert render("{{ metrics:n | div 4 | .0f }} per region", data) == "45 per region"
+    assert render("K from {{ config:study.values.0 }} to {{ config:study.values.-1 }}", data) == (
+        "K from 16 to 1024"
+    )
+    assert render("{{ a.paper.force_violation.value | mul 2 }}", data) == "1.000"
+    with pytest.raises(TemplateError, match="div takes a number"):
+        render("{{ metrics:n | div four }}", data)

@@ -21,6 +21,7 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SoftUpdate
 
 from fcvp_rl.algos.sac import (
+    Convergence,
     SACConfig,
     SharedEncoderSACLoss,
     make_loss,
@@ -569,3 +570,32 @@ def test_the_mse_anchor_leaves_the_scale_to_the_temperature() -> None:
 def test_bc_loss_is_checked() -> None:
     with pytest.raises(ValueError, match="bc_loss"):
         SACConfig(bc_loss="l1")
+
+
+def test_the_convergence_rule_counts_only_improvements_beyond_the_interval() -> None:
+    rule = Convergence(patience=3)
+    # scores with their intervals' upper ends: a rise inside the interval is no improvement
+    history = [(0.50, 0.60), (0.55, 0.65), (0.58, 0.68), (0.59, 0.69)]
+    assert [rule.update(*h) for h in history] == [True, False, False, False]
+    assert rule.converged and rule.reference == 0.50
+    # the same scores without intervals: each rise improves, so it never converges
+    plain = Convergence(patience=3)
+    assert [plain.update(s) for s, _ in history] == [True] * 4 and not plain.converged
+    assert not Convergence(patience=0).converged  # 0: to the frame cap
+
+
+def test_training_stops_when_converged_and_says_why(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    scores = iter([(0.5, 0.9), (0.6, 0.95), (0.7, 0.99), (2.0, 2.1), (3.0, 3.1)])
+
+    def evaluate(policy):
+        score, high = next(scores)
+        return {"score": score, "score_high": high}
+
+    # the best head is kept (0.7) although the rule saw no improvement past 0.9
+    result = run(tmp_path / "a", make_modules(), evaluate=evaluate, total_frames=100,
+                 eval_every=20, patience=2)  # fmt: skip
+    assert result["stopped_early"] and result["stop_reason"] == "converged"
+    assert result["frames"] == 60 and result["best_score"] == 0.7
+    capped = run(tmp_path / "b", make_modules(), evaluate=lambda p: {"score": 0.1}, patience=0)
+    assert capped["stop_reason"] == "frame cap" and not capped["stopped_early"]
