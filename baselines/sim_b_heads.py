@@ -15,18 +15,20 @@ Stages, each a block of the method's budget (``budgets.<scale>`` of its
 
 1. ``pretrain`` (multimodal, safe RL): SAC in sim A, training bodies;
    ``total_frames: 0`` skips it (the head then starts as ``pi_v`` itself).
-2. ``finetune``: SAC in sim B (``env=sim_b``), training bodies, until the validation
-   score stops improving (``patience``) or the frames run out. Its episodes are the
-   method's sim-B trajectories.
+2. ``finetune``: SAC in sim B (``env=sim_b``), training bodies, until the convergence
+   rule stops it (:class:`~fcvp_rl.algos.sac.Convergence`, ``patience``) or the frame
+   cap. Its episodes are the method's sim-B trajectories.
 
 With ``sac.bc_weight > 0`` the actor's loss gains ``bc_weight`` times the negative
 log-likelihood of ``pi_v``'s action (multimodal heads) or of a zero residual
 (:class:`~fcvp_rl.transforms.vision.AnchorAction`): an anchor to the pretrained policy
 that small fine-tuning budgets need (plain SAC on a fresh critic first undoes it).
 
-Validation (best checkpoint, early stopping) runs a small fixed schedule of training
-bodies in the stage's sim; its score is ``dressed ratio - violation / tau``: a
-violation of ``tau`` newtons per step costs as much as a whole dressed arm.
+Validation (best checkpoint, convergence) runs a small fixed schedule of training
+bodies in the stage's sim on the paper's protocol (no safety stop: every episode runs
+the horizon, as the figure scores it, so a head that snags and pulls on pays for it);
+its score is ``dressed ratio - violation / tau``, with its 95% interval over episodes:
+a violation of ``tau`` newtons per step costs as much as a whole dressed arm.
 Writes ``policy.pt`` (the fine-tuning's best head), ``pretrain/`` and ``finetune/``
 (checkpoints, buffers, CSV logs) to the run folder.
 """
@@ -171,7 +173,9 @@ def train_head(
 
         episodes = [Episode(r, b, g) for r in range(4) for b in validation["bodies"]
                     for g in validation["garments"]]  # fmt: skip
-        options = validation_options(sim, validation.get("horizon", horizon), reward=reward)
+        # the paper's protocol, as the figure scores: no stop, the violation over the horizon
+        options = validation_options(sim, validation.get("horizon", horizon), reward=reward,
+                                     stop_at_limit=False)  # fmt: skip
 
         def validate(policy) -> dict[str, float]:
             records, _ = evaluate(policy, sim["physics"], episodes, num_envs=int(cfg.num_envs),
@@ -189,7 +193,7 @@ def train_head(
                 "score_high": score["ci"][1],  # the convergence rule's bar (algos.sac.Convergence)
                 "dressed_ratio": ratio,
                 "force_violation": violation,
-                "stop_rate": region_mean(records, "stopped"),
+                "stop_rate": region_mean(records, "would_stop"),
             }
 
         critic = make_head_critic(head_cfg)
