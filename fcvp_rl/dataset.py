@@ -29,8 +29,13 @@ Floats are float32, ids int64.
 
 Rows are ordered by trajectory, then step. ``meta.json`` needs at least ``force_key``
 (which force ``force`` is: ``arm_force`` or ``ee_force``, its norm) and ``history``
-(``N``); :func:`write_dataset` adds ``schema_version``, ``trajectories``, ``steps``
-and the key list. A real robot's logs in this schema (``body`` the participant, the
+(``N``); :func:`write_dataset` adds ``schema_version``, ``trajectories``, ``steps``,
+the key list and ``files``: each column file's byte size, bytes per row and sha256 per
+block of :data:`CHECK_ROWS` rows. :func:`load_dataset` checks them before it opens a
+file (a short file opened as a memmap would be extended with zeros, on disk), then
+every float column for NaN and infinity, and names the file and the first bad row;
+loading never writes to the folder. A dataset is never edited in place: write an
+edited copy (its checksums would refuse the edit). A real robot's logs in this schema (``body`` the participant, the
 metric ``force`` whatever the constrained reading is there) train the same way.
 
 Examples:
@@ -44,7 +49,9 @@ Examples:
 
 from __future__ import annotations
 
+import hashlib
 import json
+import math
 import os
 import shutil
 from collections.abc import Mapping, Sequence
@@ -195,9 +202,107 @@ def write_dataset(
         "keys": {_name(k): f"{tuple(s)} {str(d)[6:]}" for k, (s, d) in SCHEMA.items()},  # float32
         "sizes": sizes[0],
     }
+    full["files"] = column_files(tmp / "transitions", total)
     (tmp / "meta.json").write_text(json.dumps(full, indent=2) + "\n")
     os.rename(tmp, path)
     return path
+
+
+CHECK_ROWS = 4096
+"""Rows per checksum block of a column file: a changed byte is found to within this."""
+
+
+def _blocks(path: Path, row_bytes: int) -> list[str]:
+    """The sha256 of each block of :data:`CHECK_ROWS` rows of a column file."""
+    digests, size = [], CHECK_ROWS * row_bytes
+    with open(path, "rb") as f:
+        while block := f.read(size):
+            digests.append(hashlib.sha256(block).hexdigest())
+    return digests
+
+
+def column_files(transitions: Path, rows: int) -> dict[str, dict[str, Any]]:
+    """``meta.json``'s ``files``: each column file of a memmap folder (by its path under
+    ``transitions/``) with its byte size, bytes per row and block checksums
+    (:data:`CHECK_ROWS` rows each)."""
+    files = {}
+    for path in sorted(transitions.rglob("*.memmap")):
+        size = path.stat().st_size
+        row_bytes = size // rows if rows else 0
+        files[path.relative_to(transitions).as_posix()] = {
+            "bytes": size, "row_bytes": row_bytes, "block_rows": CHECK_ROWS,
+            "sha256": _blocks(path, row_bytes) if row_bytes else [],
+        }  # fmt: skip
+    return files
+
+
+def verify_files(path: Path, meta: Mapping[str, Any]) -> None:
+    """Checks a dataset's column files against ``meta.json``'s ``files`` before any is
+    opened (a short file opened as a memmap is extended with zeros, on disk): each file
+    there, of its size, with its block checksums. A dataset of before these records
+    (or a robot log without them) is checked for the sizes its own memmap metadata
+    implies.
+
+    Raises:
+        DatasetError: naming the file and the first row that is missing or changed.
+    """
+    transitions = path / "transitions"
+    files = meta.get("files")
+    if files is None:
+        files = _implied_sizes(transitions)
+    for name, record in files.items():
+        file = transitions / name
+        if not file.is_file():
+            raise DatasetError(f"{file} is missing (meta.json lists it): the dataset is incomplete")
+        size, row_bytes = file.stat().st_size, record.get("row_bytes") or 1
+        if size != record["bytes"]:
+            raise DatasetError(f"{file}: {size} bytes, meta.json says {record['bytes']}: "
+                               f"{'truncated' if size < record['bytes'] else 'longer'} from "
+                               f"row {min(size, record['bytes']) // row_bytes}")  # fmt: skip
+        wanted = record.get("sha256") or []
+        got = _blocks(file, row_bytes) if wanted else []
+        for block, (digest, want) in enumerate(zip(got, wanted, strict=False)):
+            if digest != want:
+                first = block * record["block_rows"]
+                raise DatasetError(f"{file}: rows {first}-{first + record['block_rows'] - 1} "
+                                   "differ from meta.json's checksum (the file was changed "
+                                   "after it was written)")  # fmt: skip
+
+
+def _implied_sizes(transitions: Path) -> dict[str, dict[str, Any]]:
+    """Column file -> its expected size, from tensordict's ``meta.json`` of each folder."""
+    files: dict[str, dict[str, Any]] = {}
+    for meta_path in transitions.rglob("meta.json"):
+        for key, entry in json.loads(meta_path.read_text()).items():
+            if not isinstance(entry, dict) or "dtype" not in entry:
+                continue
+            dtype = getattr(torch, entry["dtype"].removeprefix("torch."))
+            count = math.prod(entry["shape"])
+            rel = (meta_path.parent / f"{key}.memmap").relative_to(transitions).as_posix()
+            rows = entry["shape"][0] if entry["shape"] else 1
+            item = torch.empty((), dtype=dtype).element_size()
+            files[rel] = {"bytes": count * item, "row_bytes": count * item // max(rows, 1)}
+    return files
+
+
+def check_finite(data: TensorDictBase, path: Path, chunk: int = CHECK_ROWS) -> None:
+    """Refuses a float column with a NaN or an infinity (read in chunks of rows).
+
+    Raises:
+        DatasetError: naming the column's file and its first non-finite row.
+    """
+    for key, value in data.items(include_nested=True, leaves_only=True):
+        if not value.is_floating_point():
+            continue
+        for start in range(0, value.shape[0], chunk):
+            rows = value[start : start + chunk].reshape(min(chunk, value.shape[0] - start), -1)
+            bad = (~torch.isfinite(rows)).any(-1).nonzero()
+            if bad.numel():
+                first = rows[int(bad[0])]
+                value = first[~torch.isfinite(first)][0].item()
+                name = "/".join(key) if isinstance(key, tuple) else key
+                raise DatasetError(f"{path / 'transitions' / name}.memmap: row "
+                                   f"{start + int(bad[0])} is not finite ({value})")  # fmt: skip
 
 
 def load_dataset(path: str | Path) -> tuple[TensorDict, dict[str, Any]]:
@@ -210,9 +315,14 @@ def load_dataset(path: str | Path) -> tuple[TensorDict, dict[str, Any]]:
         ``(transitions, meta)``: a memmap TensorDict of batch ``[T]`` (indexing it reads
         those rows) and ``meta.json``.
 
+    Loading never writes to the folder. The column files are checked against
+    ``meta.json`` first (:func:`verify_files`: sizes, block checksums), then every float
+    column for non-finite values (:func:`check_finite`).
+
     Raises:
-        DatasetError: a missing folder, an interrupted collection, a newer schema or
-            off-schema transitions.
+        DatasetError: a missing folder, an interrupted collection, a newer schema,
+            off-schema transitions, or a missing, truncated, changed or non-finite
+            column file (naming the file and its first bad row).
     """
     path = Path(path)
     if not (path / "meta.json").is_file() or not (path / "transitions").is_dir():
@@ -225,11 +335,13 @@ def load_dataset(path: str | Path) -> tuple[TensorDict, dict[str, Any]]:
     if meta.get("schema_version", 0) > SCHEMA_VERSION:
         raise DatasetError(f"{path} has schema version {meta['schema_version']}, "
                            f"this reads {SCHEMA_VERSION}")  # fmt: skip
+    verify_files(path, meta)  # before opening: a short memmap would be extended on disk
     try:
-        data = TensorDict.load_memmap(path / "transitions")
+        data = TensorDict.load_memmap(path / "transitions", mode="r")
     except Exception as err:  # noqa: BLE001 - any failure to open means a bad folder
         raise DatasetError(f"cannot open {path / 'transitions'}: {err}") from err
     check_transitions(data)
+    check_finite(data, path)
     return data, meta
 
 

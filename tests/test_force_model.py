@@ -275,11 +275,19 @@ def test_training_learns_a_known_force_and_the_model_reloads(tmp_path):
     assert float((pred - rows["next", "force"][:64]).abs().mean()) < 0.6 * mean_l1
 
 
+def _edited(path: Path, edit) -> Path:
+    """A copy of the dataset at ``path`` with ``edit`` applied to its rows (a dataset is
+    never edited in place: its checksums would refuse it)."""
+    rows = load_dataset(path)[0].to_tensordict()
+    edit(rows)
+    return write_dataset(path.with_name(path.name + "_edited"), [rows], {"force_key": "arm_force"})
+
+
 def test_a_constrained_input_model_learns_the_change_that_persistence_misses(tmp_path):
-    data = _synthetic(tmp_path / "data", 256, seed=0)
-    rows, _ = load_dataset(data)
-    # next = now + a function of the action: persistence is off by that function
-    rows["next", "force"].copy_(rows["force"] + 0.8 * rows["action"][:, :1])
+    def edit(rows):  # next = now + a function of the action: persistence is off by that
+        rows["next", "force"] = rows["force"] + 0.8 * rows["action"][:, :1]
+
+    data = _edited(_synthetic(tmp_path / "data", 256, seed=0), edit)
     cfg = ForceTrainConfig(epochs=8, batch_size=16, lr=1e-2, patience=8, updates_per_epoch=6,
                            logger="")  # fmt: skip
     config = ForceModelConfig(latent=16, hidden=(32, 32), target="delta", constrained_input=True)
@@ -289,11 +297,12 @@ def test_a_constrained_input_model_learns_the_change_that_persistence_misses(tmp
 
 
 def test_a_learning_curve_trains_on_nested_subsets_of_trajectories(tmp_path):
-    data = _synthetic(tmp_path / "data", 64, seed=0)
-    rows, _ = load_dataset(data)
-    rows["episode"].copy_((torch.arange(64) // 8).unsqueeze(-1))  # 8 trajectories of 8 rows
-    rows["region"].copy_(rows["episode"] % 2)
-    rows["body"].copy_(torch.where(rows["episode"] >= 6, 30, 0))  # trajectories 6, 7 validate
+    def edit(rows):
+        rows["episode"] = (torch.arange(64) // 8).unsqueeze(-1)  # 8 trajectories of 8 rows
+        rows["region"] = rows["episode"] % 2
+        rows["body"] = torch.where(rows["episode"] >= 6, 30, 0)  # trajectories 6, 7 validate
+
+    data = _edited(_synthetic(tmp_path / "data", 64, seed=0), edit)
     cfg = ForceTrainConfig(epochs=1, batch_size=8, logger="")  # an epoch: one pass
     seen = []
     for n in (1, 2, 4):  # 3 training trajectories per region: 4 takes them all
