@@ -35,8 +35,9 @@ block of :data:`CHECK_ROWS` rows. :func:`load_dataset` checks them before it ope
 file (a short file opened as a memmap would be extended with zeros, on disk), then
 every float column for NaN and infinity, and names the file and the first bad row;
 loading never writes to the folder. A dataset is never edited in place: write an
-edited copy (its checksums would refuse the edit). A real robot's logs in this schema (``body`` the participant, the
-metric ``force`` whatever the constrained reading is there) train the same way.
+edited copy (its checksums would refuse the edit). A real robot's logs in this schema
+(``body`` the participant, the metric ``force`` whatever the constrained reading is
+there) train, and are checked, the same way.
 
 Examples:
     >>> import tempfile
