@@ -416,6 +416,23 @@ def stored_keys(
     return ["action", "teacher_action", *obs, *[("next", k) for k in obs], *flags]
 
 
+TRAINING_COST = {"violation_sum": 0.0, "limit_passes": 0, "peak_force": 0.0}
+"""What a run's training episodes cost the person (sim B stands in for one): the summed
+force violation ``max(0, f - tau)`` over every step collected, N, the steps past the
+safety limit (each ends its episode), and the peak force, N. Read off the env's metrics
+``force_violation``, ``safety_stop`` and ``force`` when its view keeps them (the heads'
+trainer does; the learner never reads them)."""
+
+
+def _add_training_cost(cost: dict[str, Any], step: TensorDictBase) -> None:
+    keys = ("force_violation", "safety_stop", "force")
+    if not all(k in step.keys() for k in keys):
+        return
+    cost["violation_sum"] += float(step["force_violation"].sum())
+    cost["limit_passes"] += int(step["safety_stop"].sum())
+    cost["peak_force"] = max(cost["peak_force"], float(step["force"].max()))
+
+
 @dataclass
 class Convergence:
     """The convergence rule of every RL trainer (``docs/training.md``): a validation
@@ -541,6 +558,7 @@ def train_sac(
 
     frames, updates, best_score, past_wall, stale = 0, 0, None, 0.0, 0
     meta: dict[str, Any] = {}
+    cost = dict(TRAINING_COST)  # what the training episodes cost the person (env metrics)
     episodes = int(env.batch_size.numel()) * workers  # the episodes the envs begin with
     if resume:
         meta = _restore(out_dir, collect_policy, loss_module, optimizers, replay_buffer)
@@ -548,6 +566,7 @@ def train_sac(
             meta["frames"], meta["updates"], meta["best_score"], meta["wall_s"]
         )  # fmt: skip
         episodes += meta.get("episodes", 0)  # the resumed env begins its episodes anew
+        cost.update(meta.get("training_cost", {}))
         stale = meta.get("stale_evaluations", 0)
     # a checkpoint of before the rule's interval resumes against its best score
     rule = Convergence(cfg.patience, meta.get("reference_score", meta.get("best_score")),
@@ -559,6 +578,7 @@ def train_sac(
         meta = {"frames": frames, "updates": updates, "best_score": best_score,
                 "commit": commit, "wall_s": wall_s, "episodes": episodes,
                 "stale_evaluations": rule.stale, "reference_score": rule.reference,
+                "training_cost": cost,
                 "reference_high": rule.reference_high}  # fmt: skip
         save_checkpoint(path, "sac", {"policy": policy_config, "sac": asdict(cfg)}, state, meta)
 
@@ -632,6 +652,7 @@ def train_sac(
             replay_buffer.extend(data.select(*keys, strict=False))
             before, frames = frames, frames + data.numel()
             begun = episodes
+            _add_training_cost(cost, data["next"])
             episodes += int(data["next", "done"].sum())  # each end begins the next
 
             stats: dict[str, list[float]] = {}
@@ -678,6 +699,7 @@ def train_sac(
         "frames": frames,
         "updates": updates,
         "episodes": episodes,
+        "training_cost": cost,
         "best_score": best_score,
         "stopped_early": rule.converged,
         "stop_reason": "converged" if rule.converged else "frame cap",

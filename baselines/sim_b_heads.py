@@ -165,7 +165,9 @@ def train_head(
             share = worker_share(int(cfg.num_envs), int(cfg.seed), worker, workers)
             env = make_env_from_config(sim, horizon=horizon, body_indices=splits.TRAIN_BODIES,
                                        reward=reward, **share)  # fmt: skip
-            keep = ("cost",) if constrained else ()
+            # the cost the training pays in sim B (algos.sac.TRAINING_COST), beside safe
+            # RL's signal; the replay buffer stores only what the learner reads
+            keep = ("cost",) * constrained + ("force_violation", "safety_stop", "force")
             view = env.policy_view(keep=keep)
             view.append_transform(vision_transforms(pi_v, residual_scale,
                                                     anchor=frames_cfg.bc_weight > 0))  # fmt: skip

@@ -599,3 +599,21 @@ def test_training_stops_when_converged_and_says_why(tmp_path: Path) -> None:
     assert result["frames"] == 60 and result["best_score"] == 0.7
     capped = run(tmp_path / "b", make_modules(), evaluate=lambda p: {"score": 0.1}, patience=0)
     assert capped["stop_reason"] == "frame cap" and not capped["stopped_early"]
+
+
+def test_the_training_cost_in_the_env_is_summed_over_every_collected_step(tmp_path: Path) -> None:
+    def make_metered_env() -> DressingEnv:
+        env = DressingEnv(num_envs=2, garments=("gown",), settle_steps=3, substeps=10,
+                          horizon=10, tau=0.0)  # fmt: skip
+        return env.policy_view(keep=("force_violation", "safety_stop", "force"))
+
+    torch.manual_seed(0)
+    result = run(tmp_path, make_modules(), make_env=make_metered_env)
+    cost = result["training_cost"]
+    # at tau = 0 every step's violation is its force: some force, and the peak among it
+    assert cost["violation_sum"] > 0 and 0 < cost["peak_force"] <= cost["violation_sum"]
+    assert cost["limit_passes"] >= 0
+    last = load_checkpoint(tmp_path / "last.pt", "sac")
+    assert last["meta"]["training_cost"] == cost  # resumed, the sum goes on
+    plain = run(tmp_path / "plain", make_modules())  # a view without the metrics: nothing
+    assert plain["training_cost"] == {"violation_sum": 0.0, "limit_passes": 0, "peak_force": 0.0}
