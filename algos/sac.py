@@ -426,7 +426,7 @@ trainer does; the learner never reads them)."""
 
 def _add_training_cost(cost: dict[str, Any], step: TensorDictBase) -> None:
     keys = ("force_violation", "safety_stop", "force")
-    if not all(k in step.keys() for k in keys):
+    if not all(k in step for k in keys):
         return
     cost["violation_sum"] += float(step["force_violation"].sum())
     cost["limit_passes"] += int(step["safety_stop"].sum())

@@ -41,15 +41,16 @@ def load_force_model(path: str | Path, device: torch.device) -> ForceModel:
     return load(path, device=device)
 
 
-def force_model_trajectories(path: str | Path | None) -> int | None:
-    """The sim-B trajectories a force model checkpoint was trained on (its data's
-    ``meta.json``, recorded in the checkpoint); ``None`` without a path or a record."""
+def force_model_trajectories(path: str | Path | None, count: str = "trajectories") -> int | None:
+    """The sim-B trajectories (``count="steps"``: their env steps) a force model
+    checkpoint was trained on (its data's ``meta.json``, recorded in the checkpoint);
+    ``None`` without a path or a record."""
     if path is None:
         return None
     from fcvp_rl.checkpoint import load_checkpoint
 
     meta = load_checkpoint(path, "force_model")["config"].get("data_meta", {})
-    return None if meta.get("trajectories") is None else int(meta["trajectories"])
+    return None if meta.get(count) is None else int(meta[count])
 
 
 def env_tau(env: EnvBase) -> float:
@@ -118,6 +119,9 @@ class FCVP(Method):
 
     def used_sim_b_trajectories(self) -> int | None:
         return force_model_trajectories(self.force_model_path)
+
+    def used_sim_b_frames(self) -> int | None:
+        return force_model_trajectories(self.force_model_path, "steps")
 
     def is_privileged(self) -> bool:
         # a learned model with a simulator-only input (the unsensed arm force) is sim only

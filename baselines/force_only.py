@@ -514,6 +514,9 @@ class ForceOnly(Method):
     def used_sim_b_trajectories(self) -> int | None:
         return force_model_trajectories(self.force_model_path)
 
+    def used_sim_b_frames(self) -> int | None:
+        return force_model_trajectories(self.force_model_path, "steps")
+
     def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
         if self.force_model_path is None:
             raise ValueError("set force_model_path: the force dynamics model checkpoint")

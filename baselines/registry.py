@@ -159,6 +159,14 @@ class Method:
         """
         return 0 if self.training.sim_b_trajectories == 0 else None
 
+    def used_sim_b_frames(self) -> int | None:
+        """The sim-B env steps those trajectories hold (counted alike for every method:
+        a collection's steps, a head's frames to its checkpoint); ``None`` when unknown.
+
+        By default ``0`` for a method that trains nothing in sim B, else ``None``.
+        """
+        return 0 if self.training.sim_b_trajectories == 0 else None
+
 
 METHODS: dict[str, type[Method]] = {}
 """Registered name -> method class."""

@@ -94,13 +94,20 @@ class HeadMethod(Method):
         actor = load_head_actor(self.checkpoint_path, str(env.device), self.residual_scale)
         return ModeActor(actor)
 
-    def used_sim_b_trajectories(self) -> int | None:
+    def _checkpoint_count(self, key: str) -> int | None:
+        """A count of the head checkpoint's meta (``episodes``, ``frames``)."""
         if self.checkpoint_path is None:
             return None
         from fcvp_rl.checkpoint import load_checkpoint
 
-        episodes = load_checkpoint(self.checkpoint_path, "sac")["meta"].get("episodes")
-        return None if episodes is None else int(episodes)
+        value = load_checkpoint(self.checkpoint_path, "sac")["meta"].get(key)
+        return None if value is None else int(value)
+
+    def used_sim_b_trajectories(self) -> int | None:
+        return self._checkpoint_count("episodes")
+
+    def used_sim_b_frames(self) -> int | None:
+        return self._checkpoint_count("frames")
 
     @classmethod
     def train(cls, cfg: DictConfig, out: Path) -> dict[str, Any]:

@@ -510,6 +510,9 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         entry, result, seconds = earlier.get(name, ({}, None, None))
         if result is not None and entry.get("key") == key:
             log.info("resume: %s evaluated before (commit %s), kept", name, entry.get("commit"))
+            # what it trained on is its checkpoints', read anew (a count added since)
+            result.sim_b_trajectories = method.used_sim_b_trajectories()
+            result.sim_b_frames = method.used_sim_b_frames()
             results[name] = result
             if seconds is not None:
                 wall[name] = seconds
@@ -524,7 +527,8 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         log.info("%s: %d episodes in %.0f s", name, len(records), wall[name])
         trajectories = method.used_sim_b_trajectories()
         privileged = method.is_privileged()
-        results[name] = MethodResult(records, forces, trajectories, privileged=privileged)
+        results[name] = MethodResult(records, forces, trajectories, privileged=privileged,
+                                     sim_b_frames=method.used_sim_b_frames())  # fmt: skip
         rows[name] = {"key": key, "commit": commit, "reused": False}
     meta = {
         "command": " ".join(["fcvp-rl figure", *sys.argv[1:]]),

@@ -91,6 +91,9 @@ class MethodResult:
             with ``(privileged)`` after it for a privileged one).
         privileged: the method reads simulator state a robot cannot have (an oracle: an
             upper bound, sim only; ``Training.privileged``).
+        sim_b_frames: the sim-B env steps those trajectories hold, counted alike for every
+            method (a collection's steps, a head's frames to its checkpoint); ``None``:
+            unknown.
     """
 
     records: list[dict]
@@ -98,6 +101,7 @@ class MethodResult:
     sim_b_trajectories: int | None
     label: str | None = None
     privileged: bool = False
+    sim_b_frames: int | None = None
 
 
 def _checked(results: Mapping[str, MethodResult]) -> dict[str, str]:
@@ -133,6 +137,7 @@ def method_metrics(
             "label": labels[name],
             "summary": summarize(r.records, resamples),
             "sim_b_trajectories": r.sim_b_trajectories,
+            "sim_b_frames": r.sim_b_frames,
             "privileged": r.privileged,
         }
         for name, r in results.items()
@@ -219,8 +224,11 @@ def comparison_table(metrics: Mapping[str, Any], protocol: str) -> str:
     head = ["method", *(c[0] for c in columns)]
     fcvp = any("fcvp" in m["summary"]["all"] for m in methods.values())
     excess = any(EXCESS in m["summary"]["all"].get("fcvp", {}) for m in methods.values())
+    frames = any(m.get("sim_b_frames") is not None for m in methods.values())
     if protocol == "paper":
         head.append("sim-B trajectories (per region)")
+        if frames:
+            head.append("sim-B frames")
         if fcvp:
             head.append("infeasible steps")
         if excess:
@@ -247,6 +255,8 @@ def comparison_table(metrics: Mapping[str, Any], protocol: str) -> str:
         cells = [m["label"], *(cell(s[protocol][key], percent=pct) for _, key, pct in columns)]
         if protocol == "paper":
             cells.append(_trajectories(m["sim_b_trajectories"]))
+            if frames:
+                cells.append("-" if m.get("sim_b_frames") is None else str(m["sim_b_frames"]))
             if fcvp:
                 entry = s.get("fcvp", {}).get("infeasible_ratio")
                 cells.append("-" if entry is None else cell(entry, percent=True))
@@ -701,7 +711,7 @@ def load_figure(out_dir: str | Path) -> dict[str, Any]:
             if owner == name
         ]
         results[name] = MethodResult(recs, series, m["sim_b_trajectories"], m["label"],
-                                     m.get("privileged", False))  # fmt: skip
+                                     m.get("privileged", False), m.get("sim_b_frames"))  # fmt: skip
     return {"results": results, "meta": metrics["meta"], "paper": metrics["paper"]}
 
 

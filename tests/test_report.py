@@ -56,7 +56,7 @@ def _method(ratios, peaks, fcvp: bool = False, seed: int = 0) -> MethodResult:
                     record |= dict(fcvp_infeasible_ratio=0.125, fcvp_decision_time_s=0.02)
                 records.append(record)
                 forces.append({k: (force * (1 + i)).tolist() for i, k in enumerate(FORCE_COLUMNS)})
-    return MethodResult(records, forces, 225 if fcvp else 0)
+    return MethodResult(records, forces, 225 if fcvp else 0, sim_b_frames=15694 if fcvp else 0)
 
 
 def _results() -> dict[str, MethodResult]:
@@ -157,11 +157,15 @@ def test_metrics_round_trip_and_replot_rewrites_the_same_folder(written, tmp_pat
         m = metrics["methods"][name]
         assert m["summary"] == summarize(result.records, resamples=200)
         assert m["sim_b_trajectories"] == result.sim_b_trajectories
+        assert m["sim_b_frames"] == result.sim_b_frames
+    assert "| sim-B frames |" in paths["table"].read_text()
+    assert _table_rows(paths["table"], "paper")["FCVP (ours)"][10] == "15694"
     loaded = load_figure(out)
     assert loaded["meta"] == META and loaded["paper"] == PAPER
     for name, result in results.items():
         back = loaded["results"][name]
         assert back.records == result.records and back.label == (result.label or name)
+        assert back.sim_b_frames == result.sim_b_frames
         for a, b in zip(back.forces, result.forces, strict=True):
             np.testing.assert_allclose(a["force"], b["force"], rtol=1e-5)
     copy = tmp_path / "copy"
