@@ -55,7 +55,7 @@ from tqdm import tqdm
 from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.dataset import MAX_PAST_ACTIONS, load_dataset, write_dataset
 from fcvp_rl.envs import POLICY_KEYS, DressingEnv, Episode
-from fcvp_rl.envs.config import ALL_GARMENTS, as_physics
+from fcvp_rl.envs.config import ALL_GARMENTS, TaskConfig, as_physics
 from fcvp_rl.envs.keys import ACTION_DIM, PAST_ACTIONS_KEY
 from fcvp_rl.evaluate import BUILTIN_POLICIES, check_policy_spec, make_policy
 from fcvp_rl.rng import mix_uniform
@@ -197,7 +197,8 @@ def collect(
         The dataset's ``meta.json`` content: the collection's settings (``policy`` and
         ``policy_sha256``, ``physics``, ``p``, ``sample``, ``seed``, ``num_envs``,
         ``env_options``, ``schedule``), ``force_key``, ``history``, ``horizon``, the
-        counts (``trajectories``, ``steps``, ``uniform_steps``, ``safety_stops``),
+        counts (``trajectories``, ``steps``, ``uniform_steps``, ``safety_stops``), what
+        the collection cost the person (``training_cost``, :func:`collection_cost`),
         ``commits`` and ``wall_s``.
 
     Raises:
@@ -267,12 +268,28 @@ def collect(
         "horizon": chunks[0][1]["horizon"],
         "uniform_steps": sum(int(d["uniform"].sum()) for d in data),
         "safety_stops": sum(int(d["next", "safety_stop"].sum()) for d in data),
+        "training_cost": collection_cost(
+            data, settings["env_options"].get("tau", TaskConfig.tau)
+        ),
         "commits": sorted({c[1]["commit"] for c in chunks}),
         "wall_s": round(sum(c[1]["wall_s"] for c in chunks), 2),
     }
     write_dataset(out, data, meta)
     shutil.rmtree(partial)
     return load_dataset(out)[1]
+
+
+def collection_cost(parts: list, tau: float) -> dict[str, float | int]:
+    """What a collection's steps cost the person, as a trainer's
+    (:data:`~fcvp_rl.algos.sac.TRAINING_COST`): the summed violation of every step's
+    force ``max(0, f_{t+1} - tau)``, N, the steps past the safety limit, and the peak
+    force, N."""
+    force = [d["next", "force"].reshape(-1) for d in parts]
+    return {
+        "violation_sum": float(sum((f - tau).clamp(min=0).sum() for f in force)),
+        "limit_passes": int(sum(d["next", "safety_stop"].sum() for d in parts)),
+        "peak_force": float(max(f.max() for f in force)),
+    }
 
 
 def _start_or_resume(partial: Path, settings: dict[str, Any], resume: bool) -> None:

@@ -442,6 +442,12 @@ def test_collect_writes_the_schema_and_meta(tmp_path):
     torch.testing.assert_close(data["past_actions"][1:3, -1], data["action"][:2])
     assert not data["past_actions"][0].any()
     torch.testing.assert_close(data["force_history"][1, -1], data["ee_force"][1])
+    # what the collection cost the person, from its steps' forces at the env's tau
+    tau, force = meta["env_options"].get("tau", 1.0), data["next", "force"]
+    cost = meta["training_cost"]
+    assert cost["violation_sum"] == pytest.approx(float((force - tau).clamp(min=0).sum()))
+    assert cost["peak_force"] == pytest.approx(float(force.max()))
+    assert cost["limit_passes"] == int(data["next", "safety_stop"].sum())
 
 
 def test_any_history_length_is_rebuilt_from_the_readings_as_the_env_keeps_it(tmp_path):
