@@ -70,8 +70,10 @@ def head_card(folder: str | Path) -> str:
             f"## {stage} ({sim})",
             "",
             f"{result['frames']} frames, {result['updates']} updates, {result['episodes']} "
-            f"episodes begun, {result['wall_s'] / 60:.0f} min, stopped early: "
-            f"{result['stopped_early']}. Validation (training bodies, {sim}):",
+            f"episodes begun, {result['wall_s'] / 60:.0f} min, "
+            + (f"stopped: {result['stop_reason']} (the convergence rule of docs/training.md)"
+               if "stop_reason" in result else f"stopped early: {result['stopped_early']}")
+            + f". Validation (training bodies, {sim}):",
             "",
             "| frames | dressed ratio | avg force violation (N) | safety stop | score |" + extra,
             "|---|---|---|---|---|" + "---|" * bool(multiplier),
@@ -83,6 +85,11 @@ def head_card(folder: str | Path) -> str:
             if multiplier:  # the multiplier at the last update before this validation
                 row += f" {multiplier[max(f for f in multiplier if f <= frames)]:.1f} |"
             lines.append(row)
+        cost = result.get("training_cost")
+        if cost:  # what the stage's training episodes cost the person
+            lines += ["", f"Training-time cost in {sim} (every collected step): summed "
+                      f"violation {cost['violation_sum']:.1f} N, {cost['limit_passes']} steps "
+                      f"past the safety limit, peak force {cost['peak_force']:.1f} N."]  # fmt: skip
         if multiplier:
             top, last = max(multiplier, key=multiplier.get), multiplier[max(multiplier)]
             lines += ["", f"The Lagrange multiplier peaked at {multiplier[top]:.1f} at {top} "
