@@ -13,9 +13,12 @@ force_weight: 0.1         # training: reward penalty per newton above tau (the e
 # Budgets (fcvp-rl train method=multimodal scale=<name>; a stage is skipped at sac.total_frames 0):
 # per stage a horizon, a validation schedule of training bodies (every region x bodies x
 # garments; best head, early stopping) and fcvp_rl.algos.sac.SACConfig fields.
-# cpu: from the shipped vision policy's weights, fine-tuning stops when 3 validations in a
-# row (every 5000 frames) do not beat the best, or at 30000 frames: at most 200 sim-B
-# episodes of 150 steps (the paper's RL baselines used ~8000 per region). paper: ~8000
+# cpu: from the shipped vision policy's weights, fine-tuning stops by the convergence rule
+# (docs/training.md: 3 validations in a row, every 20000 frames, none above the last
+# improvement's 95% interval) or at the 300000-frame cap (about 2000 sim-B episodes; the
+# paper's RL baselines used ~8000 per region). The anchor's loss (mse), the temperature
+# bound (and the multiplier) are the configuration that validated best on training bodies
+# (the head's card); the shipped cpu heads of results/ were trained before, with nll. paper: ~8000
 # sim-B trajectories per region, 4.8M frames, stopped earlier after 10 validations
 # without a better one (every 100k frames); sim-A pretraining 1M frames.
 budgets:
@@ -53,7 +56,9 @@ budgets:
         updates_per_batch: 200     # update-to-data ratio 0.25
         critic_warmup: 1600        # 8 batches: the fresh critics learn before the pretrained actor moves
         bc_weight: 2.0             # anchor to pi_v's action (a zero residual), by bc_loss
-        bc_loss: nll               # likelihood: pins the scale at its floor; mse leaves it to alpha
+        bc_loss: mse               # TD3+BC's squared distance: leaves the scale to alpha (nll pins it at
+                                   # its floor and the head stays at pi_v: chosen on validation, its card)
+        max_alpha: 0.1             # bounds the temperature (the anchor keeps the entropy under target)
         buffer_size: 100000
         alpha_init: 0.01           # the rewards are ~0.1-0.5 per step
         lr_actor: 1.0e-4
@@ -66,7 +71,9 @@ budgets:
       validation: *cpu_validation
       sac:
         <<: *cpu_sac
-        total_frames: 30000
+        total_frames: 300000       # the frame cap: the convergence rule stops it first (docs/training.md)
+        eval_every: 20000
+        checkpoint_every: 10000
   paper:
     pretrain:               # sim A
       horizon: 150
