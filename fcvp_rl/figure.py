@@ -184,9 +184,26 @@ def build_methods(
     return methods
 
 
-ROW_KEYS = ("parts", "elastic_scales")
+ROW_KEYS = ("parts", "elastic_scales", "env")
 """A variant's keys that are not its method's options: the trained parts it takes
-instead of the figure's, and the spring scales its episodes take in turn."""
+instead of the figure's, the spring scales its episodes take in turn, and env options
+over the figure's (``env: {tau: 4.0}``: the row runs, and is scored, at that tau)."""
+
+
+def row_env(cfg: DictConfig, env_cfg: dict[str, Any], row: str) -> dict[str, Any]:
+    """The env config of ``row``: the figure's, with the variant's ``env`` options over it
+    (the physics stays the figure's: every row is tested in one simulator).
+
+    Raises:
+        ValueError: a variant's ``env`` that sets the physics or an option the figure's
+            env config does not have.
+    """
+    extra = dict(figure_rows(cfg)[row][1].get("env") or {})
+    bad = sorted(k for k in extra if k == "physics" or k not in env_cfg)
+    if bad:
+        raise ValueError(f"variant {row!r}: env options {bad} are not the figure env's options "
+                         f"(it has {sorted(k for k in env_cfg if k != 'physics')})")  # fmt: skip
+    return {**env_cfg, **extra}
 
 
 def figure_schedule(cfg: DictConfig) -> tuple[str, list]:
@@ -485,6 +502,9 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     own = study_stages(cfg, out / "train", parts)
     parts.update(part_outputs(own))
     build_methods(cfg, parts)  # a bad method name or option fails before any training
+    env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
+    for row in figure_rows(cfg):  # and a bad env option of a row
+        row_env(cfg, env_cfg, row)
     study = None if cfg.study is None else OmegaConf.to_container(cfg.study, resolve=True)
     if study is not None:
         from fcvp_rl.study import check_study
@@ -498,15 +518,14 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         commands += train_parts(cfg, out, study_stages(cfg, out / "train", parts))[1]
     methods = build_methods(cfg, parts)
 
-    env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
-    options = schedule_env_options(env_cfg)
     seeds = config_seeds(cfg)
     results, wall, rows = {}, {}, {}
     earlier = _earlier_rows(out) if cfg.resume else {}
     by_seed = {s: build_methods(cfg, parts, seed=s) for s in seeds}  # each samples with its seed
     for name, method in tqdm(methods.items(), desc="figure", disable=not cfg.progress):
         schedule_of_row = row_episodes(cfg, episodes, name)
-        key = row_key(method, env_cfg, schedule_of_row, seeds, int(cfg.num_envs))
+        env_of_row = row_env(cfg, env_cfg, name)
+        key = row_key(method, env_of_row, schedule_of_row, seeds, int(cfg.num_envs))
         entry, result, seconds = earlier.get(name, ({}, None, None))
         if result is not None and entry.get("key") == key:
             log.info("resume: %s evaluated before (commit %s), kept", name, entry.get("commit"))
@@ -521,7 +540,8 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         start = time.perf_counter()
         records, forces = evaluate_seeds(lambda s, name=name: by_seed[s][name],
                                          env_cfg["physics"], schedule_of_row, seeds,
-                                         num_envs=int(cfg.num_envs), env_options=options,
+                                         num_envs=int(cfg.num_envs),
+                                         env_options=schedule_env_options(env_of_row),
                                          progress=bool(cfg.progress))  # fmt: skip
         wall[name] = round(time.perf_counter() - start, 1)
         log.info("%s: %d episodes in %.0f s", name, len(records), wall[name])

@@ -211,3 +211,27 @@ def test_the_elasticity_study_trains_on_seen_scales_and_tests_on_both(tmp_path, 
     figure_files(run, extra=("study.md", "study.png"))
     trained = json.loads((run / "train" / "force_model_elastic" / "train.json").read_text())
     assert trained["result"]["epochs"] == 1
+
+
+def test_the_threshold_study_scores_each_row_at_its_own_tau(tmp_path, figure_files):
+    run = _smoke_study(tmp_path, "threshold")
+    metrics = json.loads((run / "metrics.json").read_text())
+    taus = {row: v["env"]["tau"] for row, v in metrics["meta"]["variants"].items()}
+    assert sorted(set(taus.values())) == [4.0, 5.5, 7.0]
+    # one force model, three thresholds: FCVP's violation is read against each row's tau,
+    # so the same episodes of Vision Only violate more at a lower tau
+    vision = {taus[r]: metrics["methods"][r]["summary"]["all"]["paper"]
+              for r in ("vision_only_tau4", "vision_only_tau55", "vision_only_tau7")}  # fmt: skip
+    assert vision[4.0]["force_violation"]["value"] >= vision[7.0]["force_violation"]["value"]
+    assert vision[4.0]["above_tau"]["value"] >= vision[7.0]["above_tau"]["value"]
+    study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study)
+    assert (run / "study.md").read_text() == study_markdown(metrics, study) + "\n"
+    figure_files(run, extra=("study.md", "study.png"))
+
+
+def test_a_row_env_option_the_figure_lacks_fails_before_any_work(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", "methods=[]", "size=smoke",
+                           "+variants.x={method:vision_only,env:{physics:sim_a}}",
+                           f"hydra.run.dir={tmp_path / 'run'}"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert proc.returncode != 0 and "variant 'x': env options ['physics']" in proc.stderr
