@@ -59,7 +59,7 @@ variants:
     force_model_path: results/force_model_delta_cpu/force_model.pt
 study: null
 stage_overrides: []
-resume: false
+resume: true
 stage_launcher:
   cluster: null
   parameters: {}
