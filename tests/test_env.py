@@ -194,7 +194,7 @@ def test_registry_and_gymnasium_id():
     with pytest.raises(ValueError, match="unknown env"):
         make_env("Dresing-v0")
     with pytest.raises(ValueError, match="unknown physics set"):
-        make_env("Dressing-v0", physics="sim_c")
+        make_env("Dressing-v0", physics="sim_z")
     env = make_env("Dressing-v0", num_envs=2, physics="sim_b", seed=0, **FAST)
     assert env.batch_size == (2,) and env.physics.name == "sim_b"
     genv = gymnasium.make("fcvp_rl/Dressing-v0", garments=("gown",), **FAST)
