@@ -84,7 +84,7 @@ def winding_number(points: Tensor, ring: Tensor, centre: Tensor, normal: Tensor)
     return torch.atan2(cross, dot).sum(-1) / (2 * torch.pi)
 
 
-def _plane_crossing(polyline: Tensor, ring: Tensor, centre: Tensor, normal: Tensor) -> Tensor:
+def plane_crossing(polyline: Tensor, ring: Tensor, centre: Tensor, normal: Tensor) -> Tensor:
     """The dressed distance where the arm crosses the armhole's fitted plane inside the
     projected ring (the measure for a ring that lies in its plane; see
     :func:`dressed_distance`)."""
@@ -101,7 +101,7 @@ def _plane_crossing(polyline: Tensor, ring: Tensor, centre: Tensor, normal: Tens
     return torch.where(at_end, cum[:, -1], dressed)
 
 
-def _cone_crossing(polyline: Tensor, ring: Tensor, centre: Tensor, normal: Tensor) -> Tensor:
+def cone_crossing(polyline: Tensor, ring: Tensor, centre: Tensor, normal: Tensor) -> Tensor:
     """The dressed distance where the arm passes, out of the sleeve, through the cone
     that the ring spans from its centre: the fan of triangles ``(centre, r_j, r_j+1)``,
     each ring vertex pushed :data:`SNAG_MARGIN` further out (Moeller-Trumbore, every
@@ -187,8 +187,8 @@ def dressed_distance(polyline: Tensor, ring: Tensor, centre: Tensor, normal: Ten
         >>> dressed_distance(arm, ring, torch.tensor([[0.3, 0, 0]]), torch.tensor([[-1.0, 0, 0]]))
         tensor([0.3000])
     """
-    plane = _plane_crossing(polyline, ring, centre, normal)
-    return torch.where(plane > 0, plane, _cone_crossing(polyline, ring, centre, normal))
+    plane = plane_crossing(polyline, ring, centre, normal)
+    return torch.where(plane > 0, plane, cone_crossing(polyline, ring, centre, normal))
 
 
 def capsule_distance(

@@ -12,10 +12,10 @@ import torch
 
 from fcvp_rl.envs import ScriptedController, make_env
 from fcvp_rl.envs.task import (
-    _cone_crossing,
-    _plane_crossing,
     armhole,
+    cone_crossing,
     dressed_distance,
+    plane_crossing,
     polyline_lengths,
 )
 
@@ -46,17 +46,17 @@ def round_ring(centre, normal, radius=0.08, n=16):
 )
 def test_a_round_ring_reads_as_the_plane_test_and_the_cone_agrees(centre, normal):
     ring, c, n = round_ring(centre, normal)
-    plane = _plane_crossing(ARM, ring, c, n)
+    plane = plane_crossing(ARM, ring, c, n)
     assert plane.item() > 0
     assert torch.equal(dressed_distance(ARM, ring, c, n), plane)
     # a flat ring's widened cone is its opening's plane: the same crossing
-    assert torch.allclose(_cone_crossing(ARM, ring, c, n), plane, atol=1e-6)
+    assert torch.allclose(cone_crossing(ARM, ring, c, n), plane, atol=1e-6)
 
 
 def test_neither_test_counts_a_ring_before_the_hand_or_beside_the_arm():
     for centre in ([-0.05, 0.0, 0.0], [0.3, 0.2, 0.0]):
         ring, c, n = round_ring(centre, [-1.0, 0.0, 0.0])
-        assert _cone_crossing(ARM, ring, c, n).item() == 0.0
+        assert cone_crossing(ARM, ring, c, n).item() == 0.0
         assert dressed_distance(ARM, ring, c, n).item() == 0.0
 
 
@@ -78,7 +78,7 @@ SNAG_ARM = torch.tensor(
 def test_a_snagged_ring_still_counts_the_arm_inside_it():
     centre, normal, _ = armhole(SNAG_RING, torch.ones(1, 16), torch.ones(1))
     length = polyline_lengths(SNAG_ARM)[1][:, -1]
-    assert _plane_crossing(SNAG_ARM, SNAG_RING, centre, normal).item() == 0.0
+    assert plane_crossing(SNAG_ARM, SNAG_RING, centre, normal).item() == 0.0
     ratio = dressed_distance(SNAG_ARM, SNAG_RING, centre, normal) / length
     assert ratio.item() == pytest.approx(0.54, abs=0.02)  # 0.575 before the snag
 
@@ -114,7 +114,7 @@ def scripted_run(episodes, steps, pull_back_after=None):
         ring = base._state["pos"].gather(1, slot["ring"].unsqueeze(-1).expand(-1, -1, 3))
         centre, normal, _ = armhole(ring, slot["ring_weight"], slot["ring_sign"])
         length = polyline_lengths(td["arm_polyline"])[1][:, -1]
-        plane.append(_plane_crossing(td["arm_polyline"], ring, centre, normal) / length)
+        plane.append(plane_crossing(td["arm_polyline"], ring, centre, normal) / length)
         ratio.append(td["dressed_ratio"].squeeze(-1))
         force.append(td["arm_force"].squeeze(-1))
     return torch.stack(ratio, 1), torch.stack(plane, 1).clamp(0, 1), torch.stack(force, 1)
