@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 import torch
 from torch import Tensor
 
-from .cloth import capsule_sdf, segment_crosses_triangle
+from .cloth import capsule_sdf, segment_crosses_triangle, segment_triangle_hit
 
 _EPS = 1e-9
 
@@ -104,31 +104,20 @@ def plane_crossing(polyline: Tensor, ring: Tensor, centre: Tensor, normal: Tenso
 def cone_crossing(polyline: Tensor, ring: Tensor, centre: Tensor, normal: Tensor) -> Tensor:
     """The dressed distance where the arm passes, out of the sleeve, through the cone
     that the ring spans from its centre: the fan of triangles ``(centre, r_j, r_j+1)``,
-    each ring vertex pushed :data:`SNAG_MARGIN` further out (Moeller-Trumbore, every
-    arm segment against every fan triangle at once)."""
+    each ring vertex pushed :data:`SNAG_MARGIN` further out
+    (:func:`~fcvp_rl.envs.cloth.segment_triangle_hit`)."""
     seg, cum = polyline_lengths(polyline)
     out = ring - centre.unsqueeze(1)
     ring = ring + SNAG_MARGIN * out / out.norm(dim=-1, keepdim=True).clamp(min=_EPS)
-    start = polyline[:, :-1].unsqueeze(2)  # (B, S, 1, 3)
+    start = polyline[:, :-1].unsqueeze(2)  # (B, S, 1, 3): every segment, every fan triangle
     move = (polyline[:, 1:] - polyline[:, :-1]).unsqueeze(2)
     apex = centre[:, None, None]  # (B, 1, 1, 3)
-    e1 = ring.unsqueeze(1) - apex  # (B, 1, R, 3)
-    e2 = ring.roll(-1, dims=1).unsqueeze(1) - apex
-    shape = torch.broadcast_shapes(move.shape, e2.shape)
-    h = torch.linalg.cross(move.expand(shape), e2.expand(shape))
-    det = (e1 * h).sum(-1)  # (B, S, R)
-    ok = det.abs() > _EPS**2
-    inv = 1.0 / torch.where(ok, det, torch.ones_like(det))
-    rel = start - apex
-    u = inv * (rel * h).sum(-1)
-    q = torch.linalg.cross(rel.expand(shape), e1.expand(shape))
-    v = inv * (move * q).sum(-1)
-    t = inv * (e2 * q).sum(-1)
+    rim, rim_next = ring.unsqueeze(1), ring.roll(-1, dims=1).unsqueeze(1)  # (B, 1, R, 3)
+    hit, t, det = segment_triangle_hit(start, move, apex, rim, rim_next)  # (B, S, R)
     # out of the sleeve: the segment runs against the fan's normal, which the ring's
     # vector area orients along ``normal`` (det > 0 then, for either winding order)
-    area = torch.linalg.cross(e1, e2).sum(2, keepdim=True)  # (B, 1, 1, 3)
-    outward = det * (area * normal[:, None, None]).sum(-1).sign() > 0
-    hit = ok & outward & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
+    area = torch.linalg.cross(rim - apex, rim_next - apex).sum(2, keepdim=True)  # (B, 1, 1, 3)
+    hit = hit & (det * (area * normal[:, None, None]).sum(-1).sign() > 0)
     crossing = hit.any(-1)  # (B, S)
     t = torch.where(hit, t, torch.inf).amin(-1).clamp(max=1.0)
     point = polyline[:, :-1] + t.unsqueeze(-1) * (polyline[:, 1:] - polyline[:, :-1])

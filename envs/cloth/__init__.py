@@ -13,6 +13,7 @@ from .colliders import (
     capsule_time_of_impact,
     segment_capsule_sdf,
     segment_crosses_triangle,
+    segment_triangle_hit,
 )
 from .mesh import ClothMesh, grid_mesh, tube_mesh
 from .model import ClothModel, ClothParams
@@ -35,6 +36,7 @@ __all__ = [
     "quat_to_matrix",
     "segment_capsule_sdf",
     "segment_crosses_triangle",
+    "segment_triangle_hit",
     "slerp",
     "tube_mesh",
 ]

@@ -257,10 +257,10 @@ def segment_capsule_sdf(
     return dist - radius, diff / dist.clamp(min=EPS).unsqueeze(dim), s
 
 
-def segment_crosses_triangle(
+def segment_triangle_hit(
     start: Tensor, move: Tensor, v0: Tensor, v1: Tensor, v2: Tensor, dim: int = -1
-) -> Tensor:
-    """Whether segments ``start -> start + move`` pass through triangles (Moeller-Trumbore).
+) -> tuple[Tensor, Tensor, Tensor]:
+    """Where segments ``start -> start + move`` pass through triangles (Moeller-Trumbore).
 
     Args:
         start, move: ``(..., 3)`` (or ``(3, ...)`` with ``dim=0``), broadcastable
@@ -268,13 +268,10 @@ def segment_crosses_triangle(
         dim: the vector axis, ``-1`` or ``0``.
 
     Returns:
-        A bool tensor, the broadcast shape without the vector axis.
-
-    Examples:
-        >>> tri = [torch.tensor(v) for v in ([0.0, 0, 0], [1.0, 0, 0], [0.0, 1, 0])]
-        >>> start, move = torch.tensor([0.2, 0.2, -1.0]), torch.tensor([0.0, 0.0, 2.0])
-        >>> segment_crosses_triangle(start, move, *tri).item()
-        True
+        ``(hit, t, det)``, the broadcast shape without the vector axis: whether the
+        segment passes through, its parameter there (``start + t move``), and the
+        determinant ``e1 . (move x e2)``, whose sign says the side it comes from
+        (positive against the triangle's normal ``e1 x e2``).
     """
     e1, e2 = v1 - v0, v2 - v0
     shape = torch.broadcast_shapes(move.shape, e2.shape)
@@ -287,7 +284,22 @@ def segment_crosses_triangle(
     q = torch.linalg.cross(s.expand(shape), e1.expand(shape), dim=dim)
     v = inv * _dot(move, q, dim)
     t = inv * _dot(e2, q, dim)
-    return ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
+    return ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1), t, a
+
+
+def segment_crosses_triangle(
+    start: Tensor, move: Tensor, v0: Tensor, v1: Tensor, v2: Tensor, dim: int = -1
+) -> Tensor:
+    """Whether segments ``start -> start + move`` pass through triangles
+    (:func:`segment_triangle_hit`'s ``hit``).
+
+    Examples:
+        >>> tri = [torch.tensor(v) for v in ([0.0, 0, 0], [1.0, 0, 0], [0.0, 1, 0])]
+        >>> start, move = torch.tensor([0.2, 0.2, -1.0]), torch.tensor([0.0, 0.0, 2.0])
+        >>> segment_crosses_triangle(start, move, *tri).item()
+        True
+    """
+    return segment_triangle_hit(start, move, v0, v1, v2, dim)[0]
 
 
 def box_sdf(
