@@ -556,7 +556,7 @@ def train_sac(
     replay_buffer = _make_replay_buffer(cfg, out_dir)
     keys = stored_keys(actor, qvalue, cost_critic, shared_encoder)
 
-    frames, updates, best_score, past_wall, stale = 0, 0, None, 0.0, 0
+    frames, updates, best_score, past_wall = 0, 0, None, 0.0
     meta: dict[str, Any] = {}
     cost = dict(TRAINING_COST)  # what the training episodes cost the person (env metrics)
     episodes = int(env.batch_size.numel()) * workers  # the episodes the envs begin with
@@ -567,10 +567,9 @@ def train_sac(
         )  # fmt: skip
         episodes += meta.get("episodes", 0)  # the resumed env begins its episodes anew
         cost.update(meta.get("training_cost", {}))
-        stale = meta.get("stale_evaluations", 0)
     # a checkpoint of before the rule's interval resumes against its best score
     rule = Convergence(cfg.patience, meta.get("reference_score", meta.get("best_score")),
-                       meta.get("reference_high"), stale)  # fmt: skip
+                       meta.get("reference_high"), meta.get("stale_evaluations", 0))  # fmt: skip
     evaluated_at, saved_at = frames, frames
 
     def checkpoint(path: Path, state: dict[str, Any]) -> None:

@@ -12,12 +12,12 @@ folder and :func:`write_train_card` writes it above the card's hand-written disc
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
 import torch
 
+from fcvp_rl.prose import head_log_path, read_scalars
 from fcvp_rl.report import card_markdown, write_generated, write_readme_tables
 
 STAGES = {"pretrain": "sim A", "finetune": "sim B"}
@@ -28,11 +28,8 @@ SCORES = ("dressed_ratio", "force_violation", "stop_rate", "score")
 
 
 def _log(folder: Path, stage: str, name: str, kind: str = "eval") -> dict[int, float]:
-    path = folder / "logs" / stage / "logs" / "scalars" / kind / f"{name}.csv"
-    if not path.is_file():
-        return {}
-    with open(path, newline="") as f:
-        return {int(float(frames)): float(value) for frames, value in csv.reader(f)}
+    path = head_log_path(folder, stage, kind, name)
+    return read_scalars(path) if path.is_file() else {}
 
 
 def head_card(folder: str | Path) -> str:

@@ -162,13 +162,22 @@ class FolderData:
             raise TemplateError(f"log:{spec}: logs are a run folder's")
         parts = spec.split("/")
         path = self.folder / "logs" / f"{spec}.csv"
-        if len(parts) == 3:
-            staged = self.folder / "logs" / parts[0] / "logs" / "scalars" / parts[1]
-            path = staged / f"{parts[2]}.csv" if not path.is_file() else path
+        if len(parts) == 3 and not path.is_file():
+            path = head_log_path(self.folder, *parts)
         if not path.is_file():
             raise TemplateError(f"log:{spec}: no file {path}")
-        with open(path, newline="") as f:
-            return {int(float(frames)): float(value) for frames, value in csv.reader(f)}
+        return read_scalars(path)
+
+
+def head_log_path(folder: Path, stage: str, kind: str, name: str) -> Path:
+    """Where a published head run keeps a stage's scalar log (TorchRL's CSV logger)."""
+    return folder / "logs" / stage / "logs" / "scalars" / kind / f"{name}.csv"
+
+
+def read_scalars(path: Path) -> dict[int, float]:
+    """A scalar log's ``frames,value`` rows: frames -> value."""
+    with open(path, newline="") as f:
+        return {int(float(frames)): float(value) for frames, value in csv.reader(f)}
 
 
 def _repo_root(folder: Path) -> Path:
@@ -321,16 +330,21 @@ FUNCTIONS: dict[str, str] = {
 """The placeholder functions (a word first, then its arguments), with what they give."""
 
 
+def _json_value(data: FolderData, expression: str) -> Any:
+    """The value at ``FILE:dotted.path`` of the folder's JSON files."""
+    stem, _, dotted = expression.partition(":")
+    if stem not in data.files:
+        raise TemplateError(f"{expression}: no {stem}.json here; files: {sorted(data.files)}")
+    return _path(data.files[stem], dotted, expression)
+
+
 def _number(data: FolderData, expression: str) -> float:
     """The number of a value expression: ``log:...``, ``FILE:path`` or a row's
     ``ROW.PROTOCOL.METRIC[@REGION]`` (its value)."""
     if expression.startswith("log:"):
         value = _log_value(data, expression[4:])
     elif ":" in expression:
-        stem, _, dotted = expression.partition(":")
-        if stem not in data.files:
-            raise TemplateError(f"{expression}: no {stem}.json here; files: {sorted(data.files)}")
-        value = _path(data.files[stem], dotted, expression)
+        value = _json_value(data, expression)
     else:
         ref, _, region = expression.partition("@")
         row, _, metric = ref.partition(".")
@@ -415,11 +429,8 @@ def placeholder(expression: str, data: FolderData) -> str:
         )
     if head.startswith("log:"):
         return _scalar(_log_value(data, head[4:]), spec)
-    stem, colon, dotted = head.partition(":")
-    if colon:
-        if stem not in data.files:
-            raise TemplateError(f"{head}: no {stem}.json here; files: {sorted(data.files)}")
-        return _scalar(_path(data.files[stem], dotted, head), spec)
+    if ":" in head:
+        return _scalar(_json_value(data, head), spec)
     return _row_reference(data, head, spec)
 
 
@@ -523,6 +534,8 @@ __all__ = [
     "TEMPLATE",
     "TemplateError",
     "check_literals",
+    "head_log_path",
+    "read_scalars",
     "metric_format",
     "placeholder",
     "render",
