@@ -116,6 +116,9 @@ class SACConfig:
             ``checkpoint_path``): points of a learning curve in episodes, whatever the
             early stopping picks. ``last.pt`` is saved with each, so a resumed run
             never writes one twice.
+        snapshot_frames: the same at frame counts (``snapshots/frames_<n>.pt``, saved
+            after the first batch that reaches ``n``): a head at another method's
+            sim-B budget counted in env steps (the figure's equal-data rows).
         logger: a TorchRL logger type (``"csv"``, ``"tensorboard"``, ``"wandb"``,
             ``"mlflow"``) or ``""`` for none.
         seed: seed of torch and of the env (offset by the frame count on resume).
@@ -163,6 +166,7 @@ class SACConfig:
     patience: int = 0
     checkpoint_every: int = 10_000
     snapshot_episodes: tuple[int, ...] = ()
+    snapshot_frames: tuple[int, ...] = ()
     logger: str = "csv"
     seed: int = 0
     device: str = "cpu"
@@ -177,7 +181,8 @@ class SACConfig:
     lr_cost_critic: float = 3e-4
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "snapshot_episodes", tuple(int(n) for n in self.snapshot_episodes))
+        for name in ("snapshot_episodes", "snapshot_frames"):
+            object.__setattr__(self, name, tuple(int(n) for n in getattr(self, name)))
         if self.collector_workers < 1:
             raise ValueError(f"collector_workers must be >= 1, got {self.collector_workers}")
         if self.bc_loss not in BC_LOSSES:
@@ -672,9 +677,10 @@ def train_sac(
             bar.update(frames - before)
             bar.set_postfix(reward=f"{reward:.3f}", updates=updates)
 
-            snapped = [n for n in cfg.snapshot_episodes if begun < n <= episodes]
-            for n in snapped:  # once past n episodes, after their updates
-                path = out_dir / "snapshots" / f"episodes_{n}.pt"
+            snapped = [f"episodes_{n}" for n in cfg.snapshot_episodes if begun < n <= episodes]
+            snapped += [f"frames_{n}" for n in cfg.snapshot_frames if before < n <= frames]
+            for name in snapped:  # once past the count, after this batch's updates
+                path = out_dir / "snapshots" / f"{name}.pt"
                 path.parent.mkdir(exist_ok=True)
                 checkpoint(path, {"actor": collect_policy.state_dict()})
             if evaluate is not None and _crossed(before, frames, cfg.eval_every):

@@ -61,6 +61,7 @@ budgets:
         eval_every: 20000
         patience: 3
         checkpoint_every: 10000
+        snapshot_frames: [16000]   # the head at FCVP's cpu sim-B data in env steps (the figure's equal-data row)
         logger: csv
   paper:
     finetune:               # sim B

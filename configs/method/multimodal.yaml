@@ -74,6 +74,7 @@ budgets:
         total_frames: 300000       # the frame cap: the convergence rule stops it first (docs/training.md)
         eval_every: 20000
         checkpoint_every: 10000
+        snapshot_frames: [16000]   # the head at FCVP's cpu sim-B data in env steps (the figure's equal-data row)
   paper:
     pretrain:               # sim A
       horizon: 150
