@@ -136,7 +136,7 @@ def train_head(
     from fcvp_rl.models.heads import HeadConfig, make_head_actor, make_head_critic
     from fcvp_rl.models.policies import load_policy, vision_net
     from fcvp_rl.schemas import structured
-    from fcvp_rl.stats import region_mean, score_interval
+    from fcvp_rl.stats import score_interval
 
     name = cfg.method.name
     if cfg.env.physics.name != "sim_b":
@@ -191,19 +191,20 @@ def train_head(
                                   seed=int(cfg.seed), env_options=options, progress=False,
                                   wrap_env=lambda env: TransformedEnv(
                                       env, vision_transforms(pi_v, residual_scale)))  # fmt: skip
-            ratio = region_mean(records, "dressed_ratio")
-            violation = region_mean(records, "avg_force_violation")
             tau = float(sim.get("tau", 1.0))
-            score = score_interval(
-                records, lambda r: r["dressed_ratio"] - r["avg_force_violation"] / tau
-            )
-            return {
-                "score": ratio - violation / tau,
-                "score_high": score["ci"][1],  # the convergence rule's bar (algos.sac.Convergence)
-                "dressed_ratio": ratio,
-                "force_violation": violation,
-                "stop_rate": region_mean(records, "would_stop"),
+            metrics = {
+                "score": lambda r: r["dressed_ratio"] - r["avg_force_violation"] / tau,
+                "dressed_ratio": lambda r: r["dressed_ratio"],
+                "force_violation": lambda r: r["avg_force_violation"],
+                "success": lambda r: float(r["success"]),
+                "stop_rate": lambda r: float(r["would_stop"]),
             }
+            scores: dict[str, float] = {}
+            for name, value in metrics.items():  # each with its 95% interval: the curves'
+                stats = score_interval(records, value)
+                scores[name] = stats["value"]
+                scores[f"{name}_low"], scores[f"{name}_high"] = stats["ci"]
+            return scores  # score_high: the convergence rule's bar (algos.sac.Convergence)
 
         critic = make_head_critic(head_cfg)
         cost = make_head_critic(head_cfg, COST_VALUE_KEY) if constrained else None
