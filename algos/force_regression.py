@@ -60,7 +60,7 @@ VAL_BODIES: tuple[int, ...] = tuple(range(30, 36))
 _TARGET = ("next", "force")
 _READ = (*CLOUD_KEYS, "force_history", "force", "action", PAST_ACTIONS_KEY, _TARGET)
 _DATA_META = ("policy", "policy_sha256", "p", "sample", "trajectories", "steps", "force_key",
-              "history")  # fmt: skip
+              "history", "training_cost")  # fmt: skip
 """What a checkpoint records of its training data's ``meta.json`` (and the physics name)."""
 
 
@@ -417,6 +417,8 @@ def train_force_model(
     if trajectories_per_region is not None:  # the sim-B trajectories this model saw
         used = torch.cat([train_rows, val_rows])
         config["data_meta"]["trajectories"] = len(data["episode"].reshape(-1)[used].unique())
+        config["data_meta"]["steps"] = int(used.numel())
+        config["data_meta"]["training_cost"] = None  # the collection's is of every trajectory
     state = {"epoch": 0, "updates": 0, "best_val_l1": math.inf, "best_epoch": 0,
              "bad_epochs": 0, "wall_s": 0.0, "history": []}  # fmt: skip
     if resume:

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import torch
 from tensordict.nn import TensorDictModuleBase
@@ -45,12 +46,23 @@ def force_model_trajectories(path: str | Path | None, count: str = "trajectories
     """The sim-B trajectories (``count="steps"``: their env steps) a force model
     checkpoint was trained on (its data's ``meta.json``, recorded in the checkpoint);
     ``None`` without a path or a record."""
+    value = _data_meta(path).get(count)
+    return None if value is None else int(value)
+
+
+def force_model_cost(path: str | Path | None) -> dict[str, float] | None:
+    """What collecting a force model's training data cost the person in sim B (the
+    collection's ``training_cost``, :func:`fcvp_rl.collect.collection_cost`); ``None``
+    without a path or a record (data collected before the cost was recorded)."""
+    return _data_meta(path).get("training_cost")
+
+
+def _data_meta(path: str | Path | None) -> dict[str, Any]:
     if path is None:
-        return None
+        return {}
     from fcvp_rl.checkpoint import load_checkpoint
 
-    meta = load_checkpoint(path, "force_model")["config"].get("data_meta", {})
-    return None if meta.get(count) is None else int(meta[count])
+    return load_checkpoint(path, "force_model")["config"].get("data_meta", {})
 
 
 def env_tau(env: EnvBase) -> float:
@@ -122,6 +134,9 @@ class FCVP(Method):
 
     def used_sim_b_frames(self) -> int | None:
         return force_model_trajectories(self.force_model_path, "steps")
+
+    def used_sim_b_cost(self) -> dict[str, float] | None:
+        return force_model_cost(self.force_model_path)
 
     def is_privileged(self) -> bool:
         # a learned model with a simulator-only input (the unsensed arm force) is sim only

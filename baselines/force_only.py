@@ -59,7 +59,7 @@ from tensordict.nn import TensorDictModuleBase
 from torch import Tensor
 from torchrl.envs import EnvBase
 
-from fcvp_rl.baselines.fcvp import force_model_trajectories, load_force_model
+from fcvp_rl.baselines.fcvp import force_model_cost, force_model_trajectories, load_force_model
 from fcvp_rl.baselines.registry import Method, Training, register_method
 from fcvp_rl.rng import LazyGenerator
 from fcvp_rl.transforms import ForceModel
@@ -516,6 +516,9 @@ class ForceOnly(Method):
 
     def used_sim_b_frames(self) -> int | None:
         return force_model_trajectories(self.force_model_path, "steps")
+
+    def used_sim_b_cost(self) -> dict[str, float] | None:
+        return force_model_cost(self.force_model_path)
 
     def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
         if self.force_model_path is None:

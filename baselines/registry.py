@@ -167,6 +167,17 @@ class Method:
         """
         return 0 if self.training.sim_b_trajectories == 0 else None
 
+    def used_sim_b_cost(self) -> dict[str, float] | None:
+        """What those sim-B steps cost the person while the method learned or collected
+        its data (:data:`~fcvp_rl.algos.sac.TRAINING_COST`'s keys: the summed violation,
+        N, the steps past the safety limit, the peak force, N); ``None`` when unknown.
+
+        By default nothing for a method that trains nothing in sim B, else ``None``.
+        """
+        from fcvp_rl.algos.sac import TRAINING_COST
+
+        return dict(TRAINING_COST) if self.training.sim_b_trajectories == 0 else None
+
 
 METHODS: dict[str, type[Method]] = {}
 """Registered name -> method class."""

@@ -94,13 +94,16 @@ class HeadMethod(Method):
         actor = load_head_actor(self.checkpoint_path, str(env.device), self.residual_scale)
         return ModeActor(actor)
 
-    def _checkpoint_count(self, key: str) -> int | None:
-        """A count of the head checkpoint's meta (``episodes``, ``frames``)."""
+    def _checkpoint_meta(self) -> dict[str, Any]:
+        """The head checkpoint's meta (``episodes``, ``frames``, ``training_cost``)."""
         if self.checkpoint_path is None:
-            return None
+            return {}
         from fcvp_rl.checkpoint import load_checkpoint
 
-        value = load_checkpoint(self.checkpoint_path, "sac")["meta"].get(key)
+        return load_checkpoint(self.checkpoint_path, "sac")["meta"]
+
+    def _checkpoint_count(self, key: str) -> int | None:
+        value = self._checkpoint_meta().get(key)
         return None if value is None else int(value)
 
     def used_sim_b_trajectories(self) -> int | None:
@@ -108,6 +111,11 @@ class HeadMethod(Method):
 
     def used_sim_b_frames(self) -> int | None:
         return self._checkpoint_count("frames")
+
+    def used_sim_b_cost(self) -> dict[str, float] | None:
+        # the fine-tuning's episodes up to the checkpoint (a head checkpointed before the
+        # cost was recorded has none)
+        return self._checkpoint_meta().get("training_cost")
 
     @classmethod
     def train(cls, cfg: DictConfig, out: Path) -> dict[str, Any]:

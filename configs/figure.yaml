@@ -13,7 +13,8 @@ defaults:
   - _self_
 methods: [fcvp, vision_only, vision_random, force_only, multimodal, force_residual, multimodal_safe_rl]
 train: ${scale.figure.train}   # true: train every part first (into <run>/train/); false: use `checkpoints`
-checkpoints:              # train=false: the trained parts (paths relative to the working folder or the repository)
+checkpoints:              # train=false: the trained parts (paths relative to the working folder or the repository);
+                          # a list: one file per training seed, the k-th acting at the k-th of `seeds` (docs/evaluation.md)
   vision_only: results/vision_only_cpu/policy.pt                # pi_v: policy_path of every method that uses it
   force_model: results/fcvp_cpu/force_model/force_model.pt       # force_model_path of every method that uses it (fcvp, force_only)
   multimodal: results/multimodal_cpu/policy.pt                   # checkpoint_path of that method

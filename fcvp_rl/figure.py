@@ -227,6 +227,49 @@ def row_episodes(cfg: DictConfig, episodes: list, row: str) -> list:
 REPO = Path(__file__).resolve().parent.parent
 
 
+def training_seeds(parts: dict[str, Any]) -> int:
+    """How many training seeds ``parts`` gives: the length of the parts given as lists
+    (one file per training seed: ``checkpoints.multimodal: [s0.pt, s1.pt, s2.pt]``),
+    else 1.
+
+    Raises:
+        ValueError: two lists of other lengths.
+
+    Examples:
+        >>> training_seeds({"vision_only": "pi.pt", "multimodal": ["a.pt", "b.pt"]})
+        2
+    """
+    counts = {len(v) for v in parts.values() if isinstance(v, list)}
+    if len(counts) > 1:
+        lengths = sorted(counts)
+        raise ValueError(f"checkpoints give training seeds in lists of lengths {lengths}: "
+                         "each list holds one file per training seed")  # fmt: skip
+    return counts.pop() if counts else 1
+
+
+def seed_parts(parts: dict[str, Any], k: int) -> dict[str, Any]:
+    """The parts of training seed ``k``: each list's ``k``-th file, the others as given."""
+    return {name: v[k] if isinstance(v, list) else v for name, v in parts.items()}
+
+
+def _part_files(method: Any) -> list[Any]:
+    """The trained files a built method acts with (its part options and checkpoint)."""
+    from fcvp_rl.baselines import PART_OPTIONS
+
+    options = (*PART_OPTIONS.values(), "checkpoint_path")
+    return [getattr(method, o) for o in options if hasattr(method, o)]
+
+
+def _per_seed_mean(values: list[Any]) -> Any:
+    """The mean per training seed of counts (or of cost dicts); ``None`` if one is unknown."""
+    if any(v is None for v in values):
+        return None
+    if isinstance(values[0], dict):
+        return {k: _per_seed_mean([v.get(k) for v in values]) for k in values[0]}
+    mean = sum(values) / len(values)
+    return round(mean) if all(isinstance(v, int) for v in values) else mean
+
+
 def _resolve(path: str | None) -> str | None:
     """A relative path from the working folder, else from the repository (``results/``)."""
     if path is None or Path(path).is_absolute() or Path(path).exists():
@@ -366,7 +409,7 @@ def row_key(method: Any, env: dict[str, Any], episodes: list, seeds: list[int],
     key is unchanged): the built method's options, a file among them by its contents (a
     checkpoint moved keeps its key, one retrained changes it), the env's config, the row's
     schedule, the seeds and the env slots (a batch of another size steps the cloth in
-    other float order).
+    other float order). ``method`` may be a list, one per training seed.
 
     Examples:
         >>> from fcvp_rl.baselines import make_method
@@ -374,8 +417,13 @@ def row_key(method: Any, env: dict[str, Any], episodes: list, seeds: list[int],
         >>> a == row_key(make_method({"name": "vision_random"}), {}, [], [1], 4)
         False
     """
-    options = {f.name: getattr(method, f.name) for f in dataclasses.fields(method)}
-    payload = {"method": type(method).__name__, "options": options, "env": env,
+    def options_of(m: Any) -> dict[str, Any]:
+        return {f.name: getattr(m, f.name) for f in dataclasses.fields(m)}
+
+    several = isinstance(method, list)  # one method per training seed
+    options = [options_of(m) for m in method] if several else options_of(method)
+    kind = type(method[0] if several else method).__name__
+    payload = {"method": kind, "options": options, "env": env,
                "episodes": episodes, "seeds": seeds, "num_envs": num_envs}  # fmt: skip
     text = json.dumps(_fingerprint(payload), sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
@@ -488,20 +536,39 @@ def train_parts(
     return part_outputs(stages), commands
 
 
+def _used(methods: list[Any]) -> tuple[Any, Any, Any]:
+    """The sim-B trajectories, frames and training-time cost of a row's methods (one per
+    training seed): their mean per seed."""
+    return (_per_seed_mean([m.used_sim_b_trajectories() for m in methods]),
+            _per_seed_mean([m.used_sim_b_frames() for m in methods]),
+            _per_seed_mean([m.used_sim_b_cost() for m in methods]))  # fmt: skip
+
+
 def run(cfg: DictConfig) -> dict[str, Path]:
     """The ``fcvp-rl figure`` app (``configs/figure.yaml``); returns the written files."""
     from hydra.core.hydra_config import HydraConfig
 
     from fcvp_rl.evaluate import config_seeds, evaluate_seeds, schedule_env_options
     from fcvp_rl.report import PAPER_SIM2SIM, MethodResult, write_figure
+    from fcvp_rl.stats import TRAIN_SEED
 
     started, commit = time.perf_counter(), git_commit()
     out = Path(HydraConfig.get().runtime.output_dir)
     size, episodes = figure_schedule(cfg)
-    parts = {k: _resolve(v) for k, v in cfg.checkpoints.items()}
-    own = study_stages(cfg, out / "train", parts)
+    parts = {k: [_resolve(p) for p in v] if OmegaConf.is_list(v) else _resolve(v)
+             for k, v in cfg.checkpoints.items()}  # fmt: skip
+    seeds = config_seeds(cfg)
+    trained_seeds = training_seeds(parts)
+    if trained_seeds > 1 and len(seeds) != trained_seeds:
+        raise ValueError(
+            f"checkpoints give {trained_seeds} training seeds: seeds must list "
+            f"as many evaluation seeds (the k-th acts at the k-th), not {seeds}"
+        )
+    if trained_seeds > 1 and cfg.train:
+        raise ValueError("train=true trains one seed of each part: give checkpoints as files")
+    own = study_stages(cfg, out / "train", seed_parts(parts, 0))
     parts.update(part_outputs(own))
-    build_methods(cfg, parts)  # a bad method name or option fails before any training
+    build_methods(cfg, seed_parts(parts, 0))  # a bad method or option fails before training
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
     for row in figure_rows(cfg):  # and a bad env option of a row
         row_env(cfg, env_cfg, row)
@@ -516,22 +583,25 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         parts.update(trained)
     if own:  # after train=true's stages: a study's collection takes the trained policy
         commands += train_parts(cfg, out, study_stages(cfg, out / "train", parts))[1]
-    methods = build_methods(cfg, parts)
+    methods = build_methods(cfg, seed_parts(parts, 0))
 
-    seeds = config_seeds(cfg)
     results, wall, rows = {}, {}, {}
     earlier = _earlier_rows(out) if cfg.resume else {}
-    by_seed = {s: build_methods(cfg, parts, seed=s) for s in seeds}  # each samples with its seed
+    # each seed's methods sample with that seed; with training seeds, the k-th evaluation
+    # seed acts with the k-th training seed's parts
+    by_seed = {s: build_methods(cfg, seed_parts(parts, k), seed=s) for k, s in enumerate(seeds)}
     for name, method in tqdm(methods.items(), desc="figure", disable=not cfg.progress):
         schedule_of_row = row_episodes(cfg, episodes, name)
         env_of_row = row_env(cfg, env_cfg, name)
-        key = row_key(method, env_of_row, schedule_of_row, seeds, int(cfg.num_envs))
+        seeded = [by_seed[s][name] for s in seeds]
+        retrained = len({json.dumps(_part_files(m), default=str) for m in seeded}) > 1
+        acting = seeded if retrained else method  # a row's key covers each seed's files
+        key = row_key(acting, env_of_row, schedule_of_row, seeds, int(cfg.num_envs))
         entry, result, seconds = earlier.get(name, ({}, None, None))
         if result is not None and entry.get("key") == key:
             log.info("resume: %s evaluated before (commit %s), kept", name, entry.get("commit"))
             # what it trained on is its checkpoints', read anew (a count added since)
-            result.sim_b_trajectories = method.used_sim_b_trajectories()
-            result.sim_b_frames = method.used_sim_b_frames()
+            result.sim_b_trajectories, result.sim_b_frames, result.training_cost = _used(seeded)
             results[name] = result
             if seconds is not None:
                 wall[name] = seconds
@@ -545,10 +615,14 @@ def run(cfg: DictConfig) -> dict[str, Path]:
                                          progress=bool(cfg.progress))  # fmt: skip
         wall[name] = round(time.perf_counter() - start, 1)
         log.info("%s: %d episodes in %.0f s", name, len(records), wall[name])
-        trajectories = method.used_sim_b_trajectories()
-        privileged = method.is_privileged()
-        results[name] = MethodResult(records, forces, trajectories, privileged=privileged,
-                                     sim_b_frames=method.used_sim_b_frames())  # fmt: skip
+        if retrained:  # the training seed of the parts that acted: the bootstrap's level
+            for record in records:
+                record[TRAIN_SEED] = seeds.index(record["seed"])
+        trajectories, frames, cost = _used(seeded if retrained else [method])
+        results[name] = MethodResult(records, forces, trajectories,
+                                     privileged=method.is_privileged(), sim_b_frames=frames,
+                                     training_cost=cost,
+                                     train_seeds=len(seeded) if retrained else 1)  # fmt: skip
         rows[name] = {"key": key, "commit": commit, "reused": False}
     meta = {
         "command": " ".join(["fcvp-rl figure", *sys.argv[1:]]),

@@ -94,6 +94,12 @@ class MethodResult:
         sim_b_frames: the sim-B env steps those trajectories hold, counted alike for every
             method (a collection's steps, a head's frames to its checkpoint); ``None``:
             unknown.
+        training_cost: what those steps cost the person (sim B stands in for one):
+            ``violation_sum`` (N), ``limit_passes``, ``peak_force`` (N)
+            (:data:`~fcvp_rl.algos.sac.TRAINING_COST`); ``None``: unknown.
+        train_seeds: the training seeds its parts were trained with (records of several
+            carry :data:`~fcvp_rl.stats.TRAIN_SEED`, and the counts and the cost are
+            their mean per seed).
     """
 
     records: list[dict]
@@ -102,6 +108,8 @@ class MethodResult:
     label: str | None = None
     privileged: bool = False
     sim_b_frames: int | None = None
+    training_cost: dict[str, float] | None = None
+    train_seeds: int = 1
 
 
 def _checked(results: Mapping[str, MethodResult]) -> dict[str, str]:
@@ -138,6 +146,8 @@ def method_metrics(
             "summary": summarize(r.records, resamples),
             "sim_b_trajectories": r.sim_b_trajectories,
             "sim_b_frames": r.sim_b_frames,
+            "training_cost": r.training_cost,
+            "train_seeds": r.train_seeds,
             "privileged": r.privileged,
         }
         for name, r in results.items()
@@ -208,6 +218,27 @@ EXCESS_NOTE = (
 )
 
 
+COST_COLUMNS = (
+    ("sim-B cost: summed violation (N)", "violation_sum", 1),
+    ("sim-B cost: limit passes", "limit_passes", 0),
+    ("sim-B cost: peak force (N)", "peak_force", 1),
+)
+"""The training-time cost columns: (heading, key of a method's ``training_cost``, decimals)."""
+COST_NOTE = (
+    " Sim-B cost: what the sim-B steps a method learned from cost the person while it"
+    " learned or collected them (sim B stands in for one): the summed violation"
+    " max(0, f - tau) over every step, the episodes that passed the safety limit and the"
+    " peak force."
+)
+SEEDS_NOTE = (
+    " A row of several training seeds evaluates its k-th seed's parts at the k-th"
+    " evaluation seed; its intervals resample the training seeds, then the episodes within"
+    " each (by region), so they cover retraining as well as evaluation; its counts and"
+    " cost are the mean per training seed. Every other row's intervals cover the episodes"
+    " only."
+)
+
+
 def comparison_table(metrics: Mapping[str, Any], protocol: str) -> str:
     """One protocol's comparison table (across regions) from ``metrics.json``'s data.
 
@@ -225,10 +256,16 @@ def comparison_table(metrics: Mapping[str, Any], protocol: str) -> str:
     fcvp = any("fcvp" in m["summary"]["all"] for m in methods.values())
     excess = any(EXCESS in m["summary"]["all"].get("fcvp", {}) for m in methods.values())
     frames = any(m.get("sim_b_frames") is not None for m in methods.values())
+    costs = any(m.get("training_cost") for m in methods.values())
+    retrained = any(m.get("train_seeds", 1) > 1 for m in methods.values())
     if protocol == "paper":
         head.append("sim-B trajectories (per region)")
         if frames:
             head.append("sim-B frames")
+        if costs:
+            head += [heading for heading, _, _ in COST_COLUMNS]
+        if retrained:
+            head.append("training seeds")
         if fcvp:
             head.append("infeasible steps")
         if excess:
@@ -241,6 +278,8 @@ def comparison_table(metrics: Mapping[str, Any], protocol: str) -> str:
         "",
         f"Mean [95% bootstrap interval] across regions; {PROTOCOL_NOTES[protocol]}"
         + (EXCESS_NOTE if protocol == "paper" and excess else "")
+        + (COST_NOTE if protocol == "paper" and costs else "")
+        + (SEEDS_NOTE if protocol == "paper" and retrained else "")
         + (
             " Paper columns: its Fig. 4 table (FleX sim B, its own force units)."
             if protocol == "paper" and paper
@@ -257,6 +296,12 @@ def comparison_table(metrics: Mapping[str, Any], protocol: str) -> str:
             cells.append(_trajectories(m["sim_b_trajectories"]))
             if frames:
                 cells.append("-" if m.get("sim_b_frames") is None else str(m["sim_b_frames"]))
+            if costs:
+                cost = m.get("training_cost") or {}
+                cells += ["-" if cost.get(key) is None else f"{cost[key]:.{digits}f}"
+                          for _, key, digits in COST_COLUMNS]  # fmt: skip
+            if retrained:
+                cells.append(str(m.get("train_seeds", 1)))
             if fcvp:
                 entry = s.get("fcvp", {}).get("infeasible_ratio")
                 cells.append("-" if entry is None else cell(entry, percent=True))
@@ -711,7 +756,8 @@ def load_figure(out_dir: str | Path) -> dict[str, Any]:
             if owner == name
         ]
         results[name] = MethodResult(recs, series, m["sim_b_trajectories"], m["label"],
-                                     m.get("privileged", False), m.get("sim_b_frames"))  # fmt: skip
+                                     m.get("privileged", False), m.get("sim_b_frames"),
+                                     m.get("training_cost"), m.get("train_seeds", 1))  # fmt: skip
     return {"results": results, "meta": metrics["meta"], "paper": metrics["paper"]}
 
 

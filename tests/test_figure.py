@@ -3,6 +3,7 @@ pipeline (smoke scale, tiny budgets) or from the committed checkpoints."""
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import subprocess
@@ -86,6 +87,36 @@ def test_figure_from_committed_checkpoints_evaluates_only(tmp_path, figure_files
     assert parts["vision_only"] == str(REPO / "results/vision_only_cpu/policy.pt")
     assert metrics["meta"]["stages"] == [] and metrics["paper"] is None
     assert metrics["methods"]["fcvp"]["sim_b_trajectories"] == 180
+
+
+def test_parts_of_several_training_seeds_act_at_their_evaluation_seeds(tmp_path, figure_files):
+    """``checkpoints.<part>: [one file per training seed]``: the k-th evaluation seed acts
+    with the k-th file; its records carry the training seed (the hierarchical bootstrap's
+    level), and the table says how many seeds a row has."""
+    shipped = REPO / "results/fcvp_cpu/force_model/force_model.pt"
+    second = tmp_path / "force_model_s1.pt"  # another seed's file (the same weights)
+    second.write_bytes(shipped.read_bytes())
+    run = tmp_path / "run"
+    proc = fcvp_rl_figure("scale=smoke", "train=false", "methods=[force_only,vision_only]",
+                          f"checkpoints.force_model=[{shipped},{second}]", "seeds=[0,1]",
+                          "paper=false", *TINY, f"hydra.run.dir={run}", cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    metrics = check_artefacts(run, ["force_only", "vision_only"], figure_files)
+    force_only, vision_only = (metrics["methods"][n] for n in ("force_only", "vision_only"))
+    assert force_only["train_seeds"] == 2 and vision_only["train_seeds"] == 1
+    assert force_only["sim_b_trajectories"] == 180  # the mean per training seed
+    with open(run / "episodes.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    seeds = {name: {(r["seed"], r["train_seed"]) for r in rows if r["policy"] == name}
+             for name in ("force_only", "vision_only")}  # fmt: skip
+    assert seeds["force_only"] == {("0", "0"), ("1", "1")}  # seed k acts with file k
+    assert seeds["vision_only"] == {("0", ""), ("1", "")}
+    assert "training seeds" in (run / "table.md").read_text()
+
+    proc = fcvp_rl_figure("scale=smoke", "train=false", "methods=[force_only]",
+                          f"checkpoints.force_model=[{shipped},{second}]", "seeds=[0,1,2]",
+                          *TINY, f"hydra.run.dir={tmp_path}/bad", cwd=tmp_path)  # fmt: skip
+    assert proc.returncode != 0 and "as many evaluation seeds" in proc.stderr
 
 
 TOY_TRAINED = '''

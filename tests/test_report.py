@@ -13,6 +13,7 @@ import pytest
 from fcvp_rl.evaluate import FORCE_COLUMNS, cell
 from fcvp_rl.prose import TEMPLATE, TemplateError
 from fcvp_rl.report import (
+    COST_COLUMNS,
     DISCUSSION,
     FILES,
     MethodResult,
@@ -234,3 +235,26 @@ def test_the_infeasible_excess_column_only_where_fcvp_recorded_it(written, tmp_p
     assert paper["FCVP (ours)"][column] == cell(summary["fcvp"]["infeasible_excess_n"])
     assert np.isfinite(summary["fcvp"]["infeasible_excess_n"]["value"])  # the NaN left out
     assert paper["vision_only"][column] == "-"
+
+
+def test_training_cost_and_training_seeds_are_columns_that_round_trip(tmp_path):
+    results = _results()
+    results["fcvp"].training_cost = {"violation_sum": 1234.56, "limit_passes": 7,
+                                     "peak_force": 21.04}  # fmt: skip
+    results["vision_only"].training_cost = {"violation_sum": 0.0, "limit_passes": 0,
+                                            "peak_force": 0.0}  # fmt: skip
+    results["fcvp"].train_seeds = 3
+    paths = write_figure(tmp_path, results, META, None, resamples=0)
+    cells = _table_rows(paths["table"], "paper")
+    head = cells["method"]
+    columns = [head.index(h) for h, _, _ in COST_COLUMNS]
+    assert [cells["FCVP (ours)"][c] for c in columns] == ["1234.6", "7", "21.0"]
+    assert [cells["vision_only"][c] for c in columns] == ["0.0", "0", "0.0"]
+    assert [cells["random"][c] for c in columns] == ["-", "-", "-"]  # unknown
+    seeds = head.index("training seeds")
+    assert (cells["FCVP (ours)"][seeds], cells["random"][seeds]) == ("3", "1")
+    text = paths["table"].read_text()
+    assert "Sim-B cost:" in text and "cover retraining" in text
+    back = load_figure(tmp_path)["results"]
+    assert back["fcvp"].training_cost == results["fcvp"].training_cost
+    assert back["fcvp"].train_seeds == 3 and back["random"].train_seeds == 1
