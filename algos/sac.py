@@ -429,9 +429,17 @@ safety limit (each ends its episode), and the peak force, N. Read off the env's 
 trainer does; the learner never reads them)."""
 
 
+COST_METRICS = ("force_violation", "safety_stop", "force")
+"""The env metrics :data:`TRAINING_COST` is read from."""
+
+
+def costed(data: TensorDictBase) -> bool:
+    """Whether collected ``data`` keeps the metrics of :data:`TRAINING_COST`."""
+    return all(k in data["next"] for k in COST_METRICS)
+
+
 def _add_training_cost(cost: dict[str, Any], step: TensorDictBase) -> None:
-    keys = ("force_violation", "safety_stop", "force")
-    if not all(k in step for k in keys):
+    if not all(k in step for k in COST_METRICS):
         return
     cost["violation_sum"] += float(step["force_violation"].sum())
     cost["limit_passes"] += int(step["safety_stop"].sum())
@@ -672,8 +680,9 @@ def train_sac(
                         stats.setdefault(k, []).append(v)
                 collector.update_policy_weights_()
             reward = float(data["next", "reward"].mean())
-            log({"train/reward": reward, "train/updates": updates,
-                 **{f"train/{k}": sum(v) / len(v) for k, v in stats.items()}})  # fmt: skip
+            paid = {f"cost/{k}": v for k, v in cost.items()} if costed(data) else {}
+            log({"train/reward": reward, "train/updates": updates, "train/episodes": episodes,
+                 **{f"train/{k}": sum(v) / len(v) for k, v in stats.items()}, **paid})  # fmt: skip
             bar.update(frames - before)
             bar.set_postfix(reward=f"{reward:.3f}", updates=updates)
 

@@ -138,7 +138,7 @@ def train_head(
 ) -> dict[str, Any]:
     """Trains ``cfg.method``'s head (see :class:`HeadMethod`); returns a summary."""
     from fcvp_rl import splits
-    from fcvp_rl.algos.sac import SACConfig, train_sac, worker_share
+    from fcvp_rl.algos.sac import COST_METRICS, SACConfig, train_sac, worker_share
     from fcvp_rl.envs import Episode, load_env_config, make_env_from_config
     from fcvp_rl.evaluate import evaluate, validation_options
     from fcvp_rl.models.heads import HeadConfig, make_head_actor, make_head_critic
@@ -182,7 +182,7 @@ def train_head(
                                        reward=reward, **share)  # fmt: skip
             # the cost the training pays in sim B (algos.sac.TRAINING_COST), beside safe
             # RL's signal; the replay buffer stores only what the learner reads
-            keep = ("cost",) * constrained + ("force_violation", "safety_stop", "force")
+            keep = ("cost",) * constrained + COST_METRICS
             view = env.policy_view(keep=keep)
             view.append_transform(vision_transforms(pi_v, residual_scale,
                                                     anchor=frames_cfg.bc_weight > 0))  # fmt: skip
