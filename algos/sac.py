@@ -610,9 +610,8 @@ def train_sac(
         _remove_stale_buffers(out_dir, keep=buffer_dir)
 
     logger = None
-    if cfg.logger:
-        if resume:
-            _drop_rows_after(out_dir / "logs", frames)
+    if cfg.logger:  # a fresh run drops the rows of one stopped before its first checkpoint
+        _drop_rows_after(out_dir / "logs", frames)
         logger = get_logger(cfg.logger, logger_name=str(out_dir), experiment_name="logs")
 
     def log(scalars: dict[str, float]) -> None:

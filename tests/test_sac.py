@@ -261,6 +261,18 @@ def test_snapshots_at_episode_counts_for_learning_curves(tmp_path: Path) -> None
     assert all(torch.equal(v, modules["actor"].state_dict()[k]) for k, v in last.items())
 
 
+def test_a_fresh_run_drops_the_log_rows_of_one_stopped_before_its_first_checkpoint(
+    tmp_path: Path,
+) -> None:
+    stale = tmp_path / "logs" / "scalars" / "train" / "reward.csv"
+    stale.parent.mkdir(parents=True)
+    stale.write_text("20,9.9\n")  # a killed run's row: no last.pt to resume from
+    torch.manual_seed(0)
+    run(tmp_path, make_modules())
+    rows = stale.read_text().split()
+    assert "20,9.9" not in rows and [r.split(",")[0] for r in rows] == ["20", "40"]
+
+
 def test_a_resumed_run_never_writes_a_snapshot_twice(tmp_path: Path) -> None:
     """A run stopped after a snapshot resumes from a checkpoint at least as late, so the
     snapshot stays the one the run's own history wrote."""
