@@ -82,6 +82,11 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         target="fcvp_rl.diagnose:run",
         help="A force model against the simulator: rank correlation, feasibility, regret.",
     ),
+    "curves": Subcommand(
+        config_name="curves",
+        target="fcvp_rl.curves:run",
+        help="A head's learning curves over its training seeds: validation with intervals.",
+    ),
     "card": Subcommand(
         config_name="card",
         target="fcvp_rl.cards:run_card",

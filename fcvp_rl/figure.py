@@ -417,6 +417,7 @@ def row_key(method: Any, env: dict[str, Any], episodes: list, seeds: list[int],
         >>> a == row_key(make_method({"name": "vision_random"}), {}, [], [1], 4)
         False
     """
+
     def options_of(m: Any) -> dict[str, Any]:
         return {f.name: getattr(m, f.name) for f in dataclasses.fields(m)}
 
