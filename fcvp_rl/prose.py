@@ -58,9 +58,9 @@ percentages and integer ranges."""
 WORDS: dict[str, tuple[re.Pattern, tuple[str, ...]]] = {
     "interval": (
         re.compile(r"\b(?:apart|separated|distinguishable|indistinguishable)\b", re.I),
-        ("above", "below", "count_above", "count_below"),
+        ("above", "below", "count_above", "count_below", "verdict"),
     ),
-    "overlap": (re.compile(r"\boverlap\w*", re.I), ("overlapping", "count_overlapping")),
+    "overlap": (re.compile(r"\boverlap\w*", re.I), ("overlapping", "count_overlapping", "verdict")),
     "extreme": (re.compile(r"\b(?:lowest|highest)\b", re.I), ("lowest", "highest")),
 }
 """Comparison words: each may stand outside a placeholder only in a sentence that has a
@@ -320,6 +320,9 @@ FUNCTIONS: dict[str, str] = {
     "count_below": "A METRIC [ROW ...]: how many rows lie wholly below A's interval",
     "count_above": "A METRIC [ROW ...]: how many rows lie wholly above A's interval",
     "count_overlapping": "A METRIC [ROW ...]: how many rows overlap A's interval",
+    "verdict": "A METRIC [ROW ...]: whose interval lies wholly below whose: 'X's interval "
+    "lies wholly below A's' (any such X first) | 'A's interval lies wholly below every other "
+    "row's' | 'no row's interval lies wholly below A's, and X overlaps it'",
     "range": "METRIC ROW [ROW ...]: 'min-max' of the rows' values",
     "count": "ROW [ROW ...] | all: how many rows",
     "vs": "X Y: 'lower' | 'higher' | 'equal', two values (a JSON path, a log, a row's "
@@ -387,6 +390,21 @@ def _call(data: FolderData, name: str, args: list[str], spec: str | None = None)
         if name.startswith("count_"):
             return str(len(hits))
         return _join([data.row(r)["label"] for r in hits])
+    if name == "verdict":
+        need(2)
+        a, metric = args[:2]
+        sides = {r: _compare(data, a, r, metric) for r in _rows(data, args[2:], exclude=a)}
+        label = data.row(a)["label"]
+        below = [data.row(r)["label"] for r, side in sides.items() if side == 1]
+        if below:  # a row better than A on a lower-is-better metric: said first
+            plural = len(below) > 1
+            return (f"{_join(below)}'s interval{'s' * plural} {'lie' if plural else 'lies'} "
+                    f"wholly below {label}'s")  # fmt: skip
+        overlap = [data.row(r)["label"] for r, side in sides.items() if side == 0]
+        if not overlap:
+            return f"{label}'s interval lies wholly below every other row's"
+        verb = "overlaps" if len(overlap) == 1 else "overlap"
+        return f"no row's interval lies wholly below {label}'s, and {_join(overlap)} {verb} it"
     if name == "range":
         need(2)
         values = [_value_of(data, r, args[0]) for r in _rows(data, args[1:])]

@@ -47,6 +47,19 @@ DATA = FolderData.from_metrics(METRICS)
         ("{{ below b paper.force_violation }}", "A and C"),
         ("{{ below a paper.force_violation }}", "none"),
         ("{{ count_above a paper.force_violation }}", "1"),
+        ("{{ verdict b paper.force_violation }}", "A and C's intervals lie wholly below B's"),
+        (
+            "{{ verdict a paper.force_violation }}",
+            "no row's interval lies wholly below A's, and C overlaps it",
+        ),
+        (
+            "{{ verdict a paper.force_violation a b }}",
+            "A's interval lies wholly below every other row's",
+        ),
+        (
+            "{{ verdict c paper.force_violation }}",
+            "no row's interval lies wholly below C's, and A overlaps it",
+        ),
         ("{{ range paper.force_violation a c }}", "0.500-0.550"),
         ("{{ count all }}", "3"),
         ("{{ vs a.paper.force_violation b.paper.force_violation }}", "lower"),
