@@ -36,7 +36,7 @@ from fcvp_rl.evaluate import (
     write_forces_csv,
 )
 from fcvp_rl.prose import README_TEMPLATE, TEMPLATE, TemplateError, render_folder
-from fcvp_rl.stats import RESAMPLES, comparison_sentences, summarize
+from fcvp_rl.stats import RESAMPLES, comparison_sentences, separated, summarize
 
 FILES = {
     "table": "table.md",
@@ -408,7 +408,108 @@ def card_markdown(metrics: Mapping[str, Any]) -> str:
     if sentences:
         lines += ["## FCVP against each method (95% intervals)", ""]
         lines += [f"- {s}" for s in sentences] + [""]
+    claims = paper_claims(metrics)
+    if claims:
+        lines += ["## The paper's claims against this figure", "",
+                  "The paper's Fig. 4 (FleX sim B, its own force units) beside this figure's "
+                  "`paper` protocol, over the rows of the paper's methods; a claim holds here "
+                  "only where the 95% intervals decide it.", "",
+                  "| claim | the paper | this figure |", "|---|---|---|",
+                  *(f"| {c} | {p} | {o} |" for c, p, o in claims), ""]  # fmt: skip
     return "\n".join(lines)
+
+
+def paper_claims(metrics: Mapping[str, Any]) -> list[tuple[str, str, str]]:
+    """The paper's Fig. 4 claims, each as (claim, what the paper's table shows, what this
+    figure shows by its intervals), over the rows named as the paper's methods; none
+    unless the paper's numbers and every one of its methods are there (the figure, not a
+    study of some of them).
+
+    Examples:
+        >>> row = lambda v, lo, hi: {"label": "x", "sim_b_trajectories": 4, "summary": {"all":
+        ...     {"paper": {"force_violation": {"value": v, "ci": [lo, hi]},
+        ...                "dressed_ratio": {"value": 0.7, "ci": [0.6, 0.8]}}}}}
+        >>> paper = {k: PAPER_SIM2SIM[k] for k in ("fcvp", "vision_only")}
+        >>> m = {"methods": {"fcvp": row(1, 0.5, 1.5), "vision_only": row(3, 2, 4)},
+        ...      "paper": paper}
+        >>> paper_claims(m)[0][2]
+        'yes: every other row lies wholly above'
+    """
+    paper, methods = metrics.get("paper"), metrics["methods"]
+    if not paper or not set(paper) <= set(methods):
+        return []
+    ours = list(paper)
+    others = [n for n in ours if n != "fcvp"]
+
+    def entry(name: str, key: str) -> Mapping:
+        return methods[name]["summary"]["all"]["paper"][key]
+
+    def labels(names: list[str]) -> str:
+        return ", ".join(methods[n]["label"] for n in names)
+
+    def lowest(names: list[str], key: str) -> str:
+        return min(names, key=lambda n: entry(n, key)["value"])
+
+    claims = []
+    # 1. FCVP violates least
+    sides = {n: separated(entry(n, "force_violation"), entry("fcvp", "force_violation"))
+             for n in others}  # fmt: skip
+    below = [n for n, s in sides.items() if s < 0]
+    overlap = [n for n, s in sides.items() if s == 0]
+    theirs = [paper[n]["force_violation"] for n in others]
+    if below:
+        found = f"no: {labels(below)} lie{'s' * (len(below) == 1)} wholly below FCVP"
+    elif overlap:
+        found = f"undecided: {labels(overlap)} overlap{'s' * (len(overlap) == 1)} FCVP"
+    else:
+        found = "yes: every other row lies wholly above"
+    claims.append((
+        "FCVP's average violation is the lowest",
+        f"{'yes' if paper['fcvp']['force_violation'] < min(theirs) else 'no'}: "
+        f"{paper['fcvp']['force_violation']:.2f} against {min(theirs):.2f}-{max(theirs):.2f}",
+        found,
+    ))  # fmt: skip
+    # 2. FCVP dresses as much as Vision Only
+    if "vision_only" in methods:
+        side = separated(entry("fcvp", "dressed_ratio"), entry("vision_only", "dressed_ratio"))
+        words = {0: "yes: the intervals overlap", -1: "no: lower, the intervals apart",
+                 1: "more: higher, the intervals apart"}  # fmt: skip
+        ratio = {n: paper[n]["dressed_ratio"] for n in ("fcvp", "vision_only")}
+        claims.append(("FCVP dresses about as much as Vision Only",
+                       f"{ratio['fcvp']:.2f} against {ratio['vision_only']:.2f}",
+                       f"{words[side]} ({entry('fcvp', 'dressed_ratio')['value']:.3f} against "
+                       f"{entry('vision_only', 'dressed_ratio')['value']:.3f})"))  # fmt: skip
+    # 3. the safe-RL baseline is the baselines' safest
+    if "multimodal_safe_rl" in others and len(others) > 1:
+        rest = [n for n in others if n != "multimodal_safe_rl"]
+        safe = entry("multimodal_safe_rl", "force_violation")
+        apart = [n for n in rest if separated(safe, entry(n, "force_violation")) < 0]
+        best = lowest(others, "force_violation")
+        theirs_best = min(others, key=lambda n: paper[n]["force_violation"])
+        claims.append((
+            "SAC-Lagrangian violates least among the baselines",
+            f"{'yes' if theirs_best == 'multimodal_safe_rl' else 'no'}: "
+            f"{paper['multimodal_safe_rl']['force_violation']:.2f}",
+            f"lowest point estimate: {methods[best]['label']}; SAC-Lagrangian wholly below "
+            f"{labels(apart) or 'none'} of the {len(rest)} other baselines",
+        ))  # fmt: skip
+    # 4. the RL baselines need far more sim-B data
+    heads = [n for n in others if n in ("multimodal", "force_residual", "multimodal_safe_rl")]
+    if heads:
+        counts = [methods[n].get("sim_b_trajectories") for n in heads]
+        fcvp_count = methods["fcvp"].get("sim_b_trajectories")
+        known = [c for c in counts if c is not None]
+        paper_heads = [paper[n]["sim_b_trajectories"] for n in heads]
+        found = "unknown" if not known or fcvp_count is None else (
+            f"{min(known) / len(REGIONS):.0f}-{max(known) / len(REGIONS):.0f} per region "
+            f"against FCVP's {fcvp_count / len(REGIONS):.0f}")  # fmt: skip
+        frames = [methods[n].get("sim_b_frames") for n in [*heads, "fcvp"]]
+        if None not in frames:
+            found += f" (frames: {min(frames[:-1])}-{max(frames[:-1])} against {frames[-1]})"
+        claims.append(("The RL baselines use far more sim-B trajectories than FCVP",
+                       f"{min(paper_heads)}-{max(paper_heads)} per region against "
+                       f"{paper['fcvp']['sim_b_trajectories']}", found))  # fmt: skip
+    return claims
 
 
 def write_card(out_dir: str | Path) -> Path:
@@ -788,6 +889,7 @@ __all__ = [
     "figure_tables",
     "load_figure",
     "method_metrics",
+    "paper_claims",
     "readme_tables",
     "replot",
     "write_card",

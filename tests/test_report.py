@@ -16,9 +16,11 @@ from fcvp_rl.report import (
     COST_COLUMNS,
     DISCUSSION,
     FILES,
+    PAPER_SIM2SIM,
     MethodResult,
     load_figure,
     method_metrics,
+    paper_claims,
     replot,
     write_card,
     write_figure,
@@ -258,3 +260,28 @@ def test_training_cost_and_training_seeds_are_columns_that_round_trip(tmp_path):
     back = load_figure(tmp_path)["results"]
     assert back["fcvp"].training_cost == results["fcvp"].training_cost
     assert back["fcvp"].train_seeds == 3 and back["random"].train_seeds == 1
+
+
+def test_the_paper_claims_table_says_no_where_a_baseline_lies_below_fcvp():
+    def row(label, violation, ratio=0.7, count=0):
+        entry = {"force_violation": {"value": violation, "ci": [violation - 0.1, violation + 0.1]},
+                 "dressed_ratio": {"value": ratio, "ci": [ratio - 0.05, ratio + 0.05]}}  # fmt: skip
+        return {"label": label, "sim_b_trajectories": count, "sim_b_frames": count * 100,
+                "summary": {"all": {"paper": entry}}}  # fmt: skip
+
+    methods = {"fcvp": row("FCVP", 0.5, count=180), "vision_only": row("VO", 1.0, ratio=0.9),
+               "force_only": row("FO", 0.55), "multimodal": row("MM", 1.0, count=400),
+               "force_residual": row("FR", 1.0, count=400),
+               "multimodal_safe_rl": row("SL", 0.1, count=800)}  # fmt: skip
+    claims = {c: (p, o) for c, p, o in paper_claims({"methods": methods, "paper": PAPER_SIM2SIM})}
+    lowest = claims["FCVP's average violation is the lowest"]
+    assert lowest == ("yes: 2.65 against 4.83-45.45", "no: SL lies wholly below FCVP")
+    assert claims["FCVP dresses about as much as Vision Only"][1].startswith("no: lower")
+    assert claims["SAC-Lagrangian violates least among the baselines"][1] == (
+        "lowest point estimate: SL; SAC-Lagrangian wholly below VO, FO, MM, FR of the 4 "
+        "other baselines"
+    )
+    data = claims["The RL baselines use far more sim-B trajectories than FCVP"][1]
+    assert data == "100-200 per region against FCVP's 45 (frames: 40000-80000 against 18000)"
+    del methods["force_only"]  # a study of some of the paper's methods: no claims table
+    assert paper_claims({"methods": methods, "paper": PAPER_SIM2SIM}) == []
