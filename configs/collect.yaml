@@ -13,8 +13,8 @@ defaults:
 policy: scripted          # a vision-policy checkpoint (the paper's pi_v) | scripted | random
 p: 0.1                    # probability of executing a uniform action from [-1, 1]^6 instead (the paper's p)
 sample: true              # the policy samples its TanhNormal (the paper's a ~ pi_v(o)); false: its mode
-split: train              # train (bodies 0-35; 30-35 validate the model) | heldout (36-44, reporting only)
-size: cpu                 # smoke (8 trajectories) | cpu (9 bodies x 5 garments x 4 regions = 180) | paper (720); heldout: 4 | 60 | 180
+split: train              # train (bodies 0-35, 45-53; 30-35 validate the model) | heldout (36-44, reporting only)
+size: cpu                 # smoke (8 trajectories) | cpu (9 bodies x 5 garments x 4 regions = 180) | paper (900: 225 per region); heldout: 4 | 60 | 180
 bodies: null              # bodies of the split to use instead of the size's, e.g. [0, 1, 30]
 regions: [0, 1, 2, 3]     # arm-pose regions (forward, bent, abducted, lowered)
 garments: [gown, cardigan_1, cardigan_2, cardigan_3, cardigan_4]

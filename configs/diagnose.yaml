@@ -8,7 +8,7 @@ defaults:
   - _self_
 force_model: ???         # the force dynamics model checkpoint under test
 policy: results/vision_only_cpu/policy.pt   # the vision policy whose rollouts give the states
-split: heldout           # heldout (bodies 36-44) | train (bodies 0-35)
+split: heldout           # heldout (bodies 36-44) | train (bodies 0-35, 45-53)
 size: smoke              # schedule size: smoke | cpu | paper (fcvp_rl.splits)
 regions: [0, 1, 2, 3]
 garments: [gown, cardigan_1, cardigan_2, cardigan_3, cardigan_4]

@@ -11,8 +11,8 @@ defaults:
   - _self_               #   method=fcvp method.policy_path=...
 policy: scripted         # scripted (privileged teacher) | random | a checkpoint path; unused with method=
 compare: []              # more policies on the same episodes, beside it in the table: [scripted,random]
-split: heldout           # heldout (bodies 36-44 of every region) | train (bodies 0-35)
-size: cpu                # smoke (4 episodes) | cpu (bodies 36, 40, 44: 60) | paper (all: 180); train: 4 | 60 | 720
+split: heldout           # heldout (bodies 36-44 of every region) | train (bodies 0-35, 45-53)
+size: cpu                # smoke (4 episodes) | cpu (bodies 36, 40, 44: 60) | paper (all: 180); train: 4 | 60 | 900
 regions: [0, 1, 2, 3]    # arm-pose regions of the schedule (forward, bent, abducted, lowered)
 garments: [gown, cardigan_1, cardigan_2, cardigan_3, cardigan_4]
 num_envs: 16             # episodes stepped together

@@ -30,7 +30,7 @@ resume: false             # train=true: skip finished stages, continue an interr
 stage_launcher:           # where train=true's (and a study's) stages run
   cluster: null           # null: a subprocess here | local | slurm: a job of submitit's executor each, waited for
   parameters: {}          # submitit's executor parameters: timeout_min, slurm_partition, gpus_per_node, cpus_per_task, ...
-split: heldout            # heldout (reported) | train (bodies 0-35, for tuning)
+split: heldout            # heldout (reported) | train (bodies 0-35, 45-53, for tuning)
 size: null                # the schedule's size; null: the scale's (smoke: 4 episodes, cpu: 60, paper: 180)
 num_envs: 16              # episodes stepped together
 seed: 0                   # env, policy and training seed

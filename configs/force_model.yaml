@@ -50,7 +50,7 @@ budgets:                  # fcvp_rl.algos.force_regression.ForceTrainConfig per 
     eval_batch_size: 256
     cache_geometry: true    # encoder sampling/neighbours once per row (~6 kB a row)
     logger: csv
-  paper:  # data: fcvp-rl collect size=paper (720 trajectories)
+  paper:  # data: fcvp-rl collect size=paper +env.stop_at_limit=false (900 trajectories)
     epochs: 200
     batch_size: 256
     lr: 3.0e-4

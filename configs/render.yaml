@@ -11,7 +11,7 @@ source: env              # env: a DressingEnv episode; sleeve: the solver's refe
 episode:                 # source=env
   garment: gown          # gown, cardigan_1 .. cardigan_4
   region: 1              # arm-pose region 0..3 (forward, bent, abducted, lowered)
-  body: 0                # body shape 0..44
+  body: 0                # body shape 0..53 (36-44 held out)
   policy: scripted       # scripted (privileged controller) or random
   steps: 40              # at most; the env's episode rule (its safety stop) may end it sooner
   seed: 0                # the env's seed (point-cloud noise) and the random actions'

@@ -72,7 +72,9 @@ from torch import Tensor
 from .cloth.colliders import Colliders
 
 REGIONS: tuple[str, ...] = ("forward", "bent", "abducted", "lowered")
-BODIES_PER_REGION = 45
+BODIES_PER_REGION = 54
+"""Body shapes per region: 0-35 and 45-53 train, 36-44 are held out (``fcvp_rl.splits``);
+each is drawn from its own generator, so adding bodies left the first 45 as they were."""
 CAPSULE_NAMES: tuple[str, ...] = ("torso", "shoulder", "upper_arm", "forearm", "hand")
 
 # (low, high) of each uniform draw, metres; the torso radius is further capped below.
@@ -168,7 +170,7 @@ def sample_body(region: int, index: int, seed: int = 0) -> Body:
 
     Args:
         region: arm-pose region, ``0 .. 3`` (see :data:`REGIONS`).
-        index: body shape within the region, ``0 .. 44``.
+        index: body shape within the region, ``0 .. BODIES_PER_REGION - 1``.
         seed: selects another population of bodies.
 
     Returns:

@@ -81,7 +81,7 @@ class Episode:
 
     Args:
         region: arm-pose region, ``0..3``.
-        body: body shape within the region, ``0..44``.
+        body: body shape within the region, ``0 .. BODIES_PER_REGION - 1``.
         garment: a garment name of :data:`~fcvp_rl.envs.garments.GARMENTS`.
         elastic_scale: spring scale of the garment (the elastic family).
     """
@@ -115,7 +115,7 @@ class ScenarioConfig:
             (the cloth is padded to the largest).
         elastic_scales: spring scales sampled per episode (the elastic family).
         regions: arm-pose regions to sample bodies from.
-        body_indices: body shapes to sample within each region (default all 45).
+        body_indices: body shapes to sample within each region (default all of them).
         episodes: a deterministic schedule of :class:`Episode` entries (or tuples
             ``(region, body, garment[, elastic_scale])``) that resets walk through in
             order, slot by slot, cycling; ``None``: sample from the fields above.

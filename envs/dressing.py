@@ -49,7 +49,7 @@ class DressingEnv(EnvBase):
     stop and the episode rule are :class:`~fcvp_rl.envs.task.DressingTask`'s.
 
     **Randomizations.** Per slot and reset, from the slot's seeded generator: the body
-    (``regions`` x ``body_indices``: 4 arm poses x 45 shapes), the garment (any slot
+    (``regions`` x ``body_indices``: 4 arm poses x 54 shapes), the garment (any slot
     holds any of ``garments``) and its elastic scale; or the next :class:`Episode` of
     the ``episodes`` schedule, slot by slot. The garment is placed with its armhole
     around the fingers and settles, held, for ``settle_steps``; settled states are

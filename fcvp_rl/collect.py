@@ -27,9 +27,9 @@ Sizes (``split="train"``; ``heldout`` for a report-only set of new people):
 - ``cpu``: bodies 0, 5, 10, 15, 20, 25, 29 (training) and 30, 35 (validation for
   early stopping) x 5 garments x 4 regions = 180 trajectories (held out: bodies 36,
   40, 44, 60 trajectories);
-- ``paper``: every body of the split: 36 x 5 x 4 = 720 (held out: 180). The paper
-  collected 45 x 5 = 225 per region; its 45 people are our 36 training bodies here,
-  as the protocol keeps bodies 36-44 for reported numbers.
+- ``paper``: every body of the split: 45 x 5 x 4 = 900, the paper's 225 per region
+  (one trajectory per body mesh and garment; held out: 180). Collect it as the paper
+  protocol scores, to the horizon: ``+env.stop_at_limit=false`` (``docs/training.md``).
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def collect_schedule(
     """The trajectories to collect: one per region, body and garment (see the module doc).
 
     Args:
-        split: ``"train"`` (bodies 0-35) or ``"heldout"`` (36-44, for reporting only).
+        split: ``"train"`` (bodies 0-35, 45-53) or ``"heldout"`` (36-44, for reporting only).
         size: ``"smoke"``, ``"cpu"`` or ``"paper"``.
         regions: arm-pose regions.
         garments: garment names; ``smoke`` takes one per (region, body), cycling.

@@ -1,15 +1,18 @@
 """The evaluation protocol's body splits and episode schedules (see docs/evaluation.md).
 
-Per arm-pose region the 45 procedural bodies split into **training** bodies 0-35
-(policy training, data collection, tuning) and **held-out** bodies 36-44 (reported
-numbers). A schedule is a fixed list of :class:`~fcvp_rl.envs.config.Episode`
+Per arm-pose region the 54 procedural bodies split into 45 **training** bodies, 0-35
+and 45-53 (policy training, data collection, tuning), and 9 **held-out** bodies 36-44
+(reported numbers). The paper collects one trajectory per body mesh and garment, 45 x 5
+= 225 per region; bodies 45-53 were added (each body has its own generator, so the
+first 45 did not change) to give that many training bodies without touching the
+held-out ones. A schedule is a fixed list of :class:`~fcvp_rl.envs.config.Episode`
 entries, region-major, then body, then garment: the same list for every method and
 seed, so methods are compared episode by episode. Named sizes:
 
 - ``paper``: every body of the split x every garment x every region (held out:
-  9 x 5 x 4 = 180 episodes; train: 36 x 5 x 4 = 720).
-- ``cpu``: three bodies per region, the first, middle and last of the split (held out:
-  36, 40, 44; train: 0, 18, 35) x every garment x every region (60 episodes).
+  9 x 5 x 4 = 180 episodes; train: 45 x 5 x 4 = 900).
+- ``cpu``: three bodies per region (held out: 36, 40, 44, its first, middle and last;
+  train: 0, 18, 35) x every garment x every region (60 episodes).
 - ``smoke``: one episode per region, the split's first body (36 or 0), the garment
   cycling with the region (gown, cardigan_1, cardigan_2, cardigan_3): 4 episodes.
 """
@@ -22,17 +25,20 @@ from collections.abc import Sequence
 from fcvp_rl.envs.bodies import BODIES_PER_REGION, REGIONS
 from fcvp_rl.envs.config import ALL_GARMENTS, Episode
 
-TRAIN_BODIES: tuple[int, ...] = tuple(range(36))
-"""Body indices 0-35 of every region: training, data collection and tuning."""
-
-HELDOUT_BODIES: tuple[int, ...] = tuple(range(36, BODIES_PER_REGION))
+HELDOUT_BODIES: tuple[int, ...] = tuple(range(36, 45))
 """Body indices 36-44 of every region: the evaluation bodies no method trains on."""
+
+TRAIN_BODIES: tuple[int, ...] = tuple(
+    i for i in range(BODIES_PER_REGION) if i not in HELDOUT_BODIES
+)
+"""Body indices 0-35 and 45-53 of every region (45): training, data collection, tuning."""
 
 SPLITS: dict[str, tuple[int, ...]] = {"train": TRAIN_BODIES, "heldout": HELDOUT_BODIES}
 """Split name -> its body indices (the same in every region)."""
 
 CPU_BODIES: dict[str, tuple[int, ...]] = {"train": (0, 18, 35), "heldout": (36, 40, 44)}
-"""The ``cpu`` size's bodies: first, middle and last of each split."""
+"""The ``cpu`` size's bodies: first, middle and last of bodies 0-35 (training) and of
+the held-out split."""
 
 SIZES: tuple[str, ...] = ("smoke", "cpu", "paper")
 """The named schedule sizes, smallest first."""
@@ -70,7 +76,7 @@ def schedule(
 
     Args:
         split: ``"heldout"`` (bodies 36-44, for reported numbers) or ``"train"``
-            (bodies 0-35, for tuning and data collection).
+            (bodies 0-35 and 45-53, for tuning and data collection).
         size: ``"smoke"``, ``"cpu"`` or ``"paper"`` (see the module docstring).
         regions: arm-pose regions, indices into :data:`~fcvp_rl.envs.bodies.REGIONS`.
         garments: garment names of :data:`~fcvp_rl.envs.config.ALL_GARMENTS`.

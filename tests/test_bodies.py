@@ -101,7 +101,10 @@ def test_regions_have_distinct_forearm_directions(all_bodies):
     means = []
     for region in range(len(REGIONS)):
         fore = torch.stack(
-            [all_bodies[(region, i)].wrist - all_bodies[(region, i)].elbow for i in range(45)]
+            [
+                all_bodies[(region, i)].wrist - all_bodies[(region, i)].elbow
+                for i in range(BODIES_PER_REGION)
+            ]
         )
         means.append(_unit(_unit(fore).mean(0)))
     for r1, r2 in itertools.combinations(range(len(REGIONS)), 2):
@@ -179,7 +182,7 @@ def test_arm_is_clear_of_the_torso(all_bodies):
 
 @pytest.mark.parametrize(
     ("region", "index", "match"),
-    [(4, 0, "region"), (-1, 0, "region"), (0, 45, "index"), (2, -1, "index")],
+    [(4, 0, "region"), (-1, 0, "region"), (0, BODIES_PER_REGION, "index"), (2, -1, "index")],
 )
 def test_bad_region_or_index_raises(region, index, match):
     with pytest.raises(ValueError, match=match):

@@ -36,7 +36,7 @@ FAST = dict(substeps=10, settle_steps=3)
 
 @pytest.mark.parametrize(
     "split, bodies, sizes",
-    [("heldout", HELDOUT_BODIES, (4, 60, 180)), ("train", TRAIN_BODIES, (4, 60, 720))],
+    [("heldout", HELDOUT_BODIES, (4, 60, 180)), ("train", TRAIN_BODIES, (4, 60, 900))],
 )
 def test_schedule_sizes_use_only_the_splits_bodies(split, bodies, sizes):
     for size, n in zip(("smoke", "cpu", "paper"), sizes, strict=True):
@@ -52,7 +52,9 @@ def test_schedule_sizes_use_only_the_splits_bodies(split, bodies, sizes):
 
 def test_schedule_contents_and_disjoint_splits():
     assert set(TRAIN_BODIES).isdisjoint(HELDOUT_BODIES)
-    assert set(TRAIN_BODIES) | set(HELDOUT_BODIES) == set(range(45))
+    assert set(TRAIN_BODIES) | set(HELDOUT_BODIES) == set(range(54))
+    # the paper's 45 training bodies per region; the held-out ones as they always were
+    assert len(TRAIN_BODIES) == 45 and HELDOUT_BODIES == tuple(range(36, 45))
     for size in ("smoke", "cpu", "paper"):
         held, train = schedule("heldout", size), schedule("train", size)
         assert {e.body for e in held}.isdisjoint(e.body for e in train)

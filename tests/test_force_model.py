@@ -515,7 +515,7 @@ def test_collect_schedules():
     bodies = {e.body for e in collect_schedule("train", "cpu")}
     assert bodies & set(range(30, 36)) and bodies <= set(range(36))
     assert {e.body for e in collect_schedule("heldout", "cpu")} == {36, 40, 44}
-    assert len(collect_schedule("train", "paper")) == 720
+    assert len(collect_schedule("train", "paper")) == 900
     with pytest.raises(ValueError, match="unknown size"):
         collect_schedule("train", "huge")
 
