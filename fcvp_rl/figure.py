@@ -167,22 +167,30 @@ def build_methods(
         seeded = int(cfg.seed if seed is None else seed)
         instead = dict(extra.get("parts") or {})  # a variant's own parts (a study's)
         extra = {k: v for k, v in extra.items() if k not in ROW_KEYS}
-        for option in (*PART_OPTIONS.values(), "checkpoint_path"):  # a variant's own files
+        for option in FILE_OPTIONS:  # a variant's own files
             if option in extra:
                 extra[option] = _resolve(extra[option])
+        # a part for an option: by the part's name (force_model) or by the option's
+        takes = {PART_OPTIONS.get(k, k): v for k, v in instead.items()}
         unknown = sorted(set(instead.values()) - set(parts))
-        if unknown or not set(instead) <= set(PART_OPTIONS):
+        if unknown or not set(takes) <= fields & set(FILE_OPTIONS):
             raise ValueError(f"variant {row!r}: parts {instead} must map {sorted(PART_OPTIONS)}"
-                             f" to trained parts {sorted(parts)}")  # fmt: skip
+                             f" or its method's file options to parts {sorted(parts)}")  # fmt: skip
         options = {**method_config(name, seeded), **overrides.get(name, {}), **extra}
         if options.pop("name") != name:
             raise ValueError(f"row {row!r}: a variant's method is given by method, not name")
+        for option, part in takes.items():
+            options[option] = parts[part]
         for part, option in (*PART_OPTIONS.items(), (name, "checkpoint_path")):
             if option in fields and options.get(option) is None:
-                options[option] = parts.get(instead.get(part, part))
+                options[option] = parts.get(part)
         methods[row] = make_method({"name": name, **options})
     return methods
 
+
+FILE_OPTIONS = ("policy_path", "force_model_path", "checkpoint_path", "proposal_path")
+"""The method options that take a trained file: a variant's own are found from any folder,
+and a variant's ``parts`` may fill them (``parts: {checkpoint_path: <part>}``)."""
 
 ROW_KEYS = ("parts", "elastic_scales", "env")
 """A variant's keys that are not its method's options: the trained parts it takes

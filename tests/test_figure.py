@@ -321,6 +321,19 @@ def test_variants_are_rows_of_their_method_with_other_options():
     oracle = methods["fcvp_oracle_h3"]
     assert (oracle.lookahead, oracle.num_candidates, methods["fcvp_oracle"].lookahead) == (3, 8, 1)
     assert type(oracle).training.privileged and not type(h3).training.privileged
+    # a variant's parts by the part's name or by its method's file option (a head's
+    # snapshot of every training seed, the figure's equal-data row)
+    cfg = _figure_cfg(
+        "methods=[multimodal]",
+        "+variants.fcvp_fm2={method:fcvp,parts:{force_model:fm2}}",
+        "+variants.mm_16k={method:multimodal,parts:{checkpoint_path:mm_16k}}",
+    )
+    parts = {"vision_only": "pi.pt", "force_model": "h1.pt", "fm2": "h2.pt",
+             "multimodal": "mm.pt", "mm_16k": "mm_16k.pt"}  # fmt: skip
+    methods = build_methods(cfg, parts)
+    assert methods["fcvp_fm2"].force_model_path == "h2.pt"
+    assert (methods["multimodal"].checkpoint_path, methods["mm_16k"].checkpoint_path) == (
+        "mm.pt", "mm_16k.pt")  # fmt: skip
     stages = plan_stages(_figure_cfg("methods=[vision_only]", "+variants.f={method:fcvp}"), Path())
     assert [stage.name for stage in stages] == ["vision_only", "collect", "force_model"]
 
