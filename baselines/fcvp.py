@@ -16,11 +16,12 @@ from typing import Any
 
 import torch
 from tensordict.nn import TensorDictModuleBase
-from torchrl.envs import EnvBase, TransformedEnv
+from torchrl.envs import Compose, EnvBase, TransformedEnv
 
 from fcvp_rl.baselines.registry import Method, Training, register_method
 from fcvp_rl.baselines.vision_only import load_actor
 from fcvp_rl.transforms import FCVPTransform, ForceModel
+from fcvp_rl.transforms.vision import VisionFeatures
 
 
 def load_force_model(path: str | Path, device: torch.device) -> ForceModel:
@@ -85,6 +86,11 @@ class FCVP(Method):
     Args:
         policy_path: the vision policy checkpoint (``vision_only``'s ``policy.pt``).
         force_model_path: the force dynamics model checkpoint.
+        proposal_path: a sim-B head's checkpoint (``multimodal``, ``multimodal_safe_rl``):
+            the filter samples that head's action distribution instead of ``pi_v``'s, as a
+            safety layer over another policy (``None``: ``pi_v``, the paper's FCVP). A
+            residual head is refused: its distribution is over its residual, not over
+            the executed action the force model predicts for.
         tau: the force threshold; ``None`` takes the env's (``task_config.tau``).
         num_candidates, uniform_prob, margin, kappa, resample_rounds, seed:
             :class:`~fcvp_rl.transforms.FCVPTransform`'s.
@@ -103,6 +109,7 @@ class FCVP(Method):
 
     policy_path: str | None = None
     force_model_path: str | None = None
+    proposal_path: str | None = None
     tau: float | None = None
     num_candidates: int = 64
     uniform_prob: float = 0.1
@@ -127,16 +134,40 @@ class FCVP(Method):
             resample_rounds=self.resample_rounds,
             seed=self.seed,
         )
+        if self.proposal_path is not None:  # the head reads pi_v's feature, as it trained
+            transform = Compose(VisionFeatures(load_actor(self.policy_path, env)), transform)
         return TransformedEnv(env, transform, auto_unwrap=False)
 
+    def _proposal_meta(self) -> dict[str, Any]:
+        """The proposal head's checkpoint meta (its sim-B frames, episodes and cost)."""
+        from fcvp_rl.checkpoint import load_checkpoint
+
+        return load_checkpoint(self.proposal_path, "sac")["meta"]
+
     def used_sim_b_trajectories(self) -> int | None:
-        return force_model_trajectories(self.force_model_path)
+        own = force_model_trajectories(self.force_model_path)
+        if self.proposal_path is None or own is None:
+            return own
+        episodes = self._proposal_meta().get("episodes")  # the head learned from its own
+        return None if episodes is None else own + int(episodes)
 
     def used_sim_b_frames(self) -> int | None:
-        return force_model_trajectories(self.force_model_path, "steps")
+        own = force_model_trajectories(self.force_model_path, "steps")
+        if self.proposal_path is None or own is None:
+            return own
+        frames = self._proposal_meta().get("frames")
+        return None if frames is None else own + int(frames)
 
     def used_sim_b_cost(self) -> dict[str, float] | None:
-        return force_model_cost(self.force_model_path)
+        own = force_model_cost(self.force_model_path)
+        if self.proposal_path is None or own is None:
+            return own
+        head = self._proposal_meta().get("training_cost")
+        if head is None:
+            return None
+        return {"violation_sum": own["violation_sum"] + head["violation_sum"],
+                "limit_passes": own["limit_passes"] + head["limit_passes"],
+                "peak_force": max(own["peak_force"], head["peak_force"])}  # fmt: skip
 
     def is_privileged(self) -> bool:
         # a learned model with a simulator-only input (the unsensed arm force) is sim only
@@ -147,7 +178,18 @@ class FCVP(Method):
 
     def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
         # the filter reads the actor's loc and scale; its own action is only a proposal
-        return load_actor(self.policy_path, env)
+        if self.proposal_path is None:
+            return load_actor(self.policy_path, env)
+        from fcvp_rl.models.heads import load_head_actor
+
+        try:
+            return load_head_actor(self.proposal_path, str(env.device))
+        except ValueError as err:  # a residual head's checkpoint records its reach
+            raise ValueError(
+                f"proposal_path {self.proposal_path}: a residual head's distribution is over "
+                "its residual, not the executed action the filter predicts for: propose "
+                "with a multimodal or multimodal_safe_rl head"
+            ) from err
 
 
 __all__ = ["FCVP", "env_tau", "force_model_trajectories", "load_force_model"]

@@ -31,11 +31,12 @@ from fcvp_rl.baselines import (
     unregister_method,
 )
 from fcvp_rl.baselines.sim_b_heads import HeadMethod
+from fcvp_rl.baselines.vision_only import load_actor
 from fcvp_rl.baselines.vision_random import UniformMix
-from fcvp_rl.checkpoint import save_checkpoint
+from fcvp_rl.checkpoint import load_checkpoint, save_checkpoint
 from fcvp_rl.envs import DressingEnv
 from fcvp_rl.evaluate import evaluate
-from fcvp_rl.models.heads import HeadConfig, make_head_actor
+from fcvp_rl.models.heads import HeadConfig, load_head_actor, make_head_actor
 from fcvp_rl.models.policies import PolicyConfig, make_actor, policy_config_dict, vision_net
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "method"
@@ -394,3 +395,31 @@ def test_the_methods_table_lists_every_registered_method() -> None:
         assert (trainer in table) == get_method(name).has_trainer()
     assert {n for n in list_methods() if get_method(n).has_trainer()} == {"vision_only", *HEADS}
     assert "force_model" not in list_methods()  # a part, trained by fcvp-rl train-force-model
+
+
+def test_fcvp_filters_a_heads_distribution_as_a_safety_layer(policy_path, head_paths, tmp_path):
+    """With ``proposal_path`` the filter samples the head, not ``pi_v``: with every candidate
+    feasible it executes the head's mode (candidate 0); a residual head is refused."""
+    torch.manual_seed(1)
+    payload = load_checkpoint(head_paths["multimodal"], "sac")
+    actor = load_head_actor(head_paths["multimodal"])
+    with torch.no_grad():  # a head that left pi_v: its force branch reads the force
+        for p in actor.parameters():
+            p.add_(0.05 * torch.randn_like(p))
+    strayed = tmp_path / "strayed.pt"
+    save_checkpoint(strayed, kind="sac", config=payload["config"],
+                    state={"actor": actor.state_dict()})  # fmt: skip
+    method = method_from_yaml("fcvp", policy_path, proposal_path=str(strayed))
+    env = method.wrap_env(small_env().policy_view())
+    policy = method.make_policy(env)
+    td = env.reset()
+    td["force_history"] = torch.rand_like(td["force_history"])  # the head's branch reads it
+    td = policy(td)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        mode = actor(td.clone())["action"]
+    executed = env.step(td)["next", "fcvp_action"]
+    assert torch.allclose(executed, mode, atol=1e-5)
+    vision = load_actor(policy_path, env)(td.clone())["loc"].tanh()
+    assert not torch.allclose(executed, vision, atol=1e-3)  # not pi_v's mode
+    with pytest.raises(ValueError, match="residual head"):
+        method_from_yaml("fcvp", policy_path, proposal_path=head_paths["residual"]).make_policy(env)

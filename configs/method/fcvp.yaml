@@ -4,6 +4,7 @@
 name: fcvp
 policy_path: null         # the vision policy checkpoint (policy.pt of fcvp-rl train method=vision_only)
 force_model_path: null    # the force dynamics model checkpoint
+proposal_path: null       # a sim-B head (multimodal, multimodal_safe_rl policy.pt) whose distribution the filter samples instead of pi_v's
 tau: null                 # force threshold; null: the env's own (env.tau, the threshold of its metrics)
 num_candidates: 64        # K: candidates per step (and per resampling round)
 uniform_prob: 0.1         # p: probability that a candidate is uniform on [-1, 1]^6 (else from the policy)
