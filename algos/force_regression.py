@@ -359,6 +359,7 @@ def train_force_model(
     val_bodies: Sequence[int] = VAL_BODIES,
     heldout_path: str | Path | None = None,
     trajectories_per_region: int | None = None,
+    init_from: str | Path | None = None,
     resume: bool = False,
     progress: bool = True,
 ) -> dict[str, Any]:
@@ -376,6 +377,9 @@ def train_force_model(
             each region only (:func:`first_trajectories`: nested subsets, for learning
             curves in sim-B data); the validation rows stay all, and an epoch keeps
             the minibatches of a pass over all training rows. ``None``: all.
+        init_from: a force model checkpoint of the same configuration to start from (its
+            weights and its normalisation): fine-tuning a model of one domain on a few
+            trajectories of another. ``None``: a fresh model.
         resume: continue from ``out_dir/last.pt``.
         progress: show a tqdm bar.
 
@@ -403,6 +407,8 @@ def train_force_model(
     torch.manual_seed(cfg.seed)
     model = ForceDynamicsModel(model_config)
     model.set_normalization(*_normalization(model, data, train_rows, target))
+    if init_from is not None:  # fine-tuned: the first domain's weights and scales
+        load_state(model, load_checkpoint(init_from, "force_model")["state"]["model"], init_from)
     optim = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     gen = torch.Generator().manual_seed(cfg.seed)
     config = {
@@ -411,6 +417,7 @@ def train_force_model(
         "data": str(data_path),
         "val_bodies": list(val_bodies),
         "trajectories_per_region": trajectories_per_region,
+        "init_from": None if init_from is None else str(init_from),
         "data_meta": {k: meta.get(k) for k in _DATA_META},
     }
     config["data_meta"]["physics"] = meta.get("physics", {}).get("name")

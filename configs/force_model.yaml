@@ -16,6 +16,7 @@ progress: true            # tqdm bars
 data: null                # the training dataset: a folder written by fcvp-rl collect (sim B, training bodies)
 heldout_data: null        # a dataset of held-out bodies (collect split=heldout), scored at the end only
 trajectories_per_region: null  # train on the first n training trajectories of each region (learning curves); null: all
+init_from: null           # a force model (force_model.pt) of the same model config to fine-tune from (a new domain's few trajectories); null: fresh
 publish: null             # a folder to copy force_model.pt, train.json and the CSV log to
 model:                    # fcvp_rl.models.force_model.ForceModelConfig
   preset: cpu             # PointNet++ encoder widths: cpu (narrow) or paper (the prior work's)

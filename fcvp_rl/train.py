@@ -74,6 +74,7 @@ def train_force_model_part(cfg: DictConfig, out: Path) -> dict[str, Any]:
         val_bodies=list(cfg.val_bodies),
         heldout_path=None if cfg.heldout_data is None else Path(cfg.heldout_data),
         trajectories_per_region=cfg.trajectories_per_region,
+        init_from=cfg.get("init_from"),
         resume=bool(cfg.resume),
         progress=bool(cfg.progress),
     )

@@ -275,6 +275,27 @@ def test_training_learns_a_known_force_and_the_model_reloads(tmp_path):
     assert float((pred - rows["next", "force"][:64]).abs().mean()) < 0.6 * mean_l1
 
 
+def test_a_model_fine_tuned_from_another_starts_from_its_weights(tmp_path):
+    """``init_from``: a new domain's few rows fine-tune a trained model instead of a fresh
+    one; with no update it is the first model exactly, and the checkpoint names it."""
+    data = _synthetic(tmp_path / "data", 64, seed=0)
+    cfg = ForceTrainConfig(epochs=2, batch_size=16, lr=1e-2, updates_per_epoch=2, logger="")
+    first = train_force_model(cfg, SMALL, data, tmp_path / "a", progress=False)["force_model"]
+    frozen = ForceTrainConfig(epochs=1, batch_size=16, lr=0.0, updates_per_epoch=1, logger="")
+    new = _synthetic(tmp_path / "new", 64, seed=1)
+    tuned = train_force_model(frozen, SMALL, new, tmp_path / "b", init_from=first,
+                              progress=False)["force_model"]  # fmt: skip
+    fresh = train_force_model(frozen, SMALL, new, tmp_path / "c", progress=False)["force_model"]
+
+    def same(x, y) -> bool:
+        pairs = zip(load_force_model(x).state_dict().values(),
+                    load_force_model(y).state_dict().values(), strict=True)  # fmt: skip
+        return all(torch.equal(u, v) for u, v in pairs)
+
+    assert same(first, tuned) and not same(first, fresh)
+    assert load_checkpoint(tuned, "force_model")["config"]["init_from"] == str(first)
+
+
 def _edited(path: Path, edit) -> Path:
     """A copy of the dataset at ``path`` with ``edit`` applied to its rows (a dataset is
     never edited in place: its checksums would refuse it)."""
