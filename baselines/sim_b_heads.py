@@ -147,8 +147,12 @@ def train_head(
     from fcvp_rl.stats import score_interval
 
     name = cfg.method.name
-    if cfg.env.physics.name != "sim_b":
-        raise ValueError(f"{name} fine-tunes in sim B: pass env=sim_b (got {cfg.env.physics.name})")
+    adapting = cfg.method.get("checkpoint_path") is not None  # a trained head, to a new domain
+    sim_name = cfg.env.physics.name
+    if sim_name == "sim_a" or (sim_name != "sim_b" and not adapting):
+        raise ValueError(f"{name} fine-tunes in sim B (env=sim_b), or adapts a head trained "
+                         "there to another domain (env=sim_c method.checkpoint_path=<head>); "
+                         f"got env {sim_name}")  # fmt: skip
     if cfg.method.policy_path is None:
         raise ValueError(f"{name} starts from the vision policy: set method.policy_path=...")
     stages = budget(cfg)
@@ -163,6 +167,12 @@ def train_head(
     actor = make_head_actor(head_cfg, net if kind == "multimodal" else None)
     policy_config = {"head": head_cfg.to_dict(), "vision_policy": str(method["policy_path"]),
                      "residual_scale": residual_scale}  # fmt: skip
+    if adapting:  # from the trained head's weights (of this kind and reach), no sim-A stage
+        from fcvp_rl.models.heads import load_head_actor
+
+        trained = load_head_actor(method["checkpoint_path"], residual_scale=residual_scale)
+        actor.load_state_dict(trained.state_dict())
+        policy_config["init_from"] = str(method["checkpoint_path"])
     reward = {"force_weight": float(method["force_weight"])} if "force_weight" in method else {}
     torch.manual_seed(int(cfg.seed))
 
@@ -223,7 +233,7 @@ def train_head(
 
     summary: dict[str, Any] = {}
     sim_b = OmegaConf.to_container(cfg.env, resolve=True)
-    if pretrained and int(stages["pretrain"]["sac"].get("total_frames", 0)) > 0:
+    if pretrained and not adapting and int(stages["pretrain"]["sac"].get("total_frames", 0)) > 0:
         # sim A's physics, every other option the stage's (tau, history, the safety limit)
         sim_a = {**sim_b, "physics": load_env_config("sim_a")["physics"]}
         summary["pretrain"] = stage(sim_a, stages["pretrain"], "pretrain")

@@ -135,3 +135,22 @@ def test_vision_sac_fine_tuning_stores_the_geometry_and_trains_the_actor(
     trained = ckpt["state"]["actor"]
     key = next(k for k in trained if ".net.sa.0." in k)
     assert not torch.equal(trained[key], actor.state_dict()[key])  # the trunk moved
+
+
+def test_a_head_adapts_to_a_new_domain_from_its_trained_weights(tmp_path: Path) -> None:
+    """``env=sim_c method.checkpoint_path=<a sim-B head>``: fine-tuning by RL in the new
+    domain starts from the head (no sim-A stage); without the head, sim C is refused."""
+    pi_v = Path(__file__).resolve().parents[1] / "results/vision_only_cpu/policy.pt"
+    common = ["method=multimodal_safe_rl", f"method.policy_path={pi_v}", *TINY]
+    done = _train(*common, "env=sim_b", f"hydra.run.dir={tmp_path / 'b'}", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    head = tmp_path / "b" / "policy.pt"
+    done = _train(*common, "env=sim_c", f"method.checkpoint_path={head}",
+                  f"hydra.run.dir={tmp_path / 'c'}", cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    card = json.loads((tmp_path / "c" / "train.json").read_text())["result"]
+    assert "pretrain" not in card and card["finetune"]["frames"] == 20
+    adapted = load_checkpoint(tmp_path / "c" / "policy.pt", "sac")
+    assert adapted["config"]["policy"]["init_from"] == str(head)
+    done = _train(*common, "env=sim_c", f"hydra.run.dir={tmp_path / 'x'}", cwd=tmp_path)
+    assert done.returncode != 0 and "method.checkpoint_path=<head>" in done.stderr
