@@ -63,6 +63,7 @@ import logging
 import subprocess
 import sys
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -175,7 +176,7 @@ def build_methods(
         unknown = sorted(set(instead.values()) - set(parts))
         if unknown or not set(takes) <= fields & set(FILE_OPTIONS):
             raise ValueError(f"variant {row!r}: parts {instead} must map {sorted(PART_OPTIONS)}"
-                             f" or its method's file options to parts {sorted(parts)}")  # fmt: skip
+                             f" or file options to trained parts {sorted(parts)}")  # fmt: skip
         options = {**method_config(name, seeded), **overrides.get(name, {}), **extra}
         if options.pop("name") != name:
             raise ValueError(f"row {row!r}: a variant's method is given by method, not name")
@@ -294,12 +295,15 @@ class Stage:
         args: the command's arguments (the stage's inputs filled in).
         output: the file or folder it makes, which later stages and methods take.
         done: the file whose presence says the stage finished.
+        extra: more files it makes that rows may take, each a part of its own
+            (``<name>@<file stem>``: a head's snapshots).
     """
 
     name: str
     args: tuple[str, ...]
     output: Path
     done: Path
+    extra: tuple[Path, ...] = ()
 
 
 def plan_stages(cfg: DictConfig, root: Path) -> list[Stage]:
@@ -488,14 +492,21 @@ def study_stages(cfg: DictConfig, root: Path, parts: dict[str, str | None]) -> l
     """The stages of a study's own parts (``study.parts``), after the collection of their
     data: ``study.collect`` (overrides of ``fcvp-rl collect``) collects the study's own;
     else one is collected when neither ``study.data`` nor ``train=true``'s gives it. The
-    collection takes the vision policy of ``parts``."""
+    collection takes the vision policy of ``parts``.
+
+    A part is a force model (a list: its ``fcvp-rl train-force-model`` overrides, on that
+    data) or a method's training (``{train: [fcvp-rl train overrides], snapshots: [...]}``:
+    its ``policy.pt``, and each ``finetune/snapshots/<name>.pt`` as part
+    ``<part>@<name>``)."""
     study = cfg.get("study") or {}
     if not study.get("parts"):
         return []
+    # a force model learns from data; a method's training collects its own experience
+    needs_data = not all(isinstance(spec, Mapping) for spec in study["parts"].values())
     stages = []
     data = study.get("data") or (root / "data_sim_b")
     own = study.get("collect")  # overrides of a collection of the study's own
-    if own is not None or (not study.get("data") and not cfg.train):
+    if needs_data and (own is not None or (not study.get("data") and not cfg.train)):
         if parts.get("vision_only") is None:
             raise ValueError("a study's parts need data: set study.data or checkpoints.vision_only")
         name = "collect" if own is None else f"collect_{study['name']}"
@@ -504,18 +515,30 @@ def study_stages(cfg: DictConfig, root: Path, parts: dict[str, str | None]) -> l
                                    f"size={cfg.scale.name}", f"out={data}", *map(str, own or []),
                                    f"hydra.run.dir={root / name}"),
                             data, data / "meta.json"))  # fmt: skip
-    for name, overrides in study["parts"].items():
+    for name, spec in study["parts"].items():
         folder = root / str(name)
-        args = ("train-force-model", f"data={data}", *map(str, overrides),
-                f"hydra.run.dir={folder}")  # fmt: skip
+        if isinstance(spec, Mapping):  # a method's training: {train: [...], snapshots: [...]}
+            args = ("train", *map(str, spec["train"]), f"hydra.run.dir={folder}")
+            snapshots = tuple(folder / "finetune" / "snapshots" / f"{s}.pt"
+                              for s in spec.get("snapshots", ()))  # fmt: skip
+            stages.append(Stage(str(name), args, folder / "policy.pt", folder / "train.json",
+                                snapshots))  # fmt: skip
+            continue
+        args = ("train-force-model", f"data={data}", *map(str, spec), f"hydra.run.dir={folder}")
         stages.append(Stage(str(name), args, folder / "force_model.pt", folder / "train.json"))
     return stages
 
 
 def part_outputs(stages: list[Stage]) -> dict[str, str]:
-    """The trained part each stage makes (stage name -> its output): every stage but a
-    collection, whose data only later stages read."""
-    return {s.name: str(s.output) for s in stages if s.args[0] != "collect"}
+    """The trained part each stage makes (stage name -> its output; ``<name>@<stem>`` ->
+    each of its ``extra`` files): every stage but a collection, whose data only later
+    stages read."""
+    parts = {}
+    for stage in stages:
+        if stage.args[0] != "collect":
+            parts[stage.name] = str(stage.output)
+            parts.update({f"{stage.name}@{p.stem}": str(p) for p in stage.extra})
+    return parts
 
 
 def train_parts(

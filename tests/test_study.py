@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 from importlib.resources import files
+from pathlib import Path
 
 import pytest
 from omegaconf import OmegaConf
@@ -235,3 +236,35 @@ def test_a_row_env_option_the_figure_lacks_fails_before_any_work(tmp_path):
                            f"hydra.run.dir={tmp_path / 'run'}"],
                           cwd=tmp_path, capture_output=True, text=True, timeout=300)  # fmt: skip
     assert proc.returncode != 0 and "variant 'x': env options ['physics']" in proc.stderr
+
+
+def test_the_adaptation_study_plans_the_new_domains_data_force_models_and_heads():
+    """Sim-C data collected once; each force model fine-tuned from the sim-B one on its n
+    trajectories; each head adapted by RL from its sim-B weights, its snapshots parts of
+    their own that the rows take; every row built before any work."""
+    from hydra import compose, initialize_config_module
+
+    from fcvp_rl.figure import build_methods, part_outputs, study_stages
+
+    with initialize_config_module(config_module="fcvp_rl.configs", version_base="1.3"):
+        cfg = compose("figure", ["+study=adaptation", "env=sim_c"])
+    parts = {k: str(v) for k, v in cfg.checkpoints.items()}
+    stages = study_stages(cfg, Path("run/train"), parts)
+    assert [s.name for s in stages] == ["collect_adaptation", "force_model_c_n5",
+                                        "force_model_c_n10", "force_model_c_n20",
+                                        "multimodal_c", "multimodal_safe_rl_c"]  # fmt: skip
+    assert "env=sim_c" in stages[0].args
+    fine_tune = stages[1].args
+    assert "trajectories_per_region=5" in fine_tune
+    assert f"init_from={cfg.checkpoints.force_model}" in fine_tune
+    assert "data=run/train/data_adaptation" in fine_tune
+    head = stages[-1].args
+    assert head[0] == "train" and "env=sim_c" in head
+    assert f"method.checkpoint_path={cfg.checkpoints.multimodal_safe_rl}" in head
+    outputs = part_outputs(stages)
+    snapshot = "run/train/multimodal_safe_rl_c/finetune/snapshots/episodes_80.pt"
+    assert outputs["multimodal_safe_rl_c@episodes_80"] == snapshot
+    methods = build_methods(cfg, {**parts, **outputs})
+    assert methods["multimodal_safe_rl_n20"].checkpoint_path == snapshot
+    assert methods["fcvp_n10"].force_model_path == "run/train/force_model_c_n10/force_model.pt"
+    assert methods["multimodal"].checkpoint_path == parts["multimodal"]  # zero-shot: sim B's
