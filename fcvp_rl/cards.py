@@ -18,7 +18,7 @@ from pathlib import Path
 import torch
 
 from fcvp_rl.prose import head_log_path, read_scalars
-from fcvp_rl.report import card_markdown, write_generated, write_readme_tables
+from fcvp_rl.report import COST_COLUMNS, card_markdown, write_generated, write_readme_tables
 
 STAGES = {"pretrain": "sim A", "finetune": "sim B"}
 """A head run's stages, in order, and the sim each trains in."""
@@ -68,8 +68,11 @@ def head_card(folder: str | Path) -> str:
             "",
             f"{result['frames']} frames, {result['updates']} updates, {result['episodes']} "
             f"episodes begun, {result['wall_s'] / 60:.0f} min, "
-            + (f"stopped: {result['stop_reason']} (the convergence rule of docs/training.md)"
-               if "stop_reason" in result else f"stopped early: {result['stopped_early']}")
+            + (
+                f"stopped: {result['stop_reason']} (the convergence rule of docs/training.md)"
+                if "stop_reason" in result
+                else f"stopped early: {result['stopped_early']}"
+            )
             + f". Validation (training bodies, {sim}):",
             "",
             "| frames | dressed ratio | avg force violation (N) | safety stop | score |" + extra,
@@ -183,6 +186,43 @@ def train_card(folder: str | Path) -> str:
     return folder_card(folder)
 
 
+def seed_runs(folder: str | Path) -> list[Path]:
+    """The published head runs of ``folder``'s sub-folders (one per training seed, in
+    name order: ``s0``, ``s1``, ...)."""
+    return sorted(p for p in Path(folder).iterdir()
+                  if (p / "train.json").is_file() and (p / "policy.pt").is_file())  # fmt: skip
+
+
+def seeds_card(folder: str | Path) -> str:
+    """The generated card of a head trained with several seeds (one published run per
+    sub-folder, :func:`seed_runs`): per seed where its sim-B fine-tuning stopped and why
+    (the convergence rule of ``docs/training.md``), what it consumed and what that cost,
+    then the learning curves (``curves.png`` of ``fcvp-rl curves``)."""
+    folder = Path(folder)
+    lines = [f"# `{folder.name}`: one head, {len(seed_runs(folder))} training seeds", "",
+             "Each seed's sim-B fine-tuning (its own card in its folder: the command, the "
+             "validation table, the multiplier):", "",
+             "| run | seed | stopped | frames | sim-B episodes begun | best validation score "
+             "| wall (min) | " + " | ".join(h for h, _, _ in COST_COLUMNS) + " |",
+             "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for run in seed_runs(folder):
+        card = json.loads((run / "train.json").read_text())
+        stage = card["result"]["finetune"]
+        cost = stage.get("training_cost") or {}
+        paid = [f"{cost[k]:.{d}f}" if k in cost else "-" for _, k, d in COST_COLUMNS]
+        cells = [f"[`{run.name}`]({run.name}/card.md)", str(card["seed"]),
+                 stage.get("stop_reason", "-"), str(stage["frames"]), str(stage["episodes"]),
+                 f"{stage['best_score']:.3f}", f"{stage['wall_s'] / 60:.0f}", *paid]  # fmt: skip
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    if (folder / "curves.png").is_file():
+        lines += ["Validation on training bodies (the paper protocol; 95% intervals over the "
+                  "validation episodes), per seed, against sim-B frames and episodes "
+                  "(`curves.csv` holds the numbers):", "", "![learning curves](curves.png)",
+                  ""]  # fmt: skip
+    return "\n".join(lines)
+
+
 def _recorded(folder: Path) -> list[tuple[str, dict]]:
     """The ``*.json`` files of ``folder`` and its sub-folders that record a command."""
     found = []
@@ -231,12 +271,15 @@ def folder_card(folder: str | Path) -> str:
 
 def card_markdown_for(folder: str | Path) -> str:
     """The generated part of any card: by what the folder holds, a training run's
-    (:func:`train_card`), a figure's or study's (:func:`fcvp_rl.report.card_markdown`),
-    a force model's diagnostics (:func:`fcvp_rl.diagnose.card_markdown`), an action-gap
-    folder's (:func:`fcvp_rl.reach.card_markdown`), else :func:`folder_card`."""
+    (:func:`train_card`), a head's training seeds (:func:`seeds_card`), a figure's or
+    study's (:func:`fcvp_rl.report.card_markdown`), a force model's diagnostics
+    (:func:`fcvp_rl.diagnose.card_markdown`), an action-gap folder's
+    (:func:`fcvp_rl.reach.card_markdown`), else :func:`folder_card`."""
     folder = Path(folder)
     if (folder / "train.json").is_file():
         return train_card(folder)
+    if seed_runs(folder):
+        return seeds_card(folder)
     metrics_path = folder / "metrics.json"
     if not metrics_path.is_file():
         return folder_card(folder)
@@ -284,6 +327,8 @@ __all__ = [
     "force_model_card",
     "head_card",
     "run_card",
+    "seed_runs",
+    "seeds_card",
     "train_card",
     "write_train_card",
 ]

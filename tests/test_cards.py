@@ -151,3 +151,27 @@ def test_intervals_moved_apart_and_together_flip_the_comparison_words(tmp_path):
     (copy / FILES["metrics"]).write_text(json.dumps(metrics))
     flipped = "lower, the intervals apart" if word == "overlapping" else "overlapping"
     assert phrase.format(flipped) in _discussion(copy)
+
+
+def test_a_heads_seeds_card_says_where_each_seed_stopped_and_what_it_cost(tmp_path):
+    for seed, reason in ((0, "converged"), (1, "frame cap")):
+        run = tmp_path / "head" / f"s{seed}"
+        run.mkdir(parents=True)
+        (run / "policy.pt").write_bytes(b"")
+        finetune = {"frames": 80000 + seed, "episodes": 600, "best_score": 0.81,
+                    "wall_s": 3600.0, "stop_reason": reason,
+                    "training_cost": {"violation_sum": 1234.5, "limit_passes": 17,
+                                      "peak_force": 33.3}}  # fmt: skip
+        (run / "train.json").write_text(
+            json.dumps({"seed": seed, "result": {"finetune": finetune}})
+        )
+    card = card_markdown_for(tmp_path / "head")
+    assert "one head, 2 training seeds" in card
+    assert (
+        "| [`s0`](s0/card.md) | 0 | converged | 80000 | 600 | 0.810 | 60 | 1234.5 | 17 | 33.3 |"
+        in card
+    )
+    assert "| 1 | frame cap | 80001 |" in card
+    assert "curves.png" not in card  # until fcvp-rl curves has drawn them
+    (tmp_path / "head" / "curves.png").write_bytes(b"")
+    assert "![learning curves](curves.png)" in card_markdown_for(tmp_path / "head")
