@@ -53,6 +53,7 @@ from fcvp_rl.checkpoint import (
     load_state,
     save_checkpoint,
 )
+from fcvp_rl.stats import interval
 
 
 @dataclass(frozen=True)
@@ -449,11 +450,18 @@ def _add_training_cost(cost: dict[str, Any], step: TensorDictBase) -> None:
 @dataclass
 class Convergence:
     """The convergence rule of every RL trainer (``docs/training.md``): a validation
-    improves only when its score lies above the 95% interval of the score that last
-    improved; after ``patience`` validations in a row without one, training has
+    improves only when it is better than the one that last improved beyond a 95%
+    interval; after ``patience`` validations in a row without one, training has
     converged (and stops; the frame cap stops it otherwise).
 
-    A validator that reports no interval (``score_high``) is judged on its point score.
+    A validator that reports its per-episode scores (on the same episodes each time, as
+    the heads' fixed schedule of training bodies is) is judged **paired**: it improves when
+    the 95% interval of its gain over the reference, episode by episode (stratified by
+    region: the mean over regions of the mean gain), lies wholly above zero. The
+    episodes' own spread cancels out of the gain, so a steady improvement shows long
+    before the scores' own intervals part (16 validation episodes give a score interval
+    about 0.4 wide). Otherwise its score must lie above the upper end of the reference's
+    interval (``score_high``); a validator with neither is judged on its point score.
 
     Args:
         patience: validations in a row without an improvement that stop training
@@ -461,6 +469,8 @@ class Convergence:
         reference: the score that last improved, ``None`` before the first validation.
         reference_high: the upper end of its interval.
         stale: validations since it.
+        reference_episodes: its per-episode scores (``None``: not paired).
+        regions: the region of each of those episodes.
 
     Examples:
         >>> rule = Convergence(patience=2)
@@ -468,19 +478,38 @@ class Convergence:
         [True, False, True, False, False]
         >>> rule.converged, rule.reference
         (True, 0.7)
+        >>> paired = Convergence(patience=2)
+        >>> base = [0.2, 0.9, 0.4, 0.7] * 4  # a wide spread across episodes
+        >>> [paired.update(sum(e) / 16, None, e, [0, 1, 2, 3] * 4)
+        ...  for e in ([x + d for x in base] for d in (0.0, 0.05, 0.1, 0.1))]
+        [True, True, True, False]
     """
 
     patience: int
     reference: float | None = None
     reference_high: float | None = None
     stale: int = 0
+    reference_episodes: list[float] | None = None
+    regions: list[int] | None = None
 
-    def update(self, score: float, high: float | None = None) -> bool:
-        """Takes one validation's score (and its interval's upper end); whether it improved."""
-        bar = self.reference_high if self.reference_high is not None else self.reference
-        if bar is None or score > bar:
+    def update(self, score: float, high: float | None = None,
+               episodes: list[float] | None = None,
+               regions: list[int] | None = None) -> bool:  # fmt: skip
+        """Takes one validation's score, its interval's upper end and (paired) its
+        per-episode scores with their regions; whether it improved."""
+        ref = self.reference_episodes
+        if self.reference is None:
+            improved = True
+        elif episodes is not None and ref is not None and len(episodes) == len(ref):
+            improved = paired_gain_low(episodes, ref, regions or [0] * len(ref)) > 0
+        else:
+            bar = self.reference_high if self.reference_high is not None else self.reference
+            improved = score > bar
+        if improved:
             self.reference, self.stale = score, 0
             self.reference_high = high if high is not None else score
+            self.reference_episodes = None if episodes is None else [float(e) for e in episodes]
+            self.regions = None if regions is None else [int(r) for r in regions]
             return True
         self.stale += 1
         return False
@@ -488,6 +517,16 @@ class Convergence:
     @property
     def converged(self) -> bool:
         return bool(self.patience) and self.stale >= self.patience
+
+
+def paired_gain_low(episodes: list[float], reference: list[float], regions: list[int]) -> float:
+    """The lower end of the 95% interval of ``episodes``' mean gain over ``reference``,
+    episode by episode (the same episodes), stratified by region (the mean over regions of
+    each region's mean gain; :func:`fcvp_rl.stats.interval`)."""
+    gains: dict[int, list[float]] = {}
+    for e, r, region in zip(episodes, reference, regions, strict=True):
+        gains.setdefault(int(region), []).append(float(e) - float(r))
+    return interval([gains[r] for r in sorted(gains)], "mean")["ci"][0]
 
 
 def train_sac(
@@ -532,8 +571,10 @@ def train_sac(
         cost_critic: makes it SAC-Lagrangian: a cost Q-network template (writing
             ``state_action_cost_value``) on the env's ``("next", "cost")``, with
             ``cfg.cost_limit``, ``lagrange_init`` and ``lr_lagrange``.
-        evaluate: scores a policy, returns floats with a ``"score"`` key; the best
-            score's ``collect_policy`` weights go to ``best.pt``.
+        evaluate: scores a policy, returns floats with a ``"score"`` key (and, for the
+            paired convergence rule, ``"episodes"``: the per-episode scores on the same
+            episodes each call, with ``"regions"``: their regions); the best score's
+            ``collect_policy`` weights go to ``best.pt``.
         resume: continue from ``out_dir/last.pt`` and its replay buffer (modules,
             optimisers, target nets, temperature, counters, best score, torch RNG). The
             env restarts its episodes; logs are appended, so the steps a crashed run
@@ -582,7 +623,8 @@ def train_sac(
         cost.update(meta.get("training_cost", {}))
     # a checkpoint of before the rule's interval resumes against its best score
     rule = Convergence(cfg.patience, meta.get("reference_score", meta.get("best_score")),
-                       meta.get("reference_high"), meta.get("stale_evaluations", 0))  # fmt: skip
+                       meta.get("reference_high"), meta.get("stale_evaluations", 0),
+                       meta.get("reference_episodes"), meta.get("reference_regions"))  # fmt: skip
     evaluated_at, saved_at = frames, frames
 
     def checkpoint(path: Path, state: dict[str, Any]) -> None:
@@ -590,8 +632,9 @@ def train_sac(
         meta = {"frames": frames, "updates": updates, "best_score": best_score,
                 "commit": commit, "wall_s": wall_s, "episodes": episodes,
                 "stale_evaluations": rule.stale, "reference_score": rule.reference,
-                "training_cost": cost,
-                "reference_high": rule.reference_high}  # fmt: skip
+                "training_cost": cost, "reference_high": rule.reference_high,
+                "reference_episodes": rule.reference_episodes,
+                "reference_regions": rule.regions}  # fmt: skip
         save_checkpoint(path, "sac", {"policy": policy_config, "sac": asdict(cfg)}, state, meta)
 
     def save_last() -> None:
@@ -622,11 +665,13 @@ def train_sac(
     def run_evaluation() -> None:
         nonlocal best_score, evaluated_at
         evaluated_at = frames
-        scores = {k: float(v) for k, v in evaluate(collect_policy).items()}
+        scores = dict(evaluate(collect_policy))
+        paired = scores.pop("episodes", None), scores.pop("regions", None)  # per-episode scores
+        scores = {k: float(v) for k, v in scores.items()}
         if "score" not in scores:
             raise KeyError(f"evaluate must return a 'score', got {sorted(scores)}")
         log({f"eval/{k}": v for k, v in scores.items()})
-        rule.update(scores["score"], scores.get("score_high"))
+        rule.update(scores["score"], scores.get("score_high"), *paired)
         if best_score is None or scores["score"] > best_score:  # the best head is kept
             best_score = scores["score"]
             checkpoint(out_dir / "best.pt", {"actor": collect_policy.state_dict()})

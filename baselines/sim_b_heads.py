@@ -204,7 +204,7 @@ def train_head(
         options = validation_options(sim, validation.get("horizon", horizon), reward=reward,
                                      stop_at_limit=False)  # fmt: skip
 
-        def validate(policy) -> dict[str, float]:
+        def validate(policy) -> dict[str, Any]:
             records, _ = evaluate(policy, sim["physics"], episodes, num_envs=int(cfg.num_envs),
                                   seed=int(cfg.seed), env_options=options, progress=False,
                                   wrap_env=lambda env: TransformedEnv(
@@ -217,12 +217,15 @@ def train_head(
                 "success": lambda r: float(r["success"]),
                 "stop_rate": lambda r: float(r["would_stop"]),
             }
-            scores: dict[str, float] = {}
+            scores: dict[str, Any] = {}
             for name, value in metrics.items():  # each with its 95% interval: the curves'
                 stats = score_interval(records, value)
                 scores[name] = stats["value"]
                 scores[f"{name}_low"], scores[f"{name}_high"] = stats["ci"]
-            return scores  # score_high: the convergence rule's bar (algos.sac.Convergence)
+            # the convergence rule compares these episode by episode (algos.sac.Convergence)
+            scores["episodes"] = [metrics["score"](r) for r in records]
+            scores["regions"] = [int(r["region"]) for r in records]
+            return scores
 
         critic = make_head_critic(head_cfg)
         cost = make_head_critic(head_cfg, COST_VALUE_KEY) if constrained else None

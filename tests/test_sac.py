@@ -10,6 +10,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
@@ -596,6 +597,31 @@ def test_the_convergence_rule_counts_only_improvements_beyond_the_interval() -> 
     plain = Convergence(patience=3)
     assert [plain.update(s) for s, _ in history] == [True] * 4 and not plain.converged
     assert not Convergence(patience=0).converged  # 0: to the frame cap
+
+
+def test_the_paired_rule_sees_a_steady_gain_that_the_scores_intervals_hide() -> None:
+    """Per-episode scores on the same episodes: a gain of 0.03 on every episode is an
+    improvement paired, though each score's interval (episodes spread over 0.2-0.9) is
+    far wider; noise around a plateau is none; a changed schedule falls back to the bar."""
+    regions = [0, 1, 2, 3] * 4
+    spread = [0.2, 0.9, 0.4, 0.7, 0.3, 0.8, 0.5, 0.6] * 2
+    rng = np.random.default_rng(0)
+
+    def validation(gain: float, noise: float = 0.0) -> tuple:
+        episodes = [x + gain + noise * rng.standard_normal() for x in spread]
+        mean = sum(episodes) / len(episodes)
+        return mean, mean + 0.2, episodes, regions  # the score, its interval's upper end
+
+    paired, unpaired = Convergence(patience=3), Convergence(patience=3)
+    steady = [validation(0.03 * k) for k in range(4)]
+    assert [paired.update(*v) for v in steady] == [True] * 4
+    assert [unpaired.update(*v[:2]) for v in steady] == [True, False, False, False]
+    assert unpaired.converged and not paired.converged
+    plateau = [validation(0.09, noise=0.01) for _ in range(3)]
+    assert [paired.update(*v) for v in plateau] == [False] * 3 and paired.converged
+    other = Convergence(patience=3, reference=0.5, reference_high=0.7,
+                        reference_episodes=[0.5] * 4, regions=[0, 1, 2, 3])  # fmt: skip
+    assert not other.update(*validation(0.1))  # 16 episodes against 4: judged on the bar
 
 
 def test_training_stops_when_converged_and_says_why(tmp_path: Path) -> None:
