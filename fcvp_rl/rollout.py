@@ -19,7 +19,11 @@ from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import step_mdp
 
-from fcvp_rl.envs import DressingEnv, Episode
+from fcvp_rl.envs import DressingEnv, Episode, make_env
+
+DEFAULT_ENV = "Dressing-v0"
+"""The registered env a schedule runs in when its options name none (``configs/env``'s
+``id``)."""
 
 Policy = Callable[[TensorDictBase], TensorDictBase]
 """What acts in an env: reads a TensorDict of observations and writes ``"action"``."""
@@ -33,14 +37,15 @@ SCHEDULE_OPTIONS = frozenset(
 
 def schedule_env_options(env_cfg: Mapping[str, Any]) -> dict[str, Any]:
     """The env options of a ``configs/env`` mapping for a run on a fixed schedule: every
-    key but ``id``, ``physics`` and :data:`SCHEDULE_OPTIONS` (``tau``, ``horizon``,
-    ``history``, ``env.<key>`` overrides, ...), for :func:`schedule_env`.
+    key but ``physics`` and :data:`SCHEDULE_OPTIONS` (the registered env's ``id``,
+    ``tau``, ``horizon``, ``history``, ``env.<key>`` overrides, ...), for
+    :func:`schedule_env`.
 
     Examples:
         >>> schedule_env_options({"id": "Dressing-v0", "physics": {}, "num_envs": 1, "tau": 5.5})
-        {'tau': 5.5}
+        {'id': 'Dressing-v0', 'tau': 5.5}
     """
-    return {k: v for k, v in env_cfg.items() if k not in {"id", "physics"} | SCHEDULE_OPTIONS}
+    return {k: v for k, v in env_cfg.items() if k not in {"physics"} | SCHEDULE_OPTIONS}
 
 
 def validation_options(env_cfg: Mapping[str, Any], horizon: int, **extra: Any) -> dict[str, Any]:
@@ -90,10 +95,14 @@ def schedule_env(
         episodes: the schedule the env walks slot by slot.
         num_envs: slots stepped together.
         seed: the env's seed (point-cloud noise).
-        options: the other :class:`~fcvp_rl.envs.DressingEnv` keywords
-            (:func:`schedule_env_options`), not :data:`SCHEDULE_OPTIONS`.
+        options: the other env keywords (:func:`schedule_env_options`), not
+            :data:`SCHEDULE_OPTIONS`; ``id`` names the registered env to build
+            (:func:`fcvp_rl.envs.make_env`; default :data:`DEFAULT_ENV`), so evaluation
+            builds what training builds for that id.
     """
-    return DressingEnv(
+    options = dict(options)
+    return make_env(
+        options.pop("id", DEFAULT_ENV),
         num_envs=num_envs,
         physics=physics,
         episodes=episodes,
@@ -142,6 +151,7 @@ def step_slots(
 
 
 __all__ = [
+    "DEFAULT_ENV",
     "SCHEDULE_OPTIONS",
     "Policy",
     "checked_schedule",

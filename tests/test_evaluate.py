@@ -54,7 +54,7 @@ def test_schedule_contents_and_disjoint_splits():
     assert set(TRAIN_BODIES).isdisjoint(HELDOUT_BODIES)
     assert set(TRAIN_BODIES) | set(HELDOUT_BODIES) == set(range(54))
     # the paper's 45 training bodies per region; the held-out ones as they always were
-    assert len(TRAIN_BODIES) == 45 and HELDOUT_BODIES == tuple(range(36, 45))
+    assert len(TRAIN_BODIES) == 45 and tuple(range(36, 45)) == HELDOUT_BODIES
     for size in ("smoke", "cpu", "paper"):
         held, train = schedule("heldout", size), schedule("train", size)
         assert {e.body for e in held}.isdisjoint(e.body for e in train)
@@ -372,8 +372,29 @@ def test_a_validation_env_has_the_stages_tau_history_and_safety_limit():
 
     stage = {**load_env_config("sim_b"), "tau": 4.0, "history": 3, "safety_limit": 12.0}
     options = validation_options(stage, 40, reward={"force_weight": 0.2})
-    env = make_env_from_config({"id": stage["id"], "physics": stage["physics"]}, num_envs=1,
-                               **FAST, **options)  # fmt: skip
+    assert options["id"] == stage["id"]  # the registered env, as the stage builds it
+    env = make_env_from_config({**options, "physics": stage["physics"]}, num_envs=1, **FAST)
     task = env.task_config
     assert (task.tau, task.safety_limit, task.horizon, task.stop_at_limit) == (4.0, 12.0, 40, True)
     assert env.sensor_config.history == 3 and task.reward.force_weight == 0.2
+
+
+def test_evaluation_builds_the_registered_env_its_config_names():
+    """The env options' ``id`` (``configs/env``'s) picks the registered env a schedule runs
+    in, so a second registered env is evaluated as it trains."""
+    from fcvp_rl.envs import DressingEnv, register_env
+
+    built = []
+
+    @register_env("CountedDressing-v0")
+    def counted(**kw):
+        built.append(kw["physics"])
+        return DressingEnv(**kw)
+
+    options = dict(FAST, horizon=2, id="CountedDressing-v0")
+    records, _ = evaluate("scripted", "sim_b", [(0, 36, "gown")], env_options=options,
+                          progress=False)  # fmt: skip
+    assert built == ["sim_b"] and len(records) == 1
+    with pytest.raises(ValueError, match="unknown env 'Nope-v0'"):
+        evaluate("scripted", "sim_b", [(0, 36, "gown")], env_options={**options, "id": "Nope-v0"},
+                 progress=False)  # fmt: skip
