@@ -29,7 +29,7 @@ import os
 import shutil
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -605,169 +605,234 @@ def train_sac(
         encoder.requires_grad_(False).eval()
     loss_module = make_loss(cfg, actor, qvalue, env.action_spec_unbatched, cost_critic,
                             shared_encoder)  # fmt: skip
-    target_updater = SoftUpdate(loss_module, tau=cfg.target_update)
-    optimizers = make_optimizers(cfg, loss_module)
-    replay_buffer = _make_replay_buffer(cfg, out_dir)
+    run = _Run(cfg, out_dir, commit, started, policy_config, collect_policy, loss_module,
+               SoftUpdate(loss_module, tau=cfg.target_update), make_optimizers(cfg, loss_module),
+               _make_replay_buffer(cfg, out_dir), evaluate)  # fmt: skip
+    run.episodes = int(env.batch_size.numel()) * workers  # the episodes the envs begin with
+    run.start(resume)
     keys = stored_keys(actor, qvalue, cost_critic, shared_encoder)
 
-    frames, updates, best_score, past_wall = 0, 0, None, 0.0
-    meta: dict[str, Any] = {}
-    cost = dict(TRAINING_COST)  # what the training episodes cost the person (env metrics)
-    episodes = int(env.batch_size.numel()) * workers  # the episodes the envs begin with
-    if resume:
-        meta = _restore(out_dir, collect_policy, loss_module, optimizers, replay_buffer)
-        frames, updates, best_score, past_wall = (
-            meta["frames"], meta["updates"], meta["best_score"], meta["wall_s"]
+    if run.frames < cfg.total_frames:
+        collector = _make_collector(cfg, env, make_env, collect_policy, run.frames)
+        bar = tqdm(total=cfg.total_frames, initial=run.frames, disable=not progress, desc="sac")
+        for data in collector:
+            before, begun = run.store(data.reshape(-1), keys, encoder)  # rollouts: [env, time]
+            stats = {}
+            if run.frames >= cfg.init_random_frames:
+                stats = run.learn()
+                collector.update_policy_weights_()  # the workers act with the new weights
+            run.log_batch(data, stats)
+            bar.update(run.frames - before)
+            bar.set_postfix(reward=f"{float(data['next', 'reward'].mean()):.3f}",
+                            updates=run.updates)  # fmt: skip
+            snapped = run.snapshot(before, begun)
+            if evaluate is not None and _crossed(before, run.frames, cfg.eval_every):
+                run.validate()
+            # checkpointed at a snapshot too: resumed, the run never passes its count again,
+            # which would write over it with another branch's policy
+            if snapped or _crossed(before, run.frames, cfg.checkpoint_every):
+                run.save_last()
+            if run.rule.converged:
+                break  # converged (docs/training.md): the budget is what ran
+        bar.close()
+        collector.shutdown()
+    if evaluate is not None and run.evaluated_at != run.frames:
+        run.validate()
+    if run.saved_at != run.frames or not (out_dir / "last.pt").is_file():
+        run.save_last()
+    return run.summary()
+
+
+def _make_collector(cfg: SACConfig, env: EnvBase, make_env: Callable[..., EnvBase],
+                    policy: TensorDictModule, frames: int) -> Any:  # fmt: skip
+    """The collector of the frames left: over ``env``, or (``collector_workers`` > 1) over
+    spawned workers that each build their share with ``make_env``; seeded by the frames
+    done, so a resumed run sees new episodes."""
+    common = dict(
+        frames_per_batch=cfg.frames_per_batch,
+        total_frames=cfg.total_frames - frames,
+        init_random_frames=max(0, cfg.init_random_frames - frames),
+        policy_device=cfg.device,  # the env keeps its own device
+        storing_device=cfg.device,
+        auto_register_policy_transforms=False,  # feed-forward policies: leave the env as is
+    )
+    workers = cfg.collector_workers
+    if workers == 1:
+        collector = Collector(env, policy, **common)
+    else:  # spawned workers: the factory is cloudpickled (trainers pass closures)
+        env.close()
+        kind = MultiAsyncCollector if cfg.collector_async else MultiSyncCollector
+        collector = kind(
+            [CloudpickleWrapper(make_env)] * workers,
+            policy,
+            create_env_kwargs=[{"worker": i, "workers": workers} for i in range(workers)],
+            **common,
+        )
+    collector.set_seed(cfg.seed + frames)
+    return collector
+
+
+@dataclass
+class _Run:
+    """One :func:`train_sac` run: its learner, its counters and what it writes, each step
+    of the loop a method (store a batch, learn, log, snapshot, validate, checkpoint)."""
+
+    cfg: SACConfig
+    out_dir: Path
+    commit: str | None
+    started: float
+    policy_config: dict
+    collect_policy: TensorDictModule
+    loss_module: SACLoss
+    target_updater: SoftUpdate
+    optimizers: dict[str, torch.optim.Optimizer]
+    replay_buffer: TensorDictReplayBuffer
+    evaluator: Callable[[TensorDictModule], dict] | None
+    frames: int = 0
+    updates: int = 0
+    episodes: int = 0
+    best_score: float | None = None
+    past_wall: float = 0.0
+    cost: dict[str, Any] = field(default_factory=lambda: dict(TRAINING_COST))
+    rule: Convergence = field(default_factory=lambda: Convergence(0))
+    evaluated_at: int = 0
+    saved_at: int = 0
+    logger: Any = None
+
+    def start(self, resume: bool) -> None:
+        """Restores a resumed run's state, sets up the rule and the logger."""
+        meta: dict[str, Any] = {}
+        if resume:
+            meta = _restore(self.out_dir, self.collect_policy, self.loss_module,
+                            self.optimizers, self.replay_buffer)  # fmt: skip
+            self.frames, self.updates = meta["frames"], meta["updates"]
+            self.best_score, self.past_wall = meta["best_score"], meta["wall_s"]
+            self.episodes += meta.get("episodes", 0)  # the resumed env begins its episodes anew
+            self.cost.update(meta.get("training_cost", {}))
+        # a checkpoint of before the rule's interval resumes against its best score
+        self.rule = Convergence(
+            self.cfg.patience, meta.get("reference_score", meta.get("best_score")),
+            meta.get("reference_high"), meta.get("stale_evaluations", 0),
+            meta.get("reference_episodes"), meta.get("reference_regions"),
         )  # fmt: skip
-        episodes += meta.get("episodes", 0)  # the resumed env begins its episodes anew
-        cost.update(meta.get("training_cost", {}))
-    # a checkpoint of before the rule's interval resumes against its best score
-    rule = Convergence(cfg.patience, meta.get("reference_score", meta.get("best_score")),
-                       meta.get("reference_high"), meta.get("stale_evaluations", 0),
-                       meta.get("reference_episodes"), meta.get("reference_regions"))  # fmt: skip
-    evaluated_at, saved_at = frames, frames
+        self.evaluated_at = self.saved_at = self.frames
+        if self.cfg.logger:  # a fresh run drops the rows of one stopped before its first checkpoint
+            _drop_rows_after(self.out_dir / "logs", self.frames)
+            self.logger = get_logger(self.cfg.logger, logger_name=str(self.out_dir),
+                                     experiment_name="logs")  # fmt: skip
 
-    def checkpoint(path: Path, state: dict[str, Any]) -> None:
-        wall_s = past_wall + time.perf_counter() - started
-        meta = {"frames": frames, "updates": updates, "best_score": best_score,
-                "commit": commit, "wall_s": wall_s, "episodes": episodes,
-                "stale_evaluations": rule.stale, "reference_score": rule.reference,
-                "training_cost": cost, "reference_high": rule.reference_high,
-                "reference_episodes": rule.reference_episodes,
-                "reference_regions": rule.regions}  # fmt: skip
-        save_checkpoint(path, "sac", {"policy": policy_config, "sac": asdict(cfg)}, state, meta)
+    def store(self, data: TensorDictBase, keys: list, encoder: TensorDictModule | None) -> tuple:
+        """Adds a collected batch to the buffer (through the frozen ``encoder``) and counts
+        its frames, the episodes it began and what it cost; returns the frames and the
+        episodes before it."""
+        if encoder is not None:
+            with torch.no_grad():
+                encoder(data)
+                encoder(data["next"])
+        _check_keys(data, keys)
+        self.replay_buffer.extend(data.select(*keys, strict=False))
+        before, begun = self.frames, self.episodes
+        self.frames += data.numel()
+        _add_training_cost(self.cost, data["next"])
+        self.episodes += int(data["next", "done"].sum())  # each end begins the next
+        return before, begun
 
-    def save_last() -> None:
-        nonlocal saved_at
-        saved_at = frames
-        buffer_dir = _dump_buffer(replay_buffer, out_dir, frames)
-        state = {
-            "actor": collect_policy.state_dict(),
-            "qvalue": loss_module.qvalue_network_params.data.flatten_keys(".").to_dict(),
-            "loss": loss_module.state_dict(),
-            "optimizers": {k: opt.state_dict() for k, opt in optimizers.items()},
-            "rng": torch.get_rng_state(),
-            "buffer": buffer_dir.name,
-        }
-        checkpoint(out_dir / "last.pt", state)
-        _remove_stale_buffers(out_dir, keep=buffer_dir)
+    def learn(self) -> dict[str, list[float]]:
+        """``updates_per_batch`` SAC updates on replayed batches; their losses."""
+        cfg, stats = self.cfg, {}
+        for _ in range(cfg.updates_per_batch):
+            batch = self.replay_buffer.sample().to(cfg.device)
+            out = sac_update(self.loss_module, self.optimizers, batch, self.target_updater,
+                             bc_weight=cfg.bc_weight, bc_loss=cfg.bc_loss, update=self.updates,
+                             train_actor=self.updates >= cfg.critic_warmup)  # fmt: skip
+            self.updates += 1
+            for k, v in out.items():
+                stats.setdefault(k, []).append(v)
+        return stats
 
-    logger = None
-    if cfg.logger:  # a fresh run drops the rows of one stopped before its first checkpoint
-        _drop_rows_after(out_dir / "logs", frames)
-        logger = get_logger(cfg.logger, logger_name=str(out_dir), experiment_name="logs")
-
-    def log(scalars: dict[str, float]) -> None:
-        if logger is not None:
+    def log(self, scalars: dict[str, float]) -> None:
+        if self.logger is not None:
             for name, value in scalars.items():
-                logger.log_scalar(name, value, step=frames)
+                self.logger.log_scalar(name, value, step=self.frames)
 
-    def run_evaluation() -> None:
-        nonlocal best_score, evaluated_at
-        evaluated_at = frames
-        scores = dict(evaluate(collect_policy))
+    def log_batch(self, data: TensorDictBase, stats: dict[str, list[float]]) -> None:
+        paid = {f"cost/{k}": v for k, v in self.cost.items()} if costed(data) else {}
+        self.log({"train/reward": float(data["next", "reward"].mean()),
+                  "train/updates": self.updates, "train/episodes": self.episodes,
+                  **{f"train/{k}": sum(v) / len(v) for k, v in stats.items()}, **paid})  # fmt: skip
+
+    def snapshot(self, before: int, begun: int) -> list[str]:
+        """Saves the actor at each snapshot count the last batch passed; their names."""
+        cfg = self.cfg
+        snapped = [f"episodes_{n}" for n in cfg.snapshot_episodes if begun < n <= self.episodes]
+        snapped += [f"frames_{n}" for n in cfg.snapshot_frames if before < n <= self.frames]
+        for name in snapped:  # once past the count, after this batch's updates
+            path = self.out_dir / "snapshots" / f"{name}.pt"
+            path.parent.mkdir(exist_ok=True)
+            self.checkpoint(path, {"actor": self.collect_policy.state_dict()})
+        return snapped
+
+    def validate(self) -> None:
+        """Scores the policy, logs it, updates the rule; keeps the best actor in ``best.pt``."""
+        self.evaluated_at = self.frames
+        scores = dict(self.evaluator(self.collect_policy))
         paired = scores.pop("episodes", None), scores.pop("regions", None)  # per-episode scores
         scores = {k: float(v) for k, v in scores.items()}
         if "score" not in scores:
             raise KeyError(f"evaluate must return a 'score', got {sorted(scores)}")
-        log({f"eval/{k}": v for k, v in scores.items()})
-        rule.update(scores["score"], scores.get("score_high"), *paired)
-        if best_score is None or scores["score"] > best_score:  # the best head is kept
-            best_score = scores["score"]
-            checkpoint(out_dir / "best.pt", {"actor": collect_policy.state_dict()})
+        self.log({f"eval/{k}": v for k, v in scores.items()})
+        self.rule.update(scores["score"], scores.get("score_high"), *paired)
+        if self.best_score is None or scores["score"] > self.best_score:  # the best head is kept
+            self.best_score = scores["score"]
+            self.checkpoint(self.out_dir / "best.pt", {"actor": self.collect_policy.state_dict()})
 
-    if frames < cfg.total_frames:
-        common = dict(
-            frames_per_batch=cfg.frames_per_batch,
-            total_frames=cfg.total_frames - frames,
-            init_random_frames=max(0, cfg.init_random_frames - frames),
-            policy_device=cfg.device,  # the env keeps its own device
-            storing_device=cfg.device,
-            auto_register_policy_transforms=False,  # feed-forward policies: leave the env as is
-        )
-        if workers == 1:
-            collector = Collector(env, collect_policy, **common)
-        else:  # spawned workers: the factory is cloudpickled (trainers pass closures)
-            env.close()
-            kind = MultiAsyncCollector if cfg.collector_async else MultiSyncCollector
-            collector = kind(
-                [CloudpickleWrapper(make_env)] * workers,
-                collect_policy,
-                create_env_kwargs=[{"worker": i, "workers": workers} for i in range(workers)],
-                **common,
-            )
-        collector.set_seed(cfg.seed + frames)  # a resumed run sees new episodes
-        bar = tqdm(total=cfg.total_frames, initial=frames, disable=not progress, desc="sac")
-        for data in collector:
-            data = data.reshape(-1)  # rollouts are [env, time]
-            if encoder is not None:
-                with torch.no_grad():
-                    encoder(data)
-                    encoder(data["next"])
-            _check_keys(data, keys)
-            replay_buffer.extend(data.select(*keys, strict=False))
-            before, frames = frames, frames + data.numel()
-            begun = episodes
-            _add_training_cost(cost, data["next"])
-            episodes += int(data["next", "done"].sum())  # each end begins the next
+    def wall_s(self) -> float:
+        return self.past_wall + time.perf_counter() - self.started
 
-            stats: dict[str, list[float]] = {}
-            if frames >= cfg.init_random_frames:
-                for _ in range(cfg.updates_per_batch):
-                    batch = replay_buffer.sample().to(cfg.device)
-                    out = sac_update(loss_module, optimizers, batch, target_updater,
-                                     bc_weight=cfg.bc_weight, bc_loss=cfg.bc_loss,
-                                     update=updates,
-                                     train_actor=updates >= cfg.critic_warmup)  # fmt: skip
-                    updates += 1
-                    for k, v in out.items():
-                        stats.setdefault(k, []).append(v)
-                collector.update_policy_weights_()
-            reward = float(data["next", "reward"].mean())
-            paid = {f"cost/{k}": v for k, v in cost.items()} if costed(data) else {}
-            log({"train/reward": reward, "train/updates": updates, "train/episodes": episodes,
-                 **{f"train/{k}": sum(v) / len(v) for k, v in stats.items()}, **paid})  # fmt: skip
-            bar.update(frames - before)
-            bar.set_postfix(reward=f"{reward:.3f}", updates=updates)
+    def checkpoint(self, path: Path, state: dict[str, Any]) -> None:
+        rule = self.rule
+        meta = {"frames": self.frames, "updates": self.updates, "best_score": self.best_score,
+                "commit": self.commit, "wall_s": self.wall_s(), "episodes": self.episodes,
+                "stale_evaluations": rule.stale, "reference_score": rule.reference,
+                "training_cost": self.cost, "reference_high": rule.reference_high,
+                "reference_episodes": rule.reference_episodes,
+                "reference_regions": rule.regions}  # fmt: skip
+        config = {"policy": self.policy_config, "sac": asdict(self.cfg)}
+        save_checkpoint(path, "sac", config, state, meta)
 
-            snapped = [f"episodes_{n}" for n in cfg.snapshot_episodes if begun < n <= episodes]
-            snapped += [f"frames_{n}" for n in cfg.snapshot_frames if before < n <= frames]
-            for name in snapped:  # once past the count, after this batch's updates
-                path = out_dir / "snapshots" / f"{name}.pt"
-                path.parent.mkdir(exist_ok=True)
-                checkpoint(path, {"actor": collect_policy.state_dict()})
-            if evaluate is not None and _crossed(before, frames, cfg.eval_every):
-                run_evaluation()
-            # checkpointed at a snapshot too: resumed, the run never passes its count again,
-            # which would write over it with another branch's policy
-            if snapped or _crossed(before, frames, cfg.checkpoint_every):
-                save_last()
-            if rule.converged:
-                break  # converged (docs/training.md): the budget is what ran
-        bar.close()
-        collector.shutdown()
-    if evaluate is not None and evaluated_at != frames:
-        run_evaluation()
-    if saved_at != frames or not (out_dir / "last.pt").is_file():
-        save_last()
+    def save_last(self) -> None:
+        """``last.pt``: everything a resumed run needs, with the replay buffer beside it."""
+        self.saved_at = self.frames
+        buffer_dir = _dump_buffer(self.replay_buffer, self.out_dir, self.frames)
+        loss = self.loss_module
+        state = {
+            "actor": self.collect_policy.state_dict(),
+            "qvalue": loss.qvalue_network_params.data.flatten_keys(".").to_dict(),
+            "loss": loss.state_dict(),
+            "optimizers": {k: opt.state_dict() for k, opt in self.optimizers.items()},
+            "rng": torch.get_rng_state(),
+            "buffer": buffer_dir.name,
+        }
+        self.checkpoint(self.out_dir / "last.pt", state)
+        _remove_stale_buffers(self.out_dir, keep=buffer_dir)
 
-    wall_s = past_wall + time.perf_counter() - started
-    best = out_dir / "best.pt"
-    return {
-        "frames": frames,
-        "updates": updates,
-        "episodes": episodes,
-        "training_cost": cost,
-        "best_score": best_score,
-        "stopped_early": rule.converged,
-        "stop_reason": "converged" if rule.converged else "frame cap",
-        "wall_s": wall_s,
-        "paths": {
-            "last": out_dir / "last.pt",
-            "best": best if best.is_file() else None,
-            "logs": out_dir / "logs" if logger is not None else None,
-        },
-    }
+    def summary(self) -> dict[str, Any]:
+        best = self.out_dir / "best.pt"
+        return {
+            "frames": self.frames,
+            "updates": self.updates,
+            "episodes": self.episodes,
+            "training_cost": self.cost,
+            "best_score": self.best_score,
+            "stopped_early": self.rule.converged,
+            "stop_reason": "converged" if self.rule.converged else "frame cap",
+            "wall_s": self.wall_s(),
+            "paths": {
+                "last": self.out_dir / "last.pt",
+                "best": best if best.is_file() else None,
+                "logs": self.out_dir / "logs" if self.logger is not None else None,
+            },
+        }
 
 
 def _crossed(before: int, after: int, every: int) -> bool:
