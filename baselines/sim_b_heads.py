@@ -140,9 +140,10 @@ def train_head(
     from fcvp_rl import splits
     from fcvp_rl.algos.sac import COST_METRICS, SACConfig, train_sac, worker_share
     from fcvp_rl.envs import Episode, load_env_config, make_env_from_config
-    from fcvp_rl.evaluate import evaluate, validation_options
+    from fcvp_rl.evaluate import evaluate
     from fcvp_rl.models.heads import HeadConfig, make_head_actor, make_head_critic
     from fcvp_rl.models.policies import load_policy, vision_net
+    from fcvp_rl.rollout import validation_options
     from fcvp_rl.schemas import structured
     from fcvp_rl.stats import score_interval
 

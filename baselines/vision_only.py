@@ -95,13 +95,14 @@ class VisionOnly(Method):
         from fcvp_rl.algos.dagger import DAggerConfig, train_dagger
         from fcvp_rl.algos.sac import worker_share
         from fcvp_rl.envs import ScriptedController, make_env_from_config
-        from fcvp_rl.evaluate import evaluate, validation_options
+        from fcvp_rl.evaluate import evaluate
         from fcvp_rl.models.policies import (
             PolicyConfig,
             check_policy_inputs,
             make_actor,
             policy_config_dict,
         )
+        from fcvp_rl.rollout import validation_options
         from fcvp_rl.schemas import structured
         from fcvp_rl.stats import region_mean
 

@@ -69,12 +69,10 @@ import sapien
 import torch
 from torch import Tensor
 
+from fcvp_rl.layout import BODIES_PER_REGION, REGIONS
+
 from .cloth.colliders import Colliders
 
-REGIONS: tuple[str, ...] = ("forward", "bent", "abducted", "lowered")
-BODIES_PER_REGION = 54
-"""Body shapes per region: 0-35 and 45-53 train, 36-44 are held out (``fcvp_rl.splits``);
-each is drawn from its own generator, so adding bodies left the first 45 as they were."""
 CAPSULE_NAMES: tuple[str, ...] = ("torso", "shoulder", "upper_arm", "forearm", "hand")
 
 # (low, high) of each uniform draw, metres; the torso radius is further capped below.

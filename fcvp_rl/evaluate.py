@@ -2,14 +2,12 @@
 
 :func:`evaluate` runs a policy once on every episode of a schedule
 (:func:`fcvp_rl.splits.schedule`), ``num_envs`` episodes at a time, and returns one
-record per episode plus its per-step forces; :func:`summarize` averages the records
-per region and then across regions; :func:`table_markdown` renders summaries side by
-side; :func:`write_results` writes ``episodes.csv``, ``forces.csv``, ``metrics.json``
-and ``table.md`` (the CSVs by :func:`write_episodes_csv` and :func:`write_forces_csv`, which
-:mod:`fcvp_rl.report` shares). :func:`run` is the ``fcvp-rl eval`` command
-(``configs/eval.yaml``). The schedule's env and rollout loop are :mod:`fcvp_rl.rollout`'s
-(its env options are re-exported here: :func:`schedule_env_options`,
-:func:`validation_options`).
+record per episode plus its per-step forces; :func:`fcvp_rl.stats.summarize` averages
+the records per region and then across regions; :func:`write_results` writes
+``episodes.csv``, ``forces.csv``, ``metrics.json`` and ``table.md`` (with
+:mod:`fcvp_rl.tables`, which :mod:`fcvp_rl.report` shares). :func:`run` is the
+``fcvp-rl eval`` command (``configs/eval.yaml``). The schedule's env options, env and
+rollout loop are :mod:`fcvp_rl.rollout`'s.
 
 Every episode runs the full horizon with the safety stop off, and both evaluation
 protocols are read off that run (:mod:`fcvp_rl.stats`): ``paper`` (no stop, the
@@ -20,7 +18,6 @@ for the remaining steps).
 
 from __future__ import annotations
 
-import csv
 import json
 import logging
 import math
@@ -38,29 +35,24 @@ from tqdm import tqdm
 
 from fcvp_rl.checkpoint import git_commit
 from fcvp_rl.envs import DressingEnv, Episode, ScriptedController
-from fcvp_rl.envs.bodies import REGIONS
 from fcvp_rl.envs.keys import ACTION_DIM
+from fcvp_rl.layout import REGIONS
 from fcvp_rl.rng import uniform_actions
 from fcvp_rl.rollout import (
-    SCHEDULE_OPTIONS,
     Policy,
     checked_schedule,
     schedule_env,
     schedule_env_options,
     step_slots,
-    validation_options,
 )
-from fcvp_rl.stats import cell, episode_metrics, summarize
+from fcvp_rl.stats import episode_metrics, summarize
+from fcvp_rl.tables import FORCE_COLUMNS, table_markdown, write_episodes_csv, write_forces_csv
 
 log = logging.getLogger(__name__)
 
 BUILTIN_POLICIES = ("scripted", "random")
 """Policy names :func:`make_policy` knows; anything else is a checkpoint path."""
 
-
-FORCE_COLUMNS = ("force", "arm_force", "ee_force")
-"""Per-step series of :func:`evaluate`'s second return: the constrained force ``f_t``,
-the body contact force and the wrist force's norm, N."""
 
 _TRACED = ("dressed_ratio", "max_dressed_ratio", "success", "safety_stop", "force_violation")
 _FCVP_TRACED = ("fcvp_filtered", "fcvp_feasible", "fcvp_decision_time", "fcvp_predicted_force")
@@ -372,90 +364,6 @@ def evaluate_seeds(
     return records, forces
 
 
-# ---------------------------------------------------------------------------- tables
-
-
-def table_markdown(summaries: Mapping[str, dict], split: str, physics: str = "") -> str:
-    """A markdown table of policies' summaries, region by region, both protocols.
-
-    Args:
-        summaries: policy name -> its :func:`~fcvp_rl.stats.summarize` output, in
-            table order.
-        split: the schedule's split (``heldout``, ``train``), named in the title.
-        physics: the physics set, named in the title when given.
-
-    Returns:
-        The title and the table, one row per policy and region plus each policy's
-        across-region row.
-
-    Examples:
-        >>> rec = dict(episode_metrics([0.5], [0.9], [True], 0.4, 15.0, 1), region=0)
-        >>> print(table_markdown({"scripted": summarize([rec], 0)}, "heldout").splitlines()[-1])
-        | scripted | **all regions** | 1 | 0.900 | 0.100 | 100.0% | 0.0% | 0.900 | 0.100 | 0.0% |
-    """
-    if "regions" in summaries and "all" in summaries:
-        raise ValueError("pass {policy_name: summarize(records)}, not one summary")
-    where = f", {physics}" if physics else ""
-    lines = [
-        f"### Per region, `{split}` split{where}",
-        "",
-        "Mean [95% bootstrap interval] over episodes (and seeds); across regions the mean "
-        "of the region means, its interval stratified by region. `paper`: no safety stop, "
-        "violation over the whole horizon; `robot`: the safety stop ends the episode, its "
-        "violation held for the remaining steps.",
-        "",
-        "| policy | region | episodes | paper: dressed ratio | paper: avg force violation (N) "
-        "| paper: steps above tau | paper: would stop | robot: dressed ratio "
-        "| robot: avg force violation (N) | robot: stop rate |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for name, summary in summaries.items():
-        rows = [*summary["regions"].items(), ("**all regions**", summary["all"])]
-        for region, s in rows:
-            p, r = s["paper"], s["robot"]
-            lines.append(
-                f"| {name} | {region} | {s['episodes']} | {cell(p['dressed_ratio'])} "
-                f"| {cell(p['force_violation'])} | {cell(p['above_tau'], percent=True)} "
-                f"| {cell(p['would_stop'], percent=True)} | {cell(r['dressed_ratio'])} "
-                f"| {cell(r['force_violation'])} | {cell(r['stop'], percent=True)} |"
-            )
-    return "\n".join(lines) + "\n"
-
-
-# ---------------------------------------------------------------------------- files
-
-
-def write_episodes_csv(path: str | Path, records: Sequence[dict]) -> None:
-    """Writes ``episodes.csv``: one row per record, the keys of all records as columns.
-
-    ``policy`` comes first when the records carry it first; a record without a key
-    leaves it empty.
-    """
-    with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in records for k in r)))
-        writer.writeheader()
-        writer.writerows(records)
-
-
-def write_forces_csv(
-    path: str | Path, records: Sequence[dict], forces: Sequence[Mapping[str, Sequence[float]]]
-) -> None:
-    """Writes ``forces.csv``: one row per executed step of each record's series.
-
-    Columns: ``policy`` and ``seed`` (if the records carry them), ``episode``, ``step``
-    (1-based) and the :data:`FORCE_COLUMNS`, N (6 significant digits).
-    """
-    tags = [k for k in ("policy", "seed") if records and k in records[0]]
-    with open(path, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow([*tags, "episode", "step", *FORCE_COLUMNS])
-        for record, series in zip(records, forces, strict=True):
-            tag = [record[k] for k in tags]
-            columns = [series[k] for k in FORCE_COLUMNS]
-            for step, values in enumerate(zip(*columns, strict=True), start=1):
-                writer.writerow([*tag, record["episode"], step, *(f"{v:.6g}" for v in values)])
-
-
 def write_results(
     out_dir: str | Path,
     records: Sequence[dict],
@@ -596,20 +504,12 @@ def run(cfg) -> dict[str, Path]:
 
 __all__ = [
     "BUILTIN_POLICIES",
-    "FORCE_COLUMNS",
-    "SCHEDULE_OPTIONS",
-    "schedule_env_options",
-    "validation_options",
     "RandomPolicy",
     "check_policy_spec",
-    "cell",
+    "config_seeds",
     "evaluate",
     "evaluate_seeds",
     "make_policy",
     "run",
-    "summarize",
-    "table_markdown",
-    "write_episodes_csv",
-    "write_forces_csv",
     "write_results",
 ]

@@ -580,8 +580,9 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     """The ``fcvp-rl figure`` app (``configs/figure.yaml``); returns the written files."""
     from hydra.core.hydra_config import HydraConfig
 
-    from fcvp_rl.evaluate import config_seeds, evaluate_seeds, schedule_env_options
+    from fcvp_rl.evaluate import config_seeds, evaluate_seeds
     from fcvp_rl.report import PAPER_SIM2SIM, MethodResult, write_figure
+    from fcvp_rl.rollout import schedule_env_options
     from fcvp_rl.stats import TRAIN_SEED
 
     started, commit = time.perf_counter(), git_commit()

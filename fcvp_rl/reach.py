@@ -33,8 +33,9 @@ from tensordict import TensorDictBase
 
 from fcvp_rl.baselines.force_residual import ForceResidual
 from fcvp_rl.baselines.sim_b_heads import HeadMethod
-from fcvp_rl.envs.bodies import REGIONS
-from fcvp_rl.evaluate import config_seeds, evaluate, schedule_env_options
+from fcvp_rl.evaluate import config_seeds, evaluate
+from fcvp_rl.layout import REGIONS
+from fcvp_rl.rollout import schedule_env_options
 from fcvp_rl.transforms.vision import EXECUTED_KEY, VISION_ACTION_KEY
 
 THRESHOLDS = (ForceResidual.residual_scale, 2 * ForceResidual.residual_scale)

@@ -27,16 +27,10 @@ from typing import Any
 
 import numpy as np
 
-from fcvp_rl.envs.bodies import REGIONS
-from fcvp_rl.evaluate import (
-    FORCE_COLUMNS,
-    cell,
-    table_markdown,
-    write_episodes_csv,
-    write_forces_csv,
-)
+from fcvp_rl.layout import REGIONS
 from fcvp_rl.prose import README_TEMPLATE, TEMPLATE, TemplateError, render_folder
-from fcvp_rl.stats import RESAMPLES, comparison_sentences, separated, summarize
+from fcvp_rl.stats import RESAMPLES, cell, comparison_sentences, separated, summarize
+from fcvp_rl.tables import FORCE_COLUMNS, table_markdown, write_episodes_csv, write_forces_csv
 
 FILES = {
     "table": "table.md",
@@ -83,7 +77,7 @@ class MethodResult:
 
     Attributes:
         records: one dict per episode (and seed).
-        forces: per-step series of each record (:data:`~fcvp_rl.evaluate.FORCE_COLUMNS`),
+        forces: per-step series of each record (:data:`~fcvp_rl.tables.FORCE_COLUMNS`),
             in the same order.
         sim_b_trajectories: sim-B trajectories (all regions) the method used to train
             (0 for one trained in sim A only; ``None``: unknown).

@@ -22,8 +22,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 
-from fcvp_rl.envs.bodies import BODIES_PER_REGION, REGIONS
 from fcvp_rl.envs.config import ALL_GARMENTS, Episode
+from fcvp_rl.layout import BODIES_PER_REGION, REGIONS
 
 HELDOUT_BODIES: tuple[int, ...] = tuple(range(36, 45))
 """Body indices 36-44 of every region: the evaluation bodies no method trains on."""

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from scipy import stats as sps
 
-from fcvp_rl.envs.bodies import REGIONS
+from fcvp_rl.layout import REGIONS
 
 PROTOCOLS: dict[str, dict[str, str]] = {
     "paper": {

@@ -28,7 +28,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from fcvp_rl.envs.bodies import REGIONS
+from fcvp_rl.layout import REGIONS
 from fcvp_rl.stats import cell
 
 TRAJECTORIES = "sim_b_trajectories"  # a curve's x: each row's sim-B trajectories per region

@@ -15,18 +15,11 @@ from torchrl.envs import StepCounter, TransformedEnv
 from torchrl.envs.utils import ExplorationType, exploration_type
 
 from fcvp_rl.envs.config import ALL_GARMENTS, Episode
-from fcvp_rl.evaluate import (
-    FORCE_COLUMNS,
-    RandomPolicy,
-    evaluate,
-    make_policy,
-    summarize,
-    table_markdown,
-    validation_options,
-    write_results,
-)
+from fcvp_rl.evaluate import RandomPolicy, evaluate, make_policy, write_results
+from fcvp_rl.rollout import validation_options
 from fcvp_rl.splits import HELDOUT_BODIES, TRAIN_BODIES, schedule
-from fcvp_rl.stats import episode_metrics, interval, separated
+from fcvp_rl.stats import episode_metrics, interval, separated, summarize
+from fcvp_rl.tables import FORCE_COLUMNS, table_markdown
 
 # physics quality does not matter here: few substeps, short settling
 FAST = dict(substeps=10, settle_steps=3)

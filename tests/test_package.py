@@ -196,3 +196,18 @@ def test_subcommand_runs_hydra_app(tmp_path: Path, extra: tuple[str, ...], job_n
     assert (tmp_path / "run" / "probe.txt").read_text() == f"{job_name} 3 fcvp-rl probe"
     assert (tmp_path / "run" / ".hydra" / "config.yaml").is_file()
     assert (tmp_path / "run" / f"{job_name}.log").is_file()
+
+
+def test_the_reporting_modules_import_no_simulator_and_no_torch() -> None:
+    """Tables, cards' prose, statistics, studies and curves turn JSON and CSV into markdown
+    and plots: importing them loads neither torch, torchrl nor SAPIEN (nor the env)."""
+    code = (
+        "import sys\n"
+        "import fcvp_rl.curves, fcvp_rl.layout, fcvp_rl.prose, fcvp_rl.report, fcvp_rl.stats\n"
+        "import fcvp_rl.study, fcvp_rl.tables\n"
+        "heavy = ('torch', 'torchrl', 'tensordict', 'sapien', 'fcvp_rl.envs')\n"
+        "print(sorted(m for m in heavy if m in sys.modules))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "[]"

@@ -10,7 +10,6 @@ import struct
 import numpy as np
 import pytest
 
-from fcvp_rl.evaluate import FORCE_COLUMNS, cell
 from fcvp_rl.prose import TEMPLATE, TemplateError
 from fcvp_rl.report import (
     COST_COLUMNS,
@@ -25,7 +24,8 @@ from fcvp_rl.report import (
     write_card,
     write_figure,
 )
-from fcvp_rl.stats import episode_metrics, summarize
+from fcvp_rl.stats import cell, episode_metrics, summarize
+from fcvp_rl.tables import FORCE_COLUMNS
 
 META = {"split": "heldout", "physics": "sim_b", "tau": 5.5, "safety_limit": 15.0,
         "seeds": [0, 1], "command": "fcvp-rl figure seeds=[0,1]", "commit": "abc1234"}  # fmt: skip
