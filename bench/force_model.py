@@ -12,16 +12,27 @@ the dressing env's reset clouds (16 envs, sim B). Medians over ``--repeat`` runs
 
     python bench/force_model.py                    # both presets, 2 threads
     python bench/force_model.py --presets cpu --threads 1
+    python bench/force_model.py --training         # training throughput: rows/s per update
+
+``--training`` times one training update (a minibatch of rows: encode, predict the
+executed action, MSE, backward, clipped Adam step, as ``fcvp-rl train-force-model`` runs
+it) at batch 64 and 256, with the encoder's sampling and grouping geometry computed in
+each update or cached once per row (``cache_geometry``), and prints rows/s and the hours
+the cpu budget's epochs of the paper-regime dataset (900 trajectories of 150 steps)
+would take.
 """
 
 from __future__ import annotations
 
 import argparse
 from functools import partial
+from pathlib import Path
 
 import torch
+from omegaconf import OmegaConf
 from timing import median_ms
 
+from fcvp_rl.algos.force_regression import _members, row_geometry
 from fcvp_rl.envs import DressingEnv
 from fcvp_rl.models.force_model import ForceDynamicsModel, ForceModelConfig
 
@@ -33,9 +44,12 @@ def main() -> None:
     parser.add_argument("--presets", nargs="+", default=["cpu", "paper"])
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--repeat", type=int, default=10)
+    parser.add_argument("--training", action="store_true", help="time training updates instead")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     obs = DressingEnv(num_envs=16, physics="sim_b", settle_steps=3).reset()
+    if args.training:
+        return training(obs, args)
     print(f"threads {args.threads}, clouds of {obs['pointcloud'].shape[1]} points, "
           f"median of {args.repeat}, ms")  # fmt: skip
     print("| preset | heads | what | B=1 | B=16 |")
@@ -58,6 +72,52 @@ def main() -> None:
                         rows.setdefault(f"predict K={K}", {})[B] = median_ms(predict, args.repeat)
             for what, ms in rows.items():
                 print(f"| {preset} | {ensemble} | {what} | {ms[1]:.2f} | {ms[16]:.2f} |")
+
+
+PAPER_ROWS = 900 * 150
+"""Rows of the paper-regime dataset: 225 trajectories per region, full horizon."""
+
+
+def _update(model, optim, rows, target, geometry, batch: int, gen: torch.Generator) -> None:
+    """One training update on a random minibatch, as the trainer runs it."""
+    idx = torch.randint(0, rows.batch_size[0], (batch,), generator=gen)
+    pred = _members(model, rows[idx], None if geometry is None else geometry[idx])
+    loss = (pred - target[idx]).square().mean()
+    optim.zero_grad()
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+    optim.step()
+
+
+def training(obs, args) -> None:
+    """Rows/s of one training update, per batch size, with and without cached geometry."""
+    yaml = Path(__file__).resolve().parents[1] / "configs" / "force_model.yaml"
+    epochs = int(OmegaConf.load(yaml).budgets.cpu.epochs)  # the cpu budget's passes
+    T = 512  # rows: the 16 reset clouds, each with random actions and forces
+    pick = torch.arange(T) % obs.batch_size[0]
+    rows = obs.select("pointcloud", "point_class", "point_mask", "force_history")[pick].clone()
+    rows["action"] = torch.rand(T, 6) * 2 - 1
+    rows["force"] = torch.rand(T, 1) * 8
+    target = torch.rand(T) * 8
+    print(f"threads {args.threads}, clouds of {obs['pointcloud'].shape[1]} points, "
+          f"median of {args.repeat}, one update")  # fmt: skip
+    print(f"| preset | batch | geometry | ms per update | rows/s | {epochs} epochs of "
+          f"{PAPER_ROWS // 1000}k rows (h) |")  # fmt: skip
+    print("|---|---|---|---|---|---|")
+    for preset in args.presets:
+        model = ForceDynamicsModel(ForceModelConfig(preset=preset)).train()
+        optim = torch.optim.Adam(model.parameters(), lr=3e-4)
+        geometry = row_geometry(model, rows, 128)
+        gen = torch.Generator().manual_seed(0)
+        for batch in (64, 256):
+            for cached in (False, True):
+                update = partial(_update, model, optim, rows, target,
+                                 geometry if cached else None, batch, gen)  # fmt: skip
+                ms = median_ms(update, args.repeat)
+                rate = batch / ms * 1e3
+                where = "cached" if cached else "per update"
+                hours = epochs * PAPER_ROWS / rate / 3600
+                print(f"| {preset} | {batch} | {where} | {ms:.1f} | {rate:.0f} | {hours:.1f} |")
 
 
 if __name__ == "__main__":
