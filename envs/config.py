@@ -250,6 +250,10 @@ class SensorConfig:
         arm_points: arm points in the cloud (sampled over the whole arm at reset).
         voxel_size: voxel size of the garment cloud, m.
         history: ``force_history`` length N: the past N ``ee_force`` readings.
+        arm_view: ``"full"``: every arm point is shown, as if the whole arm were seen;
+            ``"partial"``: only those the camera sees each step (not behind the garment,
+            not on the body's far side: ``PointCloudSensor.arm_visible``), the others
+            masked out, as a depth camera sees an arm being dressed.
     """
 
     camera: CameraConfig = field(default_factory=CameraConfig)
@@ -257,16 +261,23 @@ class SensorConfig:
     arm_points: int = 128
     voxel_size: float = 0.02
     history: int = 5
+    arm_view: str = "full"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "camera", as_dataclass(CameraConfig, self.camera, "camera"))
         if self.history < 1:
             raise ValueError(f"history must be >= 1, got {self.history}")
+        if self.arm_view not in ARM_VIEWS:
+            raise ValueError(f"arm_view must be one of {ARM_VIEWS}, got {self.arm_view!r}")
 
     @property
     def num_points(self) -> int:
         """Points per cloud: garment, arm and one gripper point."""
         return self.garment_points + self.arm_points + 1
+
+
+ARM_VIEWS = ("full", "partial")
+"""What the arm cloud shows (:class:`SensorConfig`'s ``arm_view``)."""
 
 
 @dataclass(frozen=True)

@@ -319,7 +319,12 @@ class DressingEnv(EnvBase):
         garment = self.sensor.garment_cloud(
             seen, slot["triangles"], slot["tri_mask"], capsules, generator=self._noise_rng
         )
-        arm_mask = torch.ones(self._arm_cloud.shape[:2], dtype=torch.bool, device=self.device)
+        if self.sensor_config.arm_view == "partial":  # what the camera sees of the arm now
+            arm_mask = self.sensor.arm_visible(
+                self._arm_cloud, seen, slot["triangles"], slot["tri_mask"], capsules
+            )
+        else:
+            arm_mask = torch.ones(self._arm_cloud.shape[:2], dtype=torch.bool, device=self.device)
         cloud, point_class, point_mask = assemble_cloud(
             garment, (self._arm_cloud, arm_mask), state["grip_pos"]
         )
@@ -345,6 +350,7 @@ class DressingEnv(EnvBase):
                 ),
                 **metrics,
                 "arm_through_cloth": pierced,
+                "arm_visible_share": arm_mask.float().mean(-1, keepdim=True),
                 "reward": reward,
                 **self.task.dones(metrics),
             },

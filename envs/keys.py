@@ -32,7 +32,7 @@ PRIVILEGED_KEYS = (
 )  # fmt: skip
 METRIC_KEYS = (
     "dressed_ratio", "max_dressed_ratio", "success", "safety_stop", "arm_force", "force",
-    "force_violation", "cost", "arm_through_cloth",
+    "force_violation", "cost", "arm_through_cloth", "arm_visible_share",
 )  # fmt: skip
 
 

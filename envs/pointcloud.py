@@ -318,26 +318,12 @@ class PointCloudSensor:
 
         pts, valid = self.surface_samples(pos, triangles, tri_mask)
         u, v, z = self.project(pts)
-        valid = (
-            valid
-            & (z >= cam.near)
-            & (z <= cam.far)
-            & (u >= 0)
-            & (u < cam.width)
-            & (v >= 0)
-            & (v < cam.height)
-        )
+        valid = valid & self._in_view(u, v, z)
 
         # Self-occlusion: nearest depth per (env, cell) over all in-view samples, also those
         # the body hides, since cloth behind the arm still covers cloth behind it.
-        px = cam.occlusion_pixel
-        cu = (u / px).floor().clamp(0, self._cells_x - 1).long()
-        cv = (v / px).floor().clamp(0, self._cells_y - 1).long()
-        num_cells = self._cells_x * self._cells_y
-        cell = cv * self._cells_x + cu + num_cells * torch.arange(B, device=device)[:, None]
-        z_in = torch.where(valid, z, math.inf)
-        zbuf = torch.full((B * num_cells,), math.inf, dtype=z.dtype, device=device)
-        zbuf.scatter_reduce_(0, cell.flatten(), z_in.flatten(), "amin")
+        cell = self._cells(u, v)
+        zbuf = self._depth_buffer(cell, z, valid)
         valid = valid & (z <= zbuf[cell] + cam.occlusion_depth)
 
         # The body test costs one segment-capsule test per sample and capsule: run it on
@@ -358,6 +344,85 @@ class PointCloudSensor:
             valid = valid & (keep >= cam.dropout)
 
         return self._voxel_resample(pts, valid, generator)
+
+    def _in_view(self, u: Tensor, v: Tensor, z: Tensor) -> Tensor:
+        cam = self.camera
+        return (
+            (z >= cam.near)
+            & (z <= cam.far)
+            & (u >= 0)
+            & (u < cam.width)
+            & (v >= 0)
+            & (v < cam.height)
+        )
+
+    def _cells(self, u: Tensor, v: Tensor) -> Tensor:
+        """Each ``(B, S)`` pixel's occlusion cell, numbered across the batch."""
+        px = self.camera.occlusion_pixel
+        cu = (u / px).floor().clamp(0, self._cells_x - 1).long()
+        cv = (v / px).floor().clamp(0, self._cells_y - 1).long()
+        num_cells = self._cells_x * self._cells_y
+        return (
+            cv * self._cells_x + cu + num_cells * torch.arange(u.shape[0], device=u.device)[:, None]
+        )
+
+    def _depth_buffer(self, cell: Tensor, z: Tensor, valid: Tensor) -> Tensor:
+        """The nearest valid depth per occlusion cell (``inf`` where none falls)."""
+        num_cells = self._cells_x * self._cells_y * z.shape[0]
+        zbuf = torch.full((num_cells,), math.inf, dtype=z.dtype, device=z.device)
+        return zbuf.scatter_reduce_(0, cell.flatten(), torch.where(valid, z, math.inf).flatten(),
+                                    "amin")  # fmt: skip
+
+    def arm_visible(
+        self,
+        arm: Tensor,
+        pos: Tensor,
+        triangles: Tensor,
+        tri_mask: Tensor,
+        capsules: tuple[Tensor, Tensor, Tensor, Tensor],
+    ) -> Tensor:
+        """Which arm points the camera sees: in view, not behind the garment (its samples'
+        depth buffer, as the garment's own occlusion) and not behind the body (the
+        segment from the camera stops ``occluder_margin`` short of the point, so a point
+        on the capsules' near side is seen and one on their far side is not).
+
+        Args:
+            arm: ``(B, A, 3)`` arm points on the capsule surfaces.
+            pos, triangles, tri_mask: the garment, as :meth:`garment_cloud` takes it.
+            capsules: the body (``a``, ``b``, ``radius``, ``active``).
+
+        Returns:
+            ``(B, A)`` bool.
+
+        Examples:
+            >>> import torch
+            >>> sensor = PointCloudSensor()
+            >>> toward = torch.tensor(sensor.camera.position) - torch.tensor([0.25, 0.3, 1.2])
+            >>> toward = 0.05 * toward / toward.norm()  # 5 cm from the axis, camera side
+            >>> centre = torch.tensor([[[0.25, 0.3, 1.2]]])
+            >>> on = torch.ones(1, 1, dtype=torch.bool)
+            >>> body = (centre, centre, torch.full((1, 1), 0.05), on)  # a sphere
+            >>> arm = torch.stack([centre[0, 0] + toward, centre[0, 0] - toward])[None]
+            >>> no_cloth = (torch.zeros(1, 1, 3), torch.zeros(1, 0, 3, dtype=torch.long),
+            ...             torch.zeros(1, 0, dtype=torch.bool))
+            >>> sensor.arm_visible(arm, *no_cloth, body).tolist()  # the near side, not the far
+            [[True, False]]
+        """
+        pts, valid = self.surface_samples(pos, triangles, tri_mask)
+        u, v, z = self.project(pts)
+        zbuf = self._depth_buffer(self._cells(u, v), z, valid & self._in_view(u, v, z))
+        au, av, az = self.project(arm)
+        seen = self._in_view(au, av, az) & (
+            az <= zbuf[self._cells(au, av)] + self.camera.occlusion_depth
+        )
+        origin = self._origin.to(arm)
+        ray = arm - origin
+        seg = ray * (1.0 - self.camera.occluder_margin / az.clamp_min(self.camera.near))[..., None]
+        a, b, radius, active = capsules
+        if a.shape[1] > 0:
+            seen = seen & ~_segment_hits_capsules(origin.expand(arm.shape[0], 3), seg, a, b,
+                                                  radius, active)  # fmt: skip
+        return seen
 
     def _voxel_resample(
         self, pts: Tensor, valid: Tensor, generator: torch.Generator | None

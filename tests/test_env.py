@@ -300,3 +300,20 @@ def test_cloth_backends_build_the_same_env_and_keep_their_caches_apart(tmp_path)
         reference.load_settled(tmp_path / "settled.pt")
     with pytest.raises(ValueError, match="cloth_backend"):
         DressingEnv(**kw, cloth_backend="fast")
+
+
+def test_the_partial_arm_view_masks_what_the_camera_does_not_see():
+    """``arm_view="partial"``: the arm points the camera does not see are masked out of the
+    cloud (its keys and shapes as with the full view, the default) and
+    ``arm_visible_share`` says how many are shown."""
+    full = DressingEnv(num_envs=2, garments=("gown",), **FAST)
+    partial = DressingEnv(num_envs=2, garments=("gown",), arm_view="partial", **FAST)
+    check_env_specs(partial)
+    a, b = full.reset(), partial.reset()
+    assert a["pointcloud"].shape == b["pointcloud"].shape
+    arm = slice(full.sensor_config.garment_points, -1)
+    assert a["point_mask"][:, arm].all() and (a["arm_visible_share"] == 1).all()
+    shown = b["point_mask"][:, arm].float().mean(-1, keepdim=True)
+    assert torch.equal(shown, b["arm_visible_share"]) and (shown < 0.8).all() and (shown > 0).all()
+    with pytest.raises(ValueError, match="arm_view"):
+        DressingEnv(num_envs=1, arm_view="half", **FAST)

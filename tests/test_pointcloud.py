@@ -384,3 +384,24 @@ def test_segment_capsule_test_matches_brute_force():
     assert clear.float().mean() > 0.95
     assert 0.05 < hit.float().mean() < 0.9
     assert torch.equal(hit[clear], (gap < 0)[clear])
+
+
+def test_the_partial_arm_view_hides_the_far_side_and_what_the_garment_covers():
+    """An arm capsule's points: the camera sees those facing it, none of the far side, and
+    none once a sheet of cloth hangs between them and the camera."""
+    sensor = PointCloudSensor(num_points=4096)
+    a, b = to_world(torch.tensor([[-0.15, 0.0, 1.0]])), to_world(torch.tensor([[0.15, 0.0, 1.0]]))
+    radius, on = torch.full((1, 1), 0.04), torch.ones(1, 1, dtype=torch.bool)
+    body = (a[None], b[None], radius, on)
+    torch.manual_seed(0)
+    arm = sample_capsule_surface(a[None], b[None], radius, on, 400)
+    far_sheet = sheet(2.0, 0.1, 5, dx=1.0)  # a garment out of the way
+    seen = sensor.arm_visible(arm, *batch_of(far_sheet), body)[0]
+    # the axis lies at depth 1.0 m: nearer points face the camera, farther ones do not
+    depth = to_camera(arm[0])[:, 2]
+    facing, behind = depth < 1.0 - 0.005, depth > 1.0 + 0.005
+    assert seen[facing].float().mean() > 0.9 and not seen[behind].any()
+    assert 0.3 < seen.float().mean() < 0.7  # about half the surface faces the camera
+    cover = sheet(0.8, 0.5, 41)  # cloth between the camera and the whole arm
+    through = sensor.arm_visible(arm, *batch_of(cover), body)[0]
+    assert through.float().mean() < 0.02  # only where a z-buffer cell holds no cloth sample
