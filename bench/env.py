@@ -9,6 +9,7 @@ the timed window (long horizon, no safety stop).
     python bench/env.py                                    # B in {1, 16}, C++ cloth substeps
     python bench/env.py --backend torch --batch 4 --eager  # the torch solver, uncompiled
     python bench/env.py --batch 16 --against 384d838       # and a previous commit, alternating
+    python bench/env.py --batch 16 --arm-views full partial   # the partial arm view, the full
     python bench/env.py --device cuda --backend torch --batch 256 1024   # a GPU (bench/gpu.sh)
 """
 
@@ -55,8 +56,11 @@ def bench(
     workers: int,
     backend: str = "auto",
     device: str = "cpu",
+    arm_view: str = "full",
 ) -> dict:
     extra = {} if substeps is None else {"substeps": substeps}
+    if arm_view != "full":  # an older commit's env has no arm_view
+        extra["arm_view"] = arm_view
     env = DressingEnv(
         device=device,
         num_envs=batch,
@@ -147,6 +151,8 @@ def main() -> None:
     parser.add_argument("--device", default="cpu", help="the env's torch device, e.g. cuda")
     parser.add_argument("--against", metavar="REF", help="also run a git commit's bench")
     parser.add_argument("--rounds", type=int, default=3, help="with --against: alternations")
+    parser.add_argument("--arm-views", nargs=2, metavar=("A", "B"),
+                        help="instead: two arm views in alternating rounds")  # fmt: skip
     parser.add_argument(
         "--garments",
         nargs="+",
@@ -154,6 +160,8 @@ def main() -> None:
     )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    if args.arm_views:
+        return compare_views(args)
     print(
         f"torch {torch.__version__}, {args.threads} torch thread(s), {args.workers} cloth "
         f"worker(s), cloth backend {args.backend} ({'eager' if args.eager else 'compiled'} if "
@@ -194,6 +202,23 @@ def main() -> None:
     print(line)
     if args.against:
         compare(args, results)
+
+
+def compare_views(args: argparse.Namespace) -> None:
+    """Two arm views of this tree in alternating rounds (in one process, so the machine's
+    drift hits both alike): medians of env-steps/s per batch and the second's ratio."""
+    first, second = args.arm_views
+    rates: dict[tuple[int, str], list[float]] = defaultdict(list)
+    for _ in range(args.rounds):
+        for view in (first, second):
+            for b in args.batch:
+                r = bench(b, args.steps, args.warmup, not args.eager, args.garments,
+                          args.substeps, args.workers, args.backend, args.device, view)  # fmt: skip
+                rates[b, view].append(r["steps_per_s"])
+    print(f"arm views {first} and {second}, {args.rounds} alternating round(s), env-steps/s:")
+    for b in args.batch:
+        a, c = (statistics.median(rates[b, v]) for v in (first, second))
+        print(f"B={b}: {first} {a:.1f}, {second} {c:.1f}, {second}/{first} {c / a:.2f}x")
 
 
 def compare(args: argparse.Namespace, results: dict) -> None:

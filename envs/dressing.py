@@ -316,15 +316,16 @@ class DressingEnv(EnvBase):
         )
         # the sensor sees real particles only: padding takes the env's first particle
         seen = torch.where(slot["particle_mask"].unsqueeze(-1), pos, pos[:, :1])
-        garment = self.sensor.garment_cloud(
-            seen, slot["triangles"], slot["tri_mask"], capsules, generator=self._noise_rng
+        # the partial view: the arm points the camera sees now, from the garment's depths
+        arm = self._arm_cloud if self.sensor_config.arm_view == "partial" else None
+        observed = self.sensor.garment_cloud(
+            seen, slot["triangles"], slot["tri_mask"], capsules, generator=self._noise_rng, arm=arm
         )
-        if self.sensor_config.arm_view == "partial":  # what the camera sees of the arm now
-            arm_mask = self.sensor.arm_visible(
-                self._arm_cloud, seen, slot["triangles"], slot["tri_mask"], capsules
-            )
-        else:
+        garment = observed[:2]
+        if arm is None:
             arm_mask = torch.ones(self._arm_cloud.shape[:2], dtype=torch.bool, device=self.device)
+        else:
+            arm_mask = observed[2]
         cloud, point_class, point_mask = assemble_cloud(
             garment, (self._arm_cloud, arm_mask), state["grip_pos"]
         )

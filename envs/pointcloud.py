@@ -270,7 +270,8 @@ class PointCloudSensor:
         tri_mask: Tensor,
         capsules: tuple[Tensor, Tensor, Tensor, Tensor],
         generator: torch.Generator | None = None,
-    ) -> tuple[Tensor, Tensor]:
+        arm: Tensor | None = None,
+    ) -> tuple[Tensor, ...]:
         """The visible garment points, voxel-downsampled and resampled to ``num_points``.
 
         Args:
@@ -282,12 +283,15 @@ class PointCloudSensor:
                 ``radius (B, C)``, ``active (B, C)`` bool.
             generator: source of the depth noise, the dropout and the subset kept when an
                 env has more voxels than ``num_points``; torch's global RNG when ``None``.
+            arm: ``(B, A, 3)`` arm points: also which of them the camera sees
+                (:meth:`arm_visible`, from the same depth buffer, computed once).
 
         Returns:
             ``points (B, num_points, 3)`` (zeros where padded) and ``mask (B, num_points)``
-            bool. Real points come first in each env, in voxel-key order, so without
-            noise, dropout or subsampling the same state gives the same cloud, whatever
-            the rest of the batch. The random draws are shared across the batch, so with
+            bool, then, with ``arm``, the arm points seen ``(B, A)`` bool. Real points
+            come first in each env, in voxel-key order, so without noise, dropout or
+            subsampling the same state gives the same cloud, whatever the rest of the
+            batch. The random draws are shared across the batch, so with
             them an env's cloud also depends on the other envs.
 
         Raises:
@@ -325,6 +329,7 @@ class PointCloudSensor:
         cell = self._cells(u, v)
         zbuf = self._depth_buffer(cell, z, valid)
         valid = valid & (z <= zbuf[cell] + cam.occlusion_depth)
+        seen = None if arm is None else self._arm_seen(arm, zbuf, capsules)
 
         # The body test costs one segment-capsule test per sample and capsule: run it on
         # the z-buffer survivors only, moved to the front of each env's rows.
@@ -343,7 +348,8 @@ class PointCloudSensor:
             keep = torch.rand(z.shape, generator=generator, device=device, dtype=z.dtype)
             valid = valid & (keep >= cam.dropout)
 
-        return self._voxel_resample(pts, valid, generator)
+        cloud = self._voxel_resample(pts, valid, generator)
+        return cloud if seen is None else (*cloud, seen)
 
     def _in_view(self, u: Tensor, v: Tensor, z: Tensor) -> Tensor:
         cam = self.camera
@@ -410,18 +416,22 @@ class PointCloudSensor:
         """
         pts, valid = self.surface_samples(pos, triangles, tri_mask)
         u, v, z = self.project(pts)
-        zbuf = self._depth_buffer(self._cells(u, v), z, valid & self._in_view(u, v, z))
-        au, av, az = self.project(arm)
-        seen = self._in_view(au, av, az) & (
-            az <= zbuf[self._cells(au, av)] + self.camera.occlusion_depth
+        return self._arm_seen(
+            arm, self._depth_buffer(self._cells(u, v), z, valid & self._in_view(u, v, z)), capsules
         )
+
+    def _arm_seen(self, arm: Tensor, zbuf: Tensor, capsules: tuple) -> Tensor:
+        """:meth:`arm_visible` given the garment's depth buffer."""
+        cam = self.camera
+        au, av, az = self.project(arm)
+        seen = self._in_view(au, av, az) & (az <= zbuf[self._cells(au, av)] + cam.occlusion_depth)
         origin = self._origin.to(arm)
-        ray = arm - origin
-        seg = ray * (1.0 - self.camera.occluder_margin / az.clamp_min(self.camera.near))[..., None]
+        seg = (arm - origin) * (1.0 - cam.occluder_margin / az.clamp_min(cam.near))[..., None]
         a, b, radius, active = capsules
         if a.shape[1] > 0:
-            seen = seen & ~_segment_hits_capsules(origin.expand(arm.shape[0], 3), seg, a, b,
-                                                  radius, active)  # fmt: skip
+            seen = seen & ~_segment_hits_capsules(
+                origin.expand(arm.shape[0], 3), seg, a, b, radius, active
+            )
         return seen
 
     def _voxel_resample(
