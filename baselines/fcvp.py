@@ -20,6 +20,7 @@ from torchrl.envs import Compose, EnvBase, TransformedEnv
 
 from fcvp_rl.baselines.registry import Method, Training, register_method
 from fcvp_rl.baselines.vision_only import load_actor
+from fcvp_rl.paper import sim_b_trajectories
 from fcvp_rl.transforms import FCVPTransform, ForceModel
 from fcvp_rl.transforms.vision import VisionFeatures
 
@@ -103,7 +104,7 @@ class FCVP(Method):
             "pi_v: the vision_only policy (sim A); force model: one sim-B trajectory per "
             "body and garment from vision_random (p = 0.1), 225 per region"
         ),
-        sim_b_trajectories=225,
+        sim_b_trajectories=sim_b_trajectories("fcvp"),
         uses=("vision_only", "force_model"),
     )
 

@@ -61,6 +61,7 @@ from torchrl.envs import EnvBase
 
 from fcvp_rl.baselines.fcvp import force_model_cost, force_model_trajectories, load_force_model
 from fcvp_rl.baselines.registry import Method, Training, register_method
+from fcvp_rl.paper import sim_b_trajectories
 from fcvp_rl.rng import LazyGenerator
 from fcvp_rl.transforms import ForceModel
 
@@ -492,7 +493,7 @@ class ForceOnly(Method):
             "none of its own: FCVP's force model, learned from one sim-B trajectory per "
             "body and garment from vision_random (p = 0.1), 225 per region"
         ),
-        sim_b_trajectories=225,
+        sim_b_trajectories=sim_b_trajectories("force_only"),
         uses=("force_model",),
     )
 

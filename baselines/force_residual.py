@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from fcvp_rl.baselines.registry import Training, register_method
 from fcvp_rl.baselines.sim_b_heads import HeadMethod
+from fcvp_rl.paper import sim_b_trajectories
 
 
 @register_method("force_residual")
@@ -28,7 +29,7 @@ class ForceResidual(HeadMethod):
     training = Training(
         sims=("sim_b",),
         data="residual SAC on top of the frozen pi_v, sim-B interaction",
-        sim_b_trajectories=8190,  # the paper's table
+        sim_b_trajectories=sim_b_trajectories("force_residual"),
         uses=("vision_only",),
     )
     head_kind = "residual"

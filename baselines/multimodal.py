@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 from fcvp_rl.baselines.registry import Training, register_method
 from fcvp_rl.baselines.sim_b_heads import HeadMethod
+from fcvp_rl.paper import sim_b_trajectories
 
 
 @register_method("multimodal")
@@ -26,7 +27,7 @@ class Multimodal(HeadMethod):
     training = Training(
         sims=("sim_a", "sim_b"),
         data="SAC from pi_v's weights: sim A, then sim-B interaction, force penalty in reward",
-        sim_b_trajectories=7987,  # the paper's table
+        sim_b_trajectories=sim_b_trajectories("multimodal"),
         uses=("vision_only",),
     )
     head_kind = "multimodal"

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from fcvp_rl.baselines.registry import Training, register_method
 from fcvp_rl.baselines.sim_b_heads import HeadMethod
+from fcvp_rl.paper import sim_b_trajectories
 
 
 @register_method("multimodal_safe_rl")
@@ -24,7 +25,7 @@ class MultimodalSafeRL(HeadMethod):
     training = Training(
         sims=("sim_a", "sim_b"),
         data="SAC-Lagrangian from pi_v's weights: sim A, then sim-B interaction, cost = violation",
-        sim_b_trajectories=8278,  # the paper's table
+        sim_b_trajectories=sim_b_trajectories("multimodal_safe_rl"),
         uses=("vision_only",),
     )
     head_kind = "multimodal"

@@ -30,6 +30,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import ProbabilisticActor
 
 from fcvp_rl.baselines.registry import Method, Training, budget, register_method
+from fcvp_rl.paper import sim_b_trajectories
 
 
 def load_actor(path: str | Path | None, env: EnvBase) -> ProbabilisticActor:
@@ -77,7 +78,7 @@ class VisionOnly(Method):
     training = Training(
         sims=("sim_a",),
         data="DAgger from the privileged scripted teacher, then SAC, on sim-A training bodies",
-        sim_b_trajectories=0,
+        sim_b_trajectories=sim_b_trajectories("vision_only"),
     )
     training_keys = ("net",)  # the PolicyConfig block the trainer builds the actor from
 

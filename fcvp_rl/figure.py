@@ -581,7 +581,8 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     from hydra.core.hydra_config import HydraConfig
 
     from fcvp_rl.evaluate import config_seeds, evaluate_seeds
-    from fcvp_rl.report import PAPER_SIM2SIM, MethodResult, write_figure
+    from fcvp_rl.paper import PAPER_SIM2SIM
+    from fcvp_rl.report import MethodResult, write_figure
     from fcvp_rl.rollout import schedule_env_options
     from fcvp_rl.stats import TRAIN_SEED
 

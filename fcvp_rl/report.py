@@ -55,21 +55,6 @@ DISCUSSION = (
 :data:`~fcvp_rl.prose.TEMPLATE` rendered (:func:`fcvp_rl.prose.render_folder`); the part
 above it is the card kind's generated part (:func:`card_markdown` for a figure)."""
 
-PAPER_SIM2SIM: dict[str, dict[str, float]] = {
-    name: dict(zip(("dressed_ratio", "dressed_ratio_std", "force_violation",
-                    "sim_b_trajectories"), values, strict=True))
-    for name, values in {
-        "fcvp": (0.74, 0.29, 2.65, 225),
-        "vision_only": (0.77, 0.33, 45.45, 0),
-        "force_only": (0.51, 0.28, 36.10, 225),
-        "multimodal": (0.58, 0.42, 7.51, 7987),
-        "force_residual": (0.77, 0.25, 24.60, 8190),
-        "multimodal_safe_rl": (0.52, 0.40, 4.83, 8278),
-    }.items()
-}  # fmt: skip
-"""The paper's Fig. 4 table (FleX sim B, its own force units; its sim2sim protocol is
-``paper``), by method name: the ``paper`` argument of :func:`write_figure`."""
-
 
 @dataclass
 class MethodResult:
@@ -423,6 +408,7 @@ def paper_claims(metrics: Mapping[str, Any]) -> list[tuple[str, str, str]]:
         >>> row = lambda v, lo, hi: {"label": "x", "sim_b_trajectories": 4, "summary": {"all":
         ...     {"paper": {"force_violation": {"value": v, "ci": [lo, hi]},
         ...                "dressed_ratio": {"value": 0.7, "ci": [0.6, 0.8]}}}}}
+        >>> from fcvp_rl.paper import PAPER_SIM2SIM
         >>> paper = {k: PAPER_SIM2SIM[k] for k in ("fcvp", "vision_only")}
         >>> m = {"methods": {"fcvp": row(1, 0.5, 1.5), "vision_only": row(3, 2, 4)},
         ...      "paper": paper}
@@ -756,7 +742,7 @@ def write_figure(
             stored as is (JSON; others by ``str``).
         paper: method name -> the paper's ``dressed_ratio``, ``force_violation``
             (optionally ``dressed_ratio_std``, ``sim_b_trajectories``), e.g.
-            :data:`PAPER_SIM2SIM`.
+            :data:`fcvp_rl.paper.PAPER_SIM2SIM`.
         resamples: bootstrap resamples per interval.
 
     Returns:
@@ -873,7 +859,6 @@ def replot(out_dir: str | Path, resamples: int = RESAMPLES) -> dict[str, Path]:
 __all__ = [
     "DISCUSSION",
     "FILES",
-    "PAPER_SIM2SIM",
     "README_BLOCK",
     "README_PROSE",
     "MethodResult",

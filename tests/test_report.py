@@ -10,12 +10,12 @@ import struct
 import numpy as np
 import pytest
 
+from fcvp_rl.paper import PAPER_SIM2SIM
 from fcvp_rl.prose import TEMPLATE, TemplateError
 from fcvp_rl.report import (
     COST_COLUMNS,
     DISCUSSION,
     FILES,
-    PAPER_SIM2SIM,
     MethodResult,
     load_figure,
     method_metrics,
