@@ -37,7 +37,7 @@ from typing import Any
 
 import yaml
 
-from fcvp_rl.stats import separated
+from fcvp_rl.stats import METRICS, separated
 
 TEMPLATE = "card.template.md"
 """A folder's card discussion template; its rendering follows the card's generated part."""
@@ -71,9 +71,10 @@ replaces it."""
 SENTENCE_END = re.compile(r"[.;!?](?=\s)|\n\s*\n|\n(?=\s*[-*] )")
 
 PERCENT_METRICS = frozenset(
-    {"above_tau", "would_stop", "stop", "success", "infeasible_ratio", "stopped_share"}
+    {*(name for name, m in METRICS.items() if m.percent), "infeasible_ratio", "stopped_share"}
 )
-"""Summary metrics shown as percentages (as the figure's tables show them)."""
+"""Summary metrics shown as percentages (as the figure's tables show them): the protocols'
+(:data:`~fcvp_rl.stats.METRICS`), FCVP's infeasible steps and a study's stopped share."""
 
 PROTOCOLS = ("paper", "robot", "fcvp")
 """The groups of a row's summary: the two protocols and FCVP's own metrics."""

@@ -29,7 +29,16 @@ import numpy as np
 
 from fcvp_rl.layout import REGIONS
 from fcvp_rl.prose import README_TEMPLATE, TEMPLATE, TemplateError, render_folder
-from fcvp_rl.stats import RESAMPLES, cell, comparison_sentences, separated, summarize
+from fcvp_rl.stats import (
+    IQM,
+    METRICS,
+    PROTOCOLS,
+    RESAMPLES,
+    cell,
+    comparison_sentences,
+    separated,
+    summarize,
+)
 from fcvp_rl.tables import FORCE_COLUMNS, table_markdown, write_episodes_csv, write_forces_csv
 
 FILES = {
@@ -156,26 +165,18 @@ def _trajectories(total: int | None) -> str:
     return f"{total} ({total / len(REGIONS):.0f})" if total else "0"
 
 
-PROTOCOL_COLUMNS: dict[str, list[tuple[str, str, bool]]] = {
-    "paper": [
-        ("dressed ratio", "dressed_ratio", False),
-        ("avg force violation (N)", "force_violation", False),
-        ("violation IQM (N)", "force_violation_iqm", False),
-        ("steps above tau", "above_tau", True),
-        ("would stop", "would_stop", True),
-        ("success", "success", True),
-        ("median force (N)", "median_force", False),
-        ("p95 force (N)", "p95_force", False),
-    ],
-    "robot": [
-        ("dressed ratio", "dressed_ratio", False),
-        ("avg force violation (N)", "force_violation", False),
-        ("violation IQM (N)", "force_violation_iqm", False),
-        ("stop rate", "stop", True),
-        ("success", "success", True),
-    ],
-}
-"""Each protocol's comparison columns: (heading, summary metric, as a percentage)."""
+def _columns(protocol: str) -> list[tuple[str, str, bool]]:
+    columns = []
+    for name in PROTOCOLS[protocol]:
+        columns.append((METRICS[name].label, name, METRICS[name].percent))
+        if name == "force_violation":  # its interquartile mean beside it
+            columns.append((IQM.label, "force_violation_iqm", IQM.percent))
+    return columns
+
+
+PROTOCOL_COLUMNS: dict[str, list[tuple[str, str, bool]]] = {p: _columns(p) for p in PROTOCOLS}
+"""Each protocol's comparison columns: (heading, summary metric, as a percentage), from
+:data:`~fcvp_rl.stats.METRICS`."""
 
 PROTOCOL_NOTES = {
     "paper": "the paper's sim2sim protocol: no safety stop, every episode runs the whole "

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import statistics
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -38,25 +39,63 @@ from scipy import stats as sps
 
 from fcvp_rl.layout import REGIONS
 
+
+@dataclass(frozen=True)
+class Metric:
+    """One summary metric, declared once: what every table, sentence and template reads.
+
+    Args:
+        label: its table heading.
+        words: how a sentence names it.
+        better: ``"higher"`` or ``"lower"``.
+        keys: protocol -> the record key it averages there.
+        percent: shown as a percentage.
+        compared: in the card's FCVP-against-each-method sentences.
+        per_region: a column of the per-region table.
+    """
+
+    label: str
+    words: str
+    better: str
+    keys: Mapping[str, str]
+    percent: bool = False
+    compared: bool = False
+    per_region: bool = False
+
+
+METRICS: dict[str, Metric] = {
+    "dressed_ratio": Metric("dressed ratio", "dressed ratio", "higher",
+                            {"paper": "dressed_ratio", "robot": "robot_dressed_ratio"},
+                            compared=True, per_region=True),
+    "force_violation": Metric("avg force violation (N)", "average force violation", "lower",
+                              {"paper": "avg_force_violation",
+                               "robot": "robot_avg_force_violation"},
+                              compared=True, per_region=True),
+    "above_tau": Metric("steps above tau", "share of steps above tau", "lower",
+                        {"paper": "above_tau"}, percent=True, compared=True, per_region=True),
+    "would_stop": Metric("would stop", "share of episodes that pass the safety limit", "lower",
+                         {"paper": "would_stop"}, percent=True, compared=True, per_region=True),
+    "stop": Metric("stop rate", "stop rate", "lower", {"robot": "would_stop"}, percent=True,
+                   compared=True, per_region=True),
+    "success": Metric("success", "success", "higher",
+                      {"paper": "success", "robot": "robot_success"}, percent=True),
+    "median_force": Metric("median force (N)", "median force", "lower",
+                           {"paper": "median_force"}),
+    "p95_force": Metric("p95 force (N)", "p95 force", "lower", {"paper": "p95_force"}),
+}  # fmt: skip
+"""Every summary metric of both protocols, in the tables' order."""
+
+IQM = Metric("violation IQM (N)", "interquartile mean of the force violation", "lower",
+             {"paper": "avg_force_violation", "robot": "robot_avg_force_violation"})  # fmt: skip
+"""``force_violation_iqm``: each protocol's violation, its interquartile mean (the tail
+of snagged episodes left out), a column beside the mean."""
+
 PROTOCOLS: dict[str, dict[str, str]] = {
-    "paper": {
-        "dressed_ratio": "dressed_ratio",
-        "force_violation": "avg_force_violation",
-        "above_tau": "above_tau",
-        "would_stop": "would_stop",
-        "success": "success",
-        "median_force": "median_force",
-        "p95_force": "p95_force",
-    },
-    "robot": {
-        "dressed_ratio": "robot_dressed_ratio",
-        "force_violation": "robot_avg_force_violation",
-        "stop": "would_stop",
-        "success": "robot_success",
-    },
+    protocol: {name: m.keys[protocol] for name, m in METRICS.items() if protocol in m.keys}
+    for protocol in ("paper", "robot")
 }
-"""Protocol -> summary metric -> the record key it averages. Each protocol's
-``force_violation`` also gets an interquartile mean, ``force_violation_iqm``."""
+"""Protocol -> summary metric -> the record key it averages (from :data:`METRICS`). Each
+protocol's ``force_violation`` also gets an interquartile mean, ``force_violation_iqm``."""
 
 FCVP_METRICS = {
     "infeasible_ratio": "fcvp_infeasible_ratio",
@@ -380,14 +419,8 @@ def separated(a: Mapping, b: Mapping) -> int:
     return 0
 
 
-METRIC_WORDS = {
-    "dressed_ratio": ("dressed ratio", "higher"),
-    "force_violation": ("average force violation", "lower"),
-    "above_tau": ("share of steps above tau", "lower"),
-    "would_stop": ("share of episodes that pass the safety limit", "lower"),
-    "stop": ("stop rate", "lower"),
-}
-"""Metric -> its words in a sentence and which way is better."""
+METRIC_WORDS = {name: (m.words, m.better) for name, m in METRICS.items() if m.compared}
+"""Metric -> its words in a sentence and which way is better (:data:`METRICS`' compared)."""
 
 
 def comparison_sentences(

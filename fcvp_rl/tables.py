@@ -9,12 +9,19 @@ import csv
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from fcvp_rl.stats import cell
+from fcvp_rl.stats import METRICS, PROTOCOLS, cell
 
 FORCE_COLUMNS = ("force", "arm_force", "ee_force")
 """Per-step series of an evaluation's forces (:func:`fcvp_rl.evaluate.evaluate`'s second
 return): the constrained force ``f_t``, the body contact force and the wrist force's
 norm, N."""
+
+
+REGION_COLUMNS = tuple(
+    (protocol, name) for protocol, names in PROTOCOLS.items() for name in names
+    if METRICS[name].per_region
+)  # fmt: skip
+"""The per-region table's columns: (protocol, metric) of :data:`~fcvp_rl.stats.METRICS`."""
 
 
 def table_markdown(summaries: Mapping[str, dict], split: str, physics: str = "") -> str:
@@ -47,21 +54,16 @@ def table_markdown(summaries: Mapping[str, dict], split: str, physics: str = "")
         "violation over the whole horizon; `robot`: the safety stop ends the episode, its "
         "violation held for the remaining steps.",
         "",
-        "| policy | region | episodes | paper: dressed ratio | paper: avg force violation (N) "
-        "| paper: steps above tau | paper: would stop | robot: dressed ratio "
-        "| robot: avg force violation (N) | robot: stop rate |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| policy | region | episodes | "
+        + " | ".join(f"{p}: {METRICS[m].label}" for p, m in REGION_COLUMNS)
+        + " |",
+        "|---|---|---|" + "---|" * len(REGION_COLUMNS),
     ]
     for name, summary in summaries.items():
         rows = [*summary["regions"].items(), ("**all regions**", summary["all"])]
         for region, s in rows:
-            p, r = s["paper"], s["robot"]
-            lines.append(
-                f"| {name} | {region} | {s['episodes']} | {cell(p['dressed_ratio'])} "
-                f"| {cell(p['force_violation'])} | {cell(p['above_tau'], percent=True)} "
-                f"| {cell(p['would_stop'], percent=True)} | {cell(r['dressed_ratio'])} "
-                f"| {cell(r['force_violation'])} | {cell(r['stop'], percent=True)} |"
-            )
+            cells = [cell(s[p][m], percent=METRICS[m].percent) for p, m in REGION_COLUMNS]
+            lines.append(f"| {name} | {region} | {s['episodes']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
