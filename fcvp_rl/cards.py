@@ -187,10 +187,39 @@ def train_card(folder: str | Path) -> str:
 
 
 def seed_runs(folder: str | Path) -> list[Path]:
-    """The published head runs of ``folder``'s sub-folders (one per training seed, in
-    name order: ``s0``, ``s1``, ...)."""
-    return sorted(p for p in Path(folder).iterdir()
-                  if (p / "train.json").is_file() and (p / "policy.pt").is_file())  # fmt: skip
+    """The head runs of ``folder``'s sub-folders, one per training seed, in name order
+    (``s0``, ``s1``, ...): published ones (``train.json`` and ``policy.pt``) and those
+    still training, of which only the fine-tuning's logs are committed
+    (``<run>/logs/finetune/logs/scalars``)."""
+
+    def is_run(p: Path) -> bool:
+        done = (p / "train.json").is_file() and (p / "policy.pt").is_file()
+        return done or (p / "logs" / "finetune" / "logs" / "scalars").is_dir()
+
+    return sorted(p for p in Path(folder).iterdir() if p.is_dir() and is_run(p))
+
+
+def _still_training(run: Path) -> list[str]:
+    """A seed row of a run still training, from its committed logs: where it was."""
+    logs = run / "logs" / "finetune" / "logs" / "scalars"
+
+    def last(kind: str, name: str) -> float | None:
+        path = logs / kind / f"{name}.csv"
+        if not path.is_file():
+            return None
+        scalars = read_scalars(path)
+        return scalars[max(scalars)] if scalars else None
+
+    scores = (
+        read_scalars(logs / "eval" / "score.csv") if (logs / "eval" / "score.csv").is_file() else {}
+    )
+    frames = max(read_scalars(logs / "train" / "reward.csv"), default=0)
+    episodes = last("train", "episodes")
+    paid = [("-" if last("cost", k) is None else f"{last('cost', k):.{d}f}")
+            for _, k, d in COST_COLUMNS]  # fmt: skip
+    return [f"`{run.name}`", run.name.lstrip("s"), f"still training (logs to {frames} frames)",
+            str(frames), "-" if episodes is None else str(int(episodes)),
+            "-" if not scores else f"{max(scores.values()):.3f}", "-", *paid]  # fmt: skip
 
 
 def seeds_card(folder: str | Path) -> str:
@@ -206,6 +235,9 @@ def seeds_card(folder: str | Path) -> str:
              "| wall (min) | " + " | ".join(h for h, _, _ in COST_COLUMNS) + " |",
              "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for run in seed_runs(folder):
+        if not (run / "train.json").is_file():
+            lines.append("| " + " | ".join(_still_training(run)) + " |")
+            continue
         card = json.loads((run / "train.json").read_text())
         stage = card["result"]["finetune"]
         cost = stage.get("training_cost") or {}

@@ -173,5 +173,17 @@ def test_a_heads_seeds_card_says_where_each_seed_stopped_and_what_it_cost(tmp_pa
     )
     assert "| 1 | frame cap | 80001 |" in card
     assert "curves.png" not in card  # until fcvp-rl curves has drawn them
+    logs = tmp_path / "head" / "s2" / "logs" / "finetune" / "logs" / "scalars"
+    for kind, name, rows in (("train", "reward", "800,0.1\n1600,0.2\n"),
+                             ("train", "episodes", "800,16\n1600,29\n"),
+                             ("eval", "score", "1600,0.7\n"),
+                             ("cost", "violation_sum", "800,1.0\n1600,2.5\n")):  # fmt: skip
+        (logs / kind).mkdir(parents=True, exist_ok=True)
+        (logs / kind / f"{name}.csv").write_text(rows)
+    running = card_markdown_for(tmp_path / "head")  # a seed still training: its logs so far
+    row = (
+        "| `s2` | 2 | still training (logs to 1600 frames) | 1600 | 29 | 0.700 | - | 2.5 | - | - |"
+    )
+    assert "3 training seeds" in running and row in running
     (tmp_path / "head" / "curves.png").write_bytes(b"")
     assert "![learning curves](curves.png)" in card_markdown_for(tmp_path / "head")
