@@ -5,4 +5,4 @@
 runs: []                  # run folders (fcvp-rl train's, or published ones), one per training seed, in seed order
 stage: finetune           # the stage whose logs are drawn: finetune (sim B) | pretrain (sim A)
 out: null                 # where the files go; null: hydra's run folder
-title: null               # the figure's title; null: the first run's folder name
+title: null               # the figure's title; null: the out folder's name

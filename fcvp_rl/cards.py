@@ -228,7 +228,8 @@ def seeds_card(folder: str | Path) -> str:
     (the convergence rule of ``docs/training.md``), what it consumed and what that cost,
     then the learning curves (``curves.png`` of ``fcvp-rl curves``)."""
     folder = Path(folder)
-    lines = [f"# `{folder.name}`: one head, {len(seed_runs(folder))} training seeds", "",
+    count = len(seed_runs(folder))
+    lines = [f"# `{folder.name}`: one head, {count} training seed{'s' * (count != 1)}", "",
              "Each seed's sim-B fine-tuning (its own card in its folder: the command, the "
              "validation table, the multiplier):", "",
              "| run | seed | stopped | frames | sim-B episodes begun | best validation score "

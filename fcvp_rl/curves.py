@@ -122,7 +122,7 @@ def write_curves(runs: Sequence[str | Path], out: str | Path, stage: str = "fine
                 ax.set_ylabel(label)
                 ax.grid(alpha=0.3)
     axes[0][0].legend()
-    fig.suptitle(title or f"{Path(runs[0]).name}: validation on training bodies (95% intervals)")
+    fig.suptitle(title or f"{out.name}: validation on training bodies (95% intervals)")
     fig.tight_layout()
     paths = {"png": out / "curves.png", "csv": out / "curves.csv"}
     fig.savefig(paths["png"], dpi=120)
