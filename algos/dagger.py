@@ -37,7 +37,7 @@ from torchrl.record.loggers import get_logger
 from tqdm import tqdm
 
 from fcvp_rl.algos.teacher import TEACHER_KEY, teacher_nll
-from fcvp_rl.checkpoint import git_commit, load_checkpoint, load_state, save_checkpoint
+from fcvp_rl.core.checkpoint import git_commit, load_checkpoint, load_state, save_checkpoint
 
 
 @dataclass(frozen=True)

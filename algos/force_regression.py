@@ -3,7 +3,7 @@
 The loss is the paper's: the squared error of the predicted next force,
 ``||d(o_t, F_t, a_t) - f_{t+1}||^2`` (each ensemble head on its own prediction, in
 units of the training target's spread), minimised with Adam on minibatches drawn from
-the memory-mapped dataset (:mod:`fcvp_rl.dataset`, written by ``fcvp-rl collect``).
+the memory-mapped dataset (:mod:`fcvp_rl.data.dataset`, written by ``fcvp-rl collect``).
 
 With ``lookahead = H > 1`` (:class:`~fcvp_rl.models.force_model.ForceModelConfig`) the
 target of the row at step ``t`` is ``max(f_{t+1} .. f_{t+H})`` over the same trajectory,
@@ -43,12 +43,13 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from scipy.stats import spearmanr
 from tensordict import TensorDict, TensorDictBase
 from torchrl.record.loggers import get_logger
 from tqdm import tqdm
 
-from fcvp_rl.checkpoint import git_commit, load_checkpoint, load_state, save_checkpoint
-from fcvp_rl.dataset import DatasetError, load_dataset, row_history
+from fcvp_rl.core.checkpoint import git_commit, load_checkpoint, load_state, save_checkpoint
+from fcvp_rl.data.dataset import DatasetError, load_dataset, row_history
 from fcvp_rl.envs.keys import PAST_ACTIONS_KEY
 from fcvp_rl.models.force_model import ForceDynamicsModel, ForceModelConfig
 from fcvp_rl.models.nets import compact
@@ -290,7 +291,6 @@ def row_scores(
         >>> s["model"]["recall"], s["persistence"]["recall"], s["persistence"]["precision"]
         (1.0, 0.6666666666666666, 0.6666666666666666)
     """
-    from scipy.stats import spearmanr
 
     truth_ok = target <= tau
     out = {}
@@ -335,7 +335,7 @@ def _fitted(
     config: ForceModelConfig, data: TensorDictBase, meta: dict[str, Any], path: str | Path
 ) -> TensorDictBase:
     """The dataset as the model reads it: its ``force_history`` rebuilt at the model's
-    length when the data's differs (:func:`~fcvp_rl.dataset.row_history`).
+    length when the data's differs (:func:`~fcvp_rl.data.dataset.row_history`).
 
     Raises:
         DatasetError: the data's constrained force is not the model's.
@@ -392,8 +392,8 @@ def train_force_model(
         ``wall_s`` and the checkpoint paths.
 
     Raises:
-        fcvp_rl.dataset.DatasetError: a bad dataset, or one that does not fit the model.
-        fcvp_rl.checkpoint.CheckpointError: ``resume`` without a usable ``last.pt``.
+        fcvp_rl.data.dataset.DatasetError: a bad dataset, or one that does not fit the model.
+        fcvp_rl.core.checkpoint.CheckpointError: ``resume`` without a usable ``last.pt``.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

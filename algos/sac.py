@@ -45,15 +45,16 @@ from torchrl.objectives import SACLoss, SoftUpdate
 from torchrl.record.loggers import get_logger
 from tqdm import tqdm
 
+from fcvp_rl.algos.sac_lagrangian import SACLagrangianLoss, discounted_cost_limit
 from fcvp_rl.algos.teacher import BC_LOSSES, TEACHER_KEY
-from fcvp_rl.checkpoint import (
+from fcvp_rl.core.checkpoint import (
     CheckpointError,
     git_commit,
     load_checkpoint,
     load_state,
     save_checkpoint,
 )
-from fcvp_rl.stats import interval
+from fcvp_rl.core.stats import interval
 
 
 @dataclass(frozen=True)
@@ -309,7 +310,6 @@ def make_loss(
     elif cost_critic is None:
         loss = SACLoss(actor, qvalue, **common)
     else:
-        from fcvp_rl.algos.sac_lagrangian import SACLagrangianLoss, discounted_cost_limit
 
         limit = discounted_cost_limit(cfg.cost_limit, cfg.gamma)
         pid = (cfg.pid_kp, cfg.pid_ki, cfg.pid_kd) if cfg.multiplier == "pid" else None
@@ -522,7 +522,7 @@ class Convergence:
 def paired_gain_low(episodes: list[float], reference: list[float], regions: list[int]) -> float:
     """The lower end of the 95% interval of ``episodes``' mean gain over ``reference``,
     episode by episode (the same episodes), stratified by region (the mean over regions of
-    each region's mean gain; :func:`fcvp_rl.stats.interval`)."""
+    each region's mean gain; :func:`fcvp_rl.core.stats.interval`)."""
     gains: dict[int, list[float]] = {}
     for e, r, region in zip(episodes, reference, regions, strict=True):
         gains.setdefault(int(region), []).append(float(e) - float(r))

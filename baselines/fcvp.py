@@ -20,28 +20,17 @@ from torchrl.envs import Compose, EnvBase, TransformedEnv
 
 from fcvp_rl.baselines.registry import Method, Training, register_method
 from fcvp_rl.baselines.vision_only import load_actor
-from fcvp_rl.paper import sim_b_trajectories
+from fcvp_rl.core.checkpoint import load_checkpoint
+from fcvp_rl.core.paper import sim_b_trajectories
+from fcvp_rl.models import force_model
+from fcvp_rl.models.heads import load_head_actor
 from fcvp_rl.transforms import FCVPTransform, ForceModel
 from fcvp_rl.transforms.vision import VisionFeatures
 
 
 def load_force_model(path: str | Path, device: torch.device) -> ForceModel:
-    """A trained force dynamics model (``fcvp_rl.models.force_model.load_force_model``).
-
-    Raises:
-        ImportError: when this install has no ``fcvp_rl.models.force_model`` yet.
-    """
-    try:
-        from fcvp_rl.models.force_model import load_force_model as load
-    except ModuleNotFoundError as err:
-        if err.name != "fcvp_rl.models.force_model":
-            raise
-        raise ImportError(
-            "the fcvp method loads its force model with "
-            "fcvp_rl.models.force_model.load_force_model, "
-            "which this install does not have"
-        ) from err
-    return load(path, device=device)
+    """A trained force dynamics model (:func:`fcvp_rl.models.force_model.load_force_model`)."""
+    return force_model.load_force_model(path, device=device)
 
 
 def force_model_trajectories(path: str | Path | None, count: str = "trajectories") -> int | None:
@@ -54,7 +43,7 @@ def force_model_trajectories(path: str | Path | None, count: str = "trajectories
 
 def force_model_cost(path: str | Path | None) -> dict[str, float] | None:
     """What collecting a force model's training data cost the person in sim B (the
-    collection's ``training_cost``, :func:`fcvp_rl.collect.collection_cost`); ``None``
+    collection's ``training_cost``, :func:`fcvp_rl.engine.collect.collection_cost`); ``None``
     without a path or a record (data collected before the cost was recorded)."""
     return _data_meta(path).get("training_cost")
 
@@ -62,7 +51,6 @@ def force_model_cost(path: str | Path | None) -> dict[str, float] | None:
 def _data_meta(path: str | Path | None) -> dict[str, Any]:
     if path is None:
         return {}
-    from fcvp_rl.checkpoint import load_checkpoint
 
     return load_checkpoint(path, "force_model")["config"].get("data_meta", {})
 
@@ -141,7 +129,6 @@ class FCVP(Method):
 
     def _proposal_meta(self) -> dict[str, Any]:
         """The proposal head's checkpoint meta (its sim-B frames, episodes and cost)."""
-        from fcvp_rl.checkpoint import load_checkpoint
 
         return load_checkpoint(self.proposal_path, "sac")["meta"]
 
@@ -181,7 +168,6 @@ class FCVP(Method):
         # the filter reads the actor's loc and scale; its own action is only a proposal
         if self.proposal_path is None:
             return load_actor(self.policy_path, env)
-        from fcvp_rl.models.heads import load_head_actor
 
         try:
             return load_head_actor(self.proposal_path, str(env.device))

@@ -61,8 +61,8 @@ from torchrl.envs import EnvBase
 
 from fcvp_rl.baselines.fcvp import force_model_cost, force_model_trajectories, load_force_model
 from fcvp_rl.baselines.registry import Method, Training, register_method
-from fcvp_rl.paper import sim_b_trajectories
-from fcvp_rl.rng import LazyGenerator
+from fcvp_rl.core.paper import sim_b_trajectories
+from fcvp_rl.core.rng import LazyGenerator
 from fcvp_rl.transforms import ForceModel
 
 ARM_CLASS = 1

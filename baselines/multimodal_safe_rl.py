@@ -5,7 +5,7 @@ The same head as Multimodal (:mod:`fcvp_rl.models.heads`), trained with
 :class:`~fcvp_rl.algos.sac_lagrangian.SACLagrangianLoss`: a cost critic on the env's
 ``cost`` (``max(0, f - tau)``) and a learned multiplier that holds the expected cost
 under ``cost_limit`` newtons per step. ``fcvp-rl train method=multimodal_safe_rl
-env=sim_b`` trains it (:func:`~fcvp_rl.baselines.sim_b_heads.train_head`).
+env=sim_b`` trains it (:func:`~fcvp_rl.training.heads.train_head`).
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from fcvp_rl.baselines.registry import Training, register_method
-from fcvp_rl.baselines.sim_b_heads import HeadMethod
-from fcvp_rl.paper import sim_b_trajectories
+from fcvp_rl.baselines.sim_b_heads import HEAD_TRAINER, HeadMethod
+from fcvp_rl.core.paper import sim_b_trajectories
 
 
 @register_method("multimodal_safe_rl")
@@ -27,6 +27,7 @@ class MultimodalSafeRL(HeadMethod):
         data="SAC-Lagrangian from pi_v's weights: sim A, then sim-B interaction, cost = violation",
         sim_b_trajectories=sim_b_trajectories("multimodal_safe_rl"),
         uses=("vision_only",),
+        trainer=HEAD_TRAINER,
     )
     head_kind = "multimodal"
     pretrained = True

@@ -2,13 +2,14 @@
 
 A method says how it is trained (:class:`Training`: which simulators, which data, how many
 sim-B trajectories, which trained parts it uses) and how it acts, through two hooks that
-:func:`fcvp_rl.evaluate.evaluate` calls on the env it builds:
+:func:`fcvp_rl.engine.evaluate.evaluate` calls on the env it builds:
 
 - ``wrap_env(env) -> env``: the env the method acts in (FCVP adds its action filter);
 - ``make_policy(env) -> TensorDictModule``: the policy that writes ``action`` there.
 
-A method that trains something of its own also defines ``train(cfg, out) -> summary``
-(a classmethod): ``fcvp-rl train method=<name>`` calls it with the composed config
+A method that trains something of its own names its trainer, ``Training.trainer``
+(``"module:function"``), or defines ``train(cfg, out) -> summary`` (a classmethod):
+``fcvp-rl train method=<name>`` calls it with the composed config
 (its yaml is ``cfg.method``, its budgets ``cfg.method.budgets.<scale>``:
 :func:`budget`) and the run folder, and it returns a summary whose ``artifact`` is
 the file it wrote (``policy.pt``). ``fcvp-rl figure train=true`` trains the parts named
@@ -23,7 +24,7 @@ a baseline is one file in ``baselines/`` with a registered class and one yaml;
 
 Examples:
     >>> from dataclasses import dataclass
-    >>> from fcvp_rl.evaluate import RandomPolicy
+    >>> from fcvp_rl.engine.policies import RandomPolicy
     >>> @register_method("demo_random")
     ... @dataclass
     ... class DemoRandom(Method):
@@ -59,6 +60,8 @@ from omegaconf import DictConfig, OmegaConf
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import EnvBase
 
+from fcvp_rl.algos.sac import TRAINING_COST
+
 PART_OPTIONS = {"vision_only": "policy_path", "force_model": "force_model_path"}
 """A trained part a method may use (``Training.uses``) -> the method option that takes its
 file: ``vision_only``'s ``policy.pt`` (the vision policy ``pi_v``, trained by ``fcvp-rl
@@ -79,6 +82,10 @@ class Training:
             ``vision_only``'s policy and the force model).
         privileged: it reads simulator state a robot cannot have (an oracle, an upper
             bound): sim only, marked so in ``fcvp-rl methods`` and in tables.
+        trainer: ``"module:function"`` of the method's own trainer, called as
+            ``function(cls, cfg, out)`` (:meth:`Method.train`); named, not imported, because
+            the trainers (:mod:`fcvp_rl.training`) sit above the methods. ``None``: the
+            method trains nothing of its own, unless it overrides :meth:`Method.train`.
     """
 
     sims: tuple[str, ...]
@@ -86,6 +93,7 @@ class Training:
     sim_b_trajectories: int
     uses: tuple[str, ...] = ()
     privileged: bool = False
+    trainer: str | None = None
 
 
 class Method:
@@ -110,13 +118,19 @@ class Method:
 
         Returns:
             A summary (written to ``train.json``) whose ``artifact`` is the trained file.
+
+        By default it calls ``Training.trainer``; a plugin may override it instead.
         """
-        raise NotImplementedError(f"method {cls.name!r} trains nothing of its own")
+        if cls.training.trainer is None:
+            raise NotImplementedError(f"method {cls.name!r} trains nothing of its own")
+        module, _, function = cls.training.trainer.partition(":")
+        return getattr(importlib.import_module(module), function)(cls, cfg, out)
 
     @classmethod
     def has_trainer(cls) -> bool:
-        """Whether the method defines :meth:`train`."""
-        return cls.train.__func__ is not Method.train.__func__
+        """Whether the method names a trainer (``Training.trainer``) or defines :meth:`train`."""
+        overridden = cls.train.__func__ is not Method.train.__func__
+        return overridden or cls.training.trainer is not None
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any] | None = None, **overrides: Any) -> Method:
@@ -174,7 +188,6 @@ class Method:
 
         By default nothing for a method that trains nothing in sim B, else ``None``.
         """
-        from fcvp_rl.algos.sac import TRAINING_COST
 
         return dict(TRAINING_COST) if self.training.sim_b_trajectories == 0 else None
 
@@ -333,6 +346,3 @@ def methods_table() -> str:
     return "\n".join(rows)
 
 
-def run(cfg) -> None:
-    """``fcvp-rl methods``: prints :func:`methods_table`."""
-    print(methods_table())

@@ -1,4 +1,5 @@
-"""The RL baselines that learn from sim-B interaction: :class:`HeadMethod` and its trainer.
+"""The RL baselines that learn from sim-B interaction: :class:`HeadMethod` (its trainer is
+:func:`fcvp_rl.training.heads.train_head`).
 
 ``multimodal``, ``force_residual`` and ``multimodal_safe_rl`` (one file each in
 ``baselines/``, each a :class:`HeadMethod` that says its head kind, whether it is
@@ -36,24 +37,22 @@ Writes ``policy.pt`` (the fine-tuning's best head), ``pretrain/`` and ``finetune
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
-import torch
-from omegaconf import DictConfig, OmegaConf
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import Compose, EnvBase, TransformedEnv
 
-from fcvp_rl.baselines.registry import Method, budget
+from fcvp_rl.baselines.registry import Method
 from fcvp_rl.baselines.vision_only import ModeActor, load_actor
-from fcvp_rl.transforms.vision import (
-    VISION_ACTION_KEY,
-    AnchorAction,
-    ResidualAction,
-    VisionFeatures,
-)
+from fcvp_rl.core.checkpoint import load_checkpoint
+from fcvp_rl.models.heads import load_head_actor
+from fcvp_rl.models.policies import VISION_ACTION_KEY
+from fcvp_rl.transforms.vision import AnchorAction, ResidualAction, VisionFeatures
 
 COST_VALUE_KEY = "state_action_cost_value"
+
+HEAD_TRAINER = "fcvp_rl.training.heads:train_head"
+"""Every head's trainer (``Training.trainer``)."""
 
 
 @dataclass
@@ -89,7 +88,6 @@ class HeadMethod(Method):
             raise ValueError(
                 f"set checkpoint_path: the head trained by fcvp-rl train method={self.name}"
             )
-        from fcvp_rl.models.heads import load_head_actor
 
         actor = load_head_actor(self.checkpoint_path, str(env.device), self.residual_scale)
         return ModeActor(actor)
@@ -98,7 +96,6 @@ class HeadMethod(Method):
         """The head checkpoint's meta (``episodes``, ``frames``, ``training_cost``)."""
         if self.checkpoint_path is None:
             return {}
-        from fcvp_rl.checkpoint import load_checkpoint
 
         return load_checkpoint(self.checkpoint_path, "sac")["meta"]
 
@@ -117,10 +114,6 @@ class HeadMethod(Method):
         # cost was recorded has none)
         return self._checkpoint_meta().get("training_cost")
 
-    @classmethod
-    def train(cls, cfg: DictConfig, out: Path) -> dict[str, Any]:
-        return train_head(cfg, out, cls.head_kind, cls.pretrained, cls.constrained)
-
 
 def vision_transforms(actor, residual_scale: float | None = None, anchor: bool = False) -> Compose:
     """The env transforms a head acts behind: ``pi_v``'s features (and the residual's sum);
@@ -133,130 +126,4 @@ def vision_transforms(actor, residual_scale: float | None = None, anchor: bool =
     return Compose(*parts)
 
 
-def train_head(
-    cfg: DictConfig, out: Path, kind: str, pretrained: bool, constrained: bool
-) -> dict[str, Any]:
-    """Trains ``cfg.method``'s head (see :class:`HeadMethod`); returns a summary."""
-    from fcvp_rl import splits
-    from fcvp_rl.algos.sac import COST_METRICS, SACConfig, train_sac, worker_share
-    from fcvp_rl.envs import Episode, load_env_config, make_env_from_config
-    from fcvp_rl.evaluate import evaluate
-    from fcvp_rl.models.heads import HeadConfig, make_head_actor, make_head_critic
-    from fcvp_rl.models.policies import load_policy, vision_net
-    from fcvp_rl.rollout import validation_options
-    from fcvp_rl.schemas import structured
-    from fcvp_rl.stats import score_interval
-
-    name = cfg.method.name
-    adapting = cfg.method.get("checkpoint_path") is not None  # a trained head, to a new domain
-    sim_name = cfg.env.physics.name
-    if sim_name == "sim_a" or (sim_name != "sim_b" and not adapting):
-        raise ValueError(f"{name} fine-tunes in sim B (env=sim_b), or adapts a head trained "
-                         "there to another domain (env=sim_c method.checkpoint_path=<head>); "
-                         f"got env {sim_name}")  # fmt: skip
-    if cfg.method.policy_path is None:
-        raise ValueError(f"{name} starts from the vision policy: set method.policy_path=...")
-    stages = budget(cfg)
-    method = OmegaConf.to_container(cfg.method, resolve=True)
-    pi_v = load_policy(method["policy_path"])
-    net = vision_net(pi_v)
-    shape = {"kind": kind, "feature_dim": net.net.feature_dim, "history": int(cfg.env.history)}
-    if kind == "multimodal":  # pi_v's scale offset, so the head starts as pi_v exactly
-        shape |= {"init_scale": net.config.init_scale, "min_scale": net.config.min_scale}
-    head_cfg = HeadConfig.from_dict({**method.get("head", {}), **shape})
-    residual_scale = float(method["residual_scale"]) if kind == "residual" else None
-    actor = make_head_actor(head_cfg, net if kind == "multimodal" else None)
-    policy_config = {"head": head_cfg.to_dict(), "vision_policy": str(method["policy_path"]),
-                     "residual_scale": residual_scale}  # fmt: skip
-    if adapting:  # from the trained head's weights (of this kind and reach), no sim-A stage
-        from fcvp_rl.models.heads import load_head_actor
-
-        trained = load_head_actor(method["checkpoint_path"], residual_scale=residual_scale)
-        actor.load_state_dict(trained.state_dict())
-        policy_config["init_from"] = str(method["checkpoint_path"])
-    reward = {"force_weight": float(method["force_weight"])} if "force_weight" in method else {}
-    torch.manual_seed(int(cfg.seed))
-
-    def stage(sim: dict, block: dict, folder: str) -> dict[str, Any]:
-        block = dict(block)
-        frames_cfg = structured(SACConfig, {**block.pop("sac"), "seed": int(cfg.seed)}, "sac")
-        validation = block.pop("validation")
-        horizon = int(block.pop("horizon", sim.get("horizon", 150)))
-        if block:
-            raise ValueError(
-                f"unknown key(s) {sorted(block)} in method.budgets.{cfg.scale.name}.{folder}"
-            )
-
-        def make_env(worker: int = 0, workers: int = 1) -> EnvBase:
-            share = worker_share(int(cfg.num_envs), int(cfg.seed), worker, workers)
-            env = make_env_from_config(sim, horizon=horizon, body_indices=splits.TRAIN_BODIES,
-                                       reward=reward, **share)  # fmt: skip
-            # the cost the training pays in sim B (algos.sac.TRAINING_COST), beside safe
-            # RL's signal; the replay buffer stores only what the learner reads
-            keep = ("cost",) * constrained + COST_METRICS
-            view = env.policy_view(keep=keep)
-            view.append_transform(vision_transforms(pi_v, residual_scale,
-                                                    anchor=frames_cfg.bc_weight > 0))  # fmt: skip
-            return view
-
-        episodes = [Episode(r, b, g) for r in range(4) for b in validation["bodies"]
-                    for g in validation["garments"]]  # fmt: skip
-        # the paper's protocol, as the figure scores: no stop, the violation over the horizon
-        options = validation_options(sim, validation.get("horizon", horizon), reward=reward,
-                                     stop_at_limit=False)  # fmt: skip
-
-        def validate(policy) -> dict[str, Any]:
-            records, _ = evaluate(policy, sim["physics"], episodes, num_envs=int(cfg.num_envs),
-                                  seed=int(cfg.seed), env_options=options, progress=False,
-                                  wrap_env=lambda env: TransformedEnv(
-                                      env, vision_transforms(pi_v, residual_scale)))  # fmt: skip
-            tau = float(sim.get("tau", 1.0))
-            metrics = {
-                "score": lambda r: r["dressed_ratio"] - r["avg_force_violation"] / tau,
-                "dressed_ratio": lambda r: r["dressed_ratio"],
-                "force_violation": lambda r: r["avg_force_violation"],
-                "success": lambda r: float(r["success"]),
-                "stop_rate": lambda r: float(r["would_stop"]),
-            }
-            scores: dict[str, Any] = {}
-            for name, value in metrics.items():  # each with its 95% interval: the curves'
-                stats = score_interval(records, value)
-                scores[name] = stats["value"]
-                scores[f"{name}_low"], scores[f"{name}_high"] = stats["ci"]
-            # the convergence rule compares these episode by episode (algos.sac.Convergence)
-            scores["episodes"] = [metrics["score"](r) for r in records]
-            scores["regions"] = [int(r["region"]) for r in records]
-            return scores
-
-        critic = make_head_critic(head_cfg)
-        cost = make_head_critic(head_cfg, COST_VALUE_KEY) if constrained else None
-        resume = bool(cfg.resume) and (out / folder / "last.pt").exists()
-        return train_sac(frames_cfg, make_env, actor, critic, out / folder,
-                         policy_config=policy_config, cost_critic=cost, evaluate=validate,
-                         resume=resume, progress=bool(cfg.progress))  # fmt: skip
-
-    summary: dict[str, Any] = {}
-    sim_b = OmegaConf.to_container(cfg.env, resolve=True)
-    if pretrained and not adapting and int(stages["pretrain"]["sac"].get("total_frames", 0)) > 0:
-        # sim A's physics, every other option the stage's (tau, history, the safety limit)
-        sim_a = {**sim_b, "physics": load_env_config("sim_a")["physics"]}
-        summary["pretrain"] = stage(sim_a, stages["pretrain"], "pretrain")
-        _load_best(actor, summary["pretrain"])
-    summary["finetune"] = stage(sim_b, stages["finetune"], "finetune")
-    best = summary["finetune"]["paths"]["best"] or summary["finetune"]["paths"]["last"]
-    (out / "policy.pt").write_bytes(Path(best).read_bytes())
-    summary["sim_b_trajectories"] = summary["finetune"]["episodes"]
-    summary["artifact"] = str(out / "policy.pt")
-    return summary
-
-
-def _load_best(actor, result: dict[str, Any]) -> None:
-    """Puts a stage's best (else last) actor weights into ``actor``."""
-    from fcvp_rl.checkpoint import load_checkpoint, load_state
-
-    path = result["paths"]["best"] or result["paths"]["last"]
-    state = load_checkpoint(path, ("sac",))["state"]["actor"]
-    load_state(actor, state, path)
-
-
-__all__ = ["COST_VALUE_KEY", "HeadMethod", "train_head", "vision_transforms"]
+__all__ = ["COST_VALUE_KEY", "HEAD_TRAINER", "HeadMethod", "vision_transforms"]

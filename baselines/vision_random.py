@@ -18,7 +18,7 @@ from torchrl.envs import EnvBase
 
 from fcvp_rl.baselines.registry import Method, Training, register_method
 from fcvp_rl.baselines.vision_only import load_actor
-from fcvp_rl.rng import LazyGenerator, mix_uniform
+from fcvp_rl.core.rng import LazyGenerator, mix_uniform
 
 
 class UniformMix(TensorDictModuleBase):

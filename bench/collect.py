@@ -30,8 +30,8 @@ import time
 
 import torch
 
-from fcvp_rl import splits
 from fcvp_rl.baselines.sim_b_heads import vision_transforms
+from fcvp_rl.engine import splits
 from fcvp_rl.envs import load_env_config, make_env_from_config
 from fcvp_rl.models.heads import HeadConfig, make_head_actor
 from fcvp_rl.models.policies import load_policy, vision_net

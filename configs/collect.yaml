@@ -1,7 +1,7 @@
 # fcvp-rl collect: transitions for the force dynamics model (docs/architecture.md, paper IV-A).
 # A policy acts in a physics set, each action replaced by a uniform one with probability p;
 # one trajectory per (region, body, garment) of the schedule. Writes a dataset folder
-# (meta.json + transitions/, a TensorDict memmap; schema in fcvp_rl.dataset).
+# (meta.json + transitions/, a TensorDict memmap; schema in fcvp_rl.data.dataset).
 #   fcvp-rl collect policy=results/vision_only_cpu/policy.pt size=cpu out=data/sim_b_cpu
 #   fcvp-rl collect ... split=heldout out=data/sim_b_cpu_heldout   # report-only new people
 # An interrupted run resumes with the same command plus resume=true.

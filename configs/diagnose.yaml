@@ -1,5 +1,5 @@
 # fcvp-rl diagnose force_model=<ckpt>: a force model's predictions against the simulator's
-# (fcvp_rl.diagnose). At states of the vision policy's rollouts (its mode) on a fixed
+# (fcvp_rl.engine.diagnose). At states of the vision policy's rollouts (its mode) on a fixed
 # schedule, K candidates drawn as FCVP draws them are scored by the model and executed by
 # the oracle (the true next force); writes metrics.json, card.md and two plots to hydra's
 # run folder. Every key is declared here, so a misspelt one is an error.
@@ -9,7 +9,7 @@ defaults:
 force_model: ???         # the force dynamics model checkpoint under test
 policy: results/vision_only_cpu/policy.pt   # the vision policy whose rollouts give the states
 split: heldout           # heldout (bodies 36-44) | train (bodies 0-35, 45-53)
-size: smoke              # schedule size: smoke | cpu | paper (fcvp_rl.splits)
+size: smoke              # schedule size: smoke | cpu | paper (fcvp_rl.engine.splits)
 regions: [0, 1, 2, 3]
 garments: [gown, cardigan_1, cardigan_2, cardigan_3, cardigan_4]
 num_envs: 4              # episodes stepped together

@@ -69,7 +69,7 @@ import sapien
 import torch
 from torch import Tensor
 
-from fcvp_rl.layout import BODIES_PER_REGION, REGIONS
+from fcvp_rl.core.layout import BODIES_PER_REGION, REGIONS
 
 from .cloth.colliders import Colliders
 

@@ -205,7 +205,7 @@ class TaskConfig:
             person, and in training); off, the episode runs on to ``horizon`` and
             ``safety_stop`` only flags the steps past the limit. The evaluation turns
             it off and reads both protocols off the full episode
-            (:mod:`fcvp_rl.stats`).
+            (:mod:`fcvp_rl.core.stats`).
         cost_type: ``"hinge"`` (``max(0, force - tau)``) or ``"indicator"``
             (``1[force > tau]``).
         success_ratio: dressed ratio that counts as success.

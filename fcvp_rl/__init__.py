@@ -8,8 +8,8 @@ Subpackages: :mod:`fcvp_rl.envs` (the dressing simulation), :mod:`fcvp_rl.models
 (PointNet++), :mod:`fcvp_rl.algos` (learning algorithms), :mod:`fcvp_rl.transforms`
 (the FCVP action filter), :mod:`fcvp_rl.baselines` (the compared methods); modules
 :mod:`fcvp_rl.models.policies` (the vision actor and critics), :mod:`fcvp_rl.models.force_model`,
-:mod:`fcvp_rl.evaluate`, :mod:`fcvp_rl.report` (the comparison's table and plots),
-:mod:`fcvp_rl.collect` and :mod:`fcvp_rl.splits`. The ``fcvp-rl`` command line
+:mod:`fcvp_rl.engine.evaluate`, :mod:`fcvp_rl.reporting.report` (the comparison's table and plots),
+:mod:`fcvp_rl.engine.collect` and :mod:`fcvp_rl.engine.splits`. The ``fcvp-rl`` command line
 lives in :mod:`fcvp_rl.cli`.
 
 ``FCVPTransform`` and ``ForceDynamicsModel`` are imported on first use, so

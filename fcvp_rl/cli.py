@@ -49,57 +49,57 @@ class Subcommand:
 SUBCOMMANDS: dict[str, Subcommand] = {
     "train": Subcommand(
         config_name="train",
-        target="fcvp_rl.train:run",
+        target="fcvp_rl.apps.train:run",
         help="Train a method (a policy, a force model) from a config.",
     ),
     "train-force-model": Subcommand(
         config_name="force_model",
-        target="fcvp_rl.train:run_force_model",
+        target="fcvp_rl.apps.train:run_force_model",
         help="Train the force dynamics model (a part of fcvp and force_only) on sim-B data.",
     ),
     "eval": Subcommand(
         config_name="eval",
-        target="fcvp_rl.evaluate:run",
+        target="fcvp_rl.apps.eval:run",
         help="Evaluate a policy on a fixed episode schedule: per-region table and CSV.",
     ),
     "collect": Subcommand(
         config_name="collect",
-        target="fcvp_rl.collect:run",
+        target="fcvp_rl.apps.collect:run",
         help="Collect sim-B transitions (policy + uniform actions) for the force model.",
     ),
     "figure": Subcommand(
         config_name="figure",
-        target="fcvp_rl.figure:run",
+        target="fcvp_rl.apps.figure:run",
         help="The sim2sim comparison: every method evaluated in sim B, table and plots.",
     ),
     "calibrate-tau": Subcommand(
         config_name="calibrate_tau",
-        target="fcvp_rl.calibrate:run",
+        target="fcvp_rl.apps.calibrate:run",
         help="The force threshold tau from collected sim-B data (a force percentile).",
     ),
     "diagnose": Subcommand(
         config_name="diagnose",
-        target="fcvp_rl.diagnose:run",
+        target="fcvp_rl.apps.diagnose:run",
         help="A force model against the simulator: rank correlation, feasibility, regret.",
     ),
     "curves": Subcommand(
         config_name="curves",
-        target="fcvp_rl.curves:run",
+        target="fcvp_rl.apps.curves:run",
         help="A head's learning curves over its training seeds: validation with intervals.",
     ),
     "card": Subcommand(
         config_name="card",
-        target="fcvp_rl.cards:run_card",
+        target="fcvp_rl.apps.card:run",
         help="Regenerate a results folder's card.md (and README blocks) from its data.",
     ),
     "methods": Subcommand(
         config_name="methods",
-        target="fcvp_rl.baselines.registry:run",
+        target="fcvp_rl.apps.methods:run",
         help="List the registered methods and how each is trained.",
     ),
     "render": Subcommand(
         config_name="render",
-        target="fcvp_rl.render:run",
+        target="fcvp_rl.apps.render:run",
         help="Simulate a cloth scene and render it.",
     ),
 }
@@ -151,7 +151,7 @@ def run_subcommand(name: str, overrides: Sequence[str]) -> None:
         name: A key of :data:`SUBCOMMANDS`.
         overrides: Hydra arguments and overrides, e.g. ``["seed=1", "--cfg", "job"]``.
     """
-    import hydra
+    import hydra  # here, not at the top: `fcvp-rl --help` answers without it
     from omegaconf import DictConfig
 
     sub = SUBCOMMANDS[name]

@@ -10,8 +10,8 @@ import sys
 import pytest
 import torch
 
-from fcvp_rl.calibrate import calibrate_tau
-from fcvp_rl.dataset import DatasetError, example_transitions, write_dataset
+from fcvp_rl.data.dataset import DatasetError, example_transitions, write_dataset
+from fcvp_rl.engine.calibrate import calibrate_tau
 
 
 def _data(tmp_path, body: int = 3):

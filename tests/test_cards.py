@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from fcvp_rl.cards import card_markdown_for
-from fcvp_rl.prose import README_TEMPLATE, TEMPLATE, check_literals, render_folder
-from fcvp_rl.report import (
+from fcvp_rl.apps.card import card_markdown_for
+from fcvp_rl.reporting.prose import README_TEMPLATE, TEMPLATE, check_literals, render_folder
+from fcvp_rl.reporting.report import (
     DISCUSSION,
     FILES,
     README_BLOCK,
@@ -103,7 +103,7 @@ STUDIES = sorted(p.parent for p in (REPO / "results").rglob("study.md"))
 def test_a_studys_curves_are_generated_from_its_metrics(folder):
     from omegaconf import OmegaConf
 
-    from fcvp_rl.study import study_markdown
+    from fcvp_rl.reporting.study import study_markdown
 
     study = OmegaConf.to_container(OmegaConf.load(folder / "config.yaml").study)
     metrics = json.loads((folder / FILES["metrics"]).read_text())

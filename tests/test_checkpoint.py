@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from fcvp_rl.checkpoint import CheckpointError, load_checkpoint, load_state, save_checkpoint
+from fcvp_rl.core.checkpoint import CheckpointError, load_checkpoint, load_state, save_checkpoint
 
 
 def test_round_trip_and_atomic_replace(tmp_path):

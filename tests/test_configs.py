@@ -2,7 +2,7 @@
 ``configs/method/<name>.yaml``) map onto :class:`~fcvp_rl.algos.sac.SACConfig` the way the
 trainers read them: composed by hydra (``fcvp-rl train scale=... method=...``),
 :func:`~fcvp_rl.baselines.budget` resolved to plain data, the non-SACConfig keys popped
-and checked by :func:`~fcvp_rl.schemas.structured`. A misspelt key
+and checked by :func:`~fcvp_rl.training.schemas.structured`. A misspelt key
 would otherwise fail only when its stage starts, hours into a cpu or paper run (or never,
 for a stage that is off)."""
 
@@ -17,8 +17,8 @@ from omegaconf import DictConfig
 from fcvp_rl.algos.sac import SACConfig
 from fcvp_rl.baselines import budget, get_method, list_methods
 from fcvp_rl.baselines.sim_b_heads import HeadMethod
-from fcvp_rl.baselines.vision_only import SAC_NETWORK_OPTIONS
-from fcvp_rl.schemas import structured
+from fcvp_rl.training.schemas import structured
+from fcvp_rl.training.vision import SAC_NETWORK_OPTIONS
 
 SCALES = ("smoke", "cpu", "paper")
 HEADS = tuple(n for n in list_methods() if issubclass(get_method(n), HeadMethod))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from fcvp_rl.curves import read_curves, write_curves
+from fcvp_rl.reporting.curves import read_curves, write_curves
 
 
 def _log(folder: Path, kind: str, name: str, rows: dict[int, float]) -> None:

@@ -11,7 +11,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from fcvp_rl.algos.dagger import DAggerConfig, collect, train_dagger
 from fcvp_rl.algos.teacher import TEACHER_KEY, teacher_nll
-from fcvp_rl.checkpoint import load_checkpoint
+from fcvp_rl.core.checkpoint import load_checkpoint
 from fcvp_rl.envs import POLICY_KEYS, DressingEnv
 from fcvp_rl.models.policies import PolicyConfig, make_actor, policy_config_dict
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from fcvp_rl.dataset import (
+from fcvp_rl.data.dataset import (
     CHECK_ROWS,
     DatasetError,
     example_transitions,

@@ -1,4 +1,4 @@
-"""fcvp_rl.diagnose: a force model's ranking and thresholding of candidates against the
+"""fcvp_rl.engine.diagnose: a force model's ranking and thresholding of candidates against the
 oracle's; the oracle scored as a model is perfect, a constant ranks nothing."""
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ from types import SimpleNamespace
 import torch
 from omegaconf import OmegaConf
 
-from fcvp_rl.diagnose import run, sample_states, scores
+from fcvp_rl.apps.diagnose import run
+from fcvp_rl.engine.diagnose import sample_states, scores
 from fcvp_rl.envs import DressingEnv
 from fcvp_rl.models.oracle import SimulatorForceModel
 
@@ -70,7 +71,7 @@ def test_a_state_after_the_safety_limit_is_marked_passed():
 
 
 def test_run_writes_the_card_metrics_and_plots(tmp_path, monkeypatch):
-    from fcvp_rl.checkpoint import save_checkpoint
+    from fcvp_rl.core.checkpoint import save_checkpoint
     from fcvp_rl.models.policies import PolicyConfig, make_actor, policy_config_dict
 
     torch.manual_seed(0)

@@ -8,8 +8,8 @@ import pytest
 from hydra import compose, initialize_config_module
 from omegaconf import DictConfig, OmegaConf
 
+from fcvp_rl.engine.rollout import schedule_env_options
 from fcvp_rl.envs import PhysicsConfig, load_env_config
-from fcvp_rl.rollout import schedule_env_options
 
 SETS = ("sim_a", "sim_b")
 

@@ -14,12 +14,13 @@ import torch
 from torchrl.envs import StepCounter, TransformedEnv
 from torchrl.envs.utils import ExplorationType, exploration_type
 
+from fcvp_rl.core.stats import episode_metrics, interval, separated, summarize
+from fcvp_rl.engine.evaluate import evaluate, write_results
+from fcvp_rl.engine.policies import RandomPolicy, make_policy
+from fcvp_rl.engine.rollout import validation_options
+from fcvp_rl.engine.splits import HELDOUT_BODIES, TRAIN_BODIES, schedule
 from fcvp_rl.envs.config import ALL_GARMENTS, Episode
-from fcvp_rl.evaluate import RandomPolicy, evaluate, make_policy, write_results
-from fcvp_rl.rollout import validation_options
-from fcvp_rl.splits import HELDOUT_BODIES, TRAIN_BODIES, schedule
-from fcvp_rl.stats import episode_metrics, interval, separated, summarize
-from fcvp_rl.tables import FORCE_COLUMNS, table_markdown
+from fcvp_rl.reporting.tables import FORCE_COLUMNS, table_markdown
 
 # physics quality does not matter here: few substeps, short settling
 FAST = dict(substeps=10, settle_steps=3)

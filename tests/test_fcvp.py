@@ -23,9 +23,9 @@ from torchrl.modules import ProbabilisticActor, TanhNormal
 
 import fcvp_rl
 from fcvp_rl.baselines.vision_random import UniformMix
+from fcvp_rl.core.rng import mix_uniform
 from fcvp_rl.envs import DressingEnv
 from fcvp_rl.envs.keys import PAST_ACTIONS_KEY
-from fcvp_rl.rng import mix_uniform
 from fcvp_rl.transforms import RECORDED_KEYS, ExecutedAction, FCVPTransform
 from fcvp_rl.transforms.fcvp import LOG_PROB_EDGE
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from fcvp_rl.baselines import get_method, list_methods
-from fcvp_rl.checkpoint import load_checkpoint
+from fcvp_rl.core.checkpoint import load_checkpoint
 
 REPO = Path(__file__).resolve().parents[1]
 TINY = ["env.horizon=4", "+env.settle_steps=3", "num_envs=4", "progress=false"]
@@ -204,7 +204,7 @@ def test_the_stages_follow_what_each_method_uses(tmp_path):
     """``train=true`` trains a used part before its users, and only what is used."""
     from hydra import compose, initialize_config_module
 
-    from fcvp_rl.figure import plan_stages
+    from fcvp_rl.pipeline.stages import plan_stages
 
     def names(*methods: str) -> list[str]:
         with initialize_config_module(config_module="fcvp_rl.configs", version_base="1.3"):
@@ -227,7 +227,7 @@ def test_the_stages_follow_what_each_method_uses(tmp_path):
 def test_resume_trains_again_a_stage_whose_output_is_gone(tmp_path):
     """A committed results folder keeps a stage's ``train.json`` but may lack the model it
     made: resuming there trains that stage again instead of skipping to a missing file."""
-    from fcvp_rl.figure import Stage, finished
+    from fcvp_rl.pipeline.stages import Stage, finished
 
     folder = tmp_path / "force_model"
     stage = Stage("force_model", ("train-force-model",), folder / "force_model.pt",
@@ -243,16 +243,16 @@ def test_resume_trains_again_a_stage_whose_output_is_gone(tmp_path):
 def test_a_stages_own_overrides_win_over_the_figures(tmp_path, monkeypatch):
     """A study's part may set what the figure sets for every stage (``seed``, a budget):
     the part's value is the one its command runs with (hydra takes the last)."""
-    import fcvp_rl.figure as figure
+    import fcvp_rl.pipeline.stages as stages
 
     ran = []
-    monkeypatch.setattr(figure, "_stage", lambda args, log_path, launcher=None: ran.append(args))
+    monkeypatch.setattr(stages, "_stage", lambda args, log_path, launcher=None: ran.append(args))
     folder = tmp_path / "force_model_s1"
-    stage = figure.Stage("force_model_s1",
+    stage = stages.Stage("force_model_s1",
                          ("train-force-model", "data=d", "seed=1", "budgets.cpu.epochs=2"),
                          folder / "force_model.pt", folder / "train.json")  # fmt: skip
     cfg = _figure_cfg("seed=0", 'stage_overrides=["budgets.cpu.epochs=6"]')
-    figure.train_parts(cfg, tmp_path, [stage])
+    stages.train_parts(cfg, tmp_path, [stage])
     (args,) = ran
     assert args[0] == "train-force-model"
     assert [a for a in args if a.startswith("seed=")][-1] == "seed=1"
@@ -263,7 +263,7 @@ def test_a_rows_key_follows_its_files_contents_not_their_place(tmp_path):
     """``resume=true`` keeps a row only while its key holds: a checkpoint moved (a clone in
     another folder) keeps it, one retrained in place changes it, and so does the schedule."""
     from fcvp_rl.baselines import make_method
-    from fcvp_rl.figure import row_key
+    from fcvp_rl.pipeline.cache import row_key
 
     def key(path: Path, episodes: list) -> str:
         method = make_method({"name": "vision_only", "policy_path": str(path)})
@@ -302,7 +302,8 @@ def _figure_cfg(*overrides: str):
 
 
 def test_variants_are_rows_of_their_method_with_other_options():
-    from fcvp_rl.figure import build_methods, plan_stages
+    from fcvp_rl.pipeline.rows import build_methods
+    from fcvp_rl.pipeline.stages import plan_stages
 
     cfg = _figure_cfg(
         "methods=[fcvp,fcvp_oracle]",
@@ -340,7 +341,7 @@ def test_variants_are_rows_of_their_method_with_other_options():
 
 def test_a_variants_own_files_are_found_from_any_folder(tmp_path, monkeypatch):
     """A variant's ``checkpoint_path`` under ``results/`` resolves as the figure's parts do."""
-    from fcvp_rl.figure import REPO, build_methods
+    from fcvp_rl.pipeline.rows import REPO, build_methods
 
     monkeypatch.chdir(tmp_path)
     shipped = "results/multimodal_cpu/policy.pt"
@@ -362,7 +363,7 @@ def test_a_variants_own_files_are_found_from_any_folder(tmp_path, monkeypatch):
     ],
 )
 def test_bad_variants_are_rejected_when_the_rows_are_built(variant, message):
-    from fcvp_rl.figure import build_methods
+    from fcvp_rl.pipeline.rows import build_methods
 
     with pytest.raises(ValueError) as err:
         build_methods(_figure_cfg("methods=[fcvp]", variant), {})

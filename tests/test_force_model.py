@@ -14,16 +14,13 @@ from omegaconf import OmegaConf
 from tensordict import MemoryMappedTensor, TensorDict
 from torchrl.envs import TransformedEnv
 
-from fcvp_rl import collect as collect_module
 from fcvp_rl.algos.force_regression import (
     ForceTrainConfig,
     lookahead_targets,
     train_force_model,
 )
-from fcvp_rl.cards import force_model_card
-from fcvp_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from fcvp_rl.collect import collect, collect_schedule
-from fcvp_rl.dataset import (
+from fcvp_rl.core.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from fcvp_rl.data.dataset import (
     SCHEMA,
     DatasetError,
     example_transitions,
@@ -31,6 +28,8 @@ from fcvp_rl.dataset import (
     row_history,
     write_dataset,
 )
+from fcvp_rl.engine import collect as collect_module
+from fcvp_rl.engine.collect import collect, collect_schedule
 from fcvp_rl.envs import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, DressingEnv
 from fcvp_rl.models.force_model import ForceDynamicsModel, ForceModelConfig, load_force_model
 from fcvp_rl.models.policies import (
@@ -39,7 +38,8 @@ from fcvp_rl.models.policies import (
     make_actor,
     policy_config_dict,
 )
-from fcvp_rl.train import train_force_model_part
+from fcvp_rl.training.cards import force_model_card
+from fcvp_rl.training.force_model import train_force_model_part
 from fcvp_rl.transforms import FCVPTransform
 
 SMALL = ForceModelConfig(latent=16, hidden=(32, 32))

@@ -25,11 +25,11 @@ from fcvp_rl.baselines.force_only import (
     arm_ends,
     progression_axis,
 )
+from fcvp_rl.engine.evaluate import evaluate
 from fcvp_rl.envs import DressingEnv, ScriptedController
 from fcvp_rl.envs.bodies import BODIES_PER_REGION, REGIONS, sample_body
 from fcvp_rl.envs.pointcloud import sample_capsule_surface
 from fcvp_rl.envs.scene_batch import ARM_CAPSULES
-from fcvp_rl.evaluate import evaluate
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKPOINT = ROOT / "results" / "fcvp_cpu" / "force_model" / "force_model.pt"

@@ -11,7 +11,7 @@ from torchrl.envs.utils import check_env_specs
 
 from fcvp_rl.algos.sac import SACConfig, make_loss, make_optimizers, sac_update
 from fcvp_rl.baselines.sim_b_heads import vision_transforms
-from fcvp_rl.checkpoint import CheckpointError, save_checkpoint
+from fcvp_rl.core.checkpoint import CheckpointError, save_checkpoint
 from fcvp_rl.envs import DressingEnv
 from fcvp_rl.models.heads import (
     HeadConfig,

@@ -33,9 +33,9 @@ from fcvp_rl.baselines import (
 from fcvp_rl.baselines.sim_b_heads import HeadMethod
 from fcvp_rl.baselines.vision_only import load_actor
 from fcvp_rl.baselines.vision_random import UniformMix
-from fcvp_rl.checkpoint import load_checkpoint, save_checkpoint
+from fcvp_rl.core.checkpoint import load_checkpoint, save_checkpoint
+from fcvp_rl.engine.evaluate import evaluate
 from fcvp_rl.envs import DressingEnv
-from fcvp_rl.evaluate import evaluate
 from fcvp_rl.models.heads import HeadConfig, load_head_actor, make_head_actor
 from fcvp_rl.models.policies import PolicyConfig, make_actor, policy_config_dict, vision_net
 
@@ -210,8 +210,8 @@ def test_a_residual_head_acts_only_at_the_reach_it_was_trained_with(policy_path,
 
 
 def test_a_head_strays_from_pi_v_only_as_far_as_its_kind_allows(policy_path, head_paths, tmp_path):
+    from fcvp_rl.engine.reach import action_gaps, by_region, summarize
     from fcvp_rl.envs import Episode
-    from fcvp_rl.reach import action_gaps, by_region, summarize
 
     episodes, options = [Episode(0, 36, "gown"), Episode(1, 36, "gown")], dict(horizon=3, **FAST)
     same = make_method("multimodal", policy_path=policy_path,

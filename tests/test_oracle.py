@@ -121,7 +121,7 @@ def test_the_oracle_checks_its_use():
 
 def test_the_fcvp_oracle_method_looks_ahead_with_the_policys_mode(tmp_path):
     from fcvp_rl.baselines import make_method
-    from fcvp_rl.checkpoint import save_checkpoint
+    from fcvp_rl.core.checkpoint import save_checkpoint
     from fcvp_rl.models.policies import PolicyConfig, make_actor, policy_config_dict
 
     torch.manual_seed(0)

@@ -7,7 +7,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from fcvp_rl.checkpoint import CheckpointError, save_checkpoint
+from fcvp_rl.core.checkpoint import CheckpointError, save_checkpoint
 from fcvp_rl.envs import METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, DressingEnv
 from fcvp_rl.models.policies import (
     PolicyConfig,

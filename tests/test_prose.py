@@ -1,4 +1,4 @@
-"""Templates rendered from data (:mod:`fcvp_rl.prose`), on hand-made rows: every
+"""Templates rendered from data (:mod:`fcvp_rl.reporting.prose`), on hand-made rows: every
 placeholder kind, the comparison words against the intervals, the literal check, and
 clear errors for names that do not resolve."""
 
@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from fcvp_rl.prose import FolderData, TemplateError, check_literals, render, render_folder
+from fcvp_rl.reporting.prose import FolderData, TemplateError, check_literals, render, render_folder
 
 
 def _row(label, violation, ci, ratio=0.8, stop=0.1):

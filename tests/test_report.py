@@ -1,4 +1,4 @@
-"""The comparison's artefacts (``fcvp_rl.report``) from synthetic evaluation outputs."""
+"""The comparison's artefacts (``fcvp_rl.reporting.report``) from synthetic evaluation outputs."""
 
 from __future__ import annotations
 
@@ -10,9 +10,10 @@ import struct
 import numpy as np
 import pytest
 
-from fcvp_rl.paper import PAPER_SIM2SIM
-from fcvp_rl.prose import TEMPLATE, TemplateError
-from fcvp_rl.report import (
+from fcvp_rl.core.paper import PAPER_SIM2SIM
+from fcvp_rl.core.stats import cell, episode_metrics, summarize
+from fcvp_rl.reporting.prose import TEMPLATE, TemplateError
+from fcvp_rl.reporting.report import (
     COST_COLUMNS,
     DISCUSSION,
     FILES,
@@ -24,8 +25,7 @@ from fcvp_rl.report import (
     write_card,
     write_figure,
 )
-from fcvp_rl.stats import cell, episode_metrics, summarize
-from fcvp_rl.tables import FORCE_COLUMNS
+from fcvp_rl.reporting.tables import FORCE_COLUMNS
 
 META = {"split": "heldout", "physics": "sim_b", "tau": 5.5, "safety_limit": 15.0,
         "seeds": [0, 1], "command": "fcvp-rl figure seeds=[0,1]", "commit": "abc1234"}  # fmt: skip

@@ -32,7 +32,7 @@ from fcvp_rl.algos.sac import (
     worker_share,
 )
 from fcvp_rl.algos.teacher import BC_LOSSES, TEACHER_KEY, TeacherLabel, teacher_mse
-from fcvp_rl.checkpoint import CheckpointError, load_checkpoint
+from fcvp_rl.core.checkpoint import CheckpointError, load_checkpoint
 from fcvp_rl.envs import DressingEnv
 from fcvp_rl.envs.keys import ACTION_DIM, METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS
 
@@ -242,7 +242,7 @@ def test_train_writes_checkpoints_and_logs(tmp_path: Path) -> None:
 
 
 def test_snapshots_at_episode_counts_for_learning_curves(tmp_path: Path) -> None:
-    from fcvp_rl.schemas import structured
+    from fcvp_rl.training.schemas import structured
 
     torch.manual_seed(0)
     cfg = structured(SACConfig, {"snapshot_episodes": [3, 6, 100], "snapshot_frames": [30]}, "sac")

@@ -1,4 +1,4 @@
-"""Intervals over training seeds (:func:`fcvp_rl.stats.hierarchical_interval`) on
+"""Intervals over training seeds (:func:`fcvp_rl.core.stats.hierarchical_interval`) on
 hand-made data: one seed is the episode bootstrap, seeds that disagree widen the
 interval, and ``summarize`` takes it for records of several training seeds."""
 
@@ -7,7 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fcvp_rl.stats import TRAIN_SEED, episode_metrics, hierarchical_interval, interval, summarize
+from fcvp_rl.core.stats import (
+    TRAIN_SEED,
+    episode_metrics,
+    hierarchical_interval,
+    interval,
+    summarize,
+)
 
 
 def _episodes(rng, mean, n=30):

@@ -14,7 +14,14 @@ import pytest
 from omegaconf import OmegaConf
 
 from fcvp_rl.envs.bodies import REGIONS
-from fcvp_rl.study import TRAJECTORIES, check_study, curve_style, plot_study, study_markdown, xs
+from fcvp_rl.reporting.study import (
+    TRAJECTORIES,
+    check_study,
+    curve_style,
+    plot_study,
+    study_markdown,
+    xs,
+)
 
 TINY = ["env.horizon=4", "+env.settle_steps=3", "num_envs=4", "progress=false"]
 
@@ -52,7 +59,7 @@ def test_the_system_study_runs_at_smoke_size_and_writes_its_curves(tmp_path, fig
 def test_the_margin_tuning_study_runs_on_training_bodies_only(tmp_path, figure_files):
     import csv
 
-    from fcvp_rl.splits import TRAIN_BODIES
+    from fcvp_rl.engine.splits import TRAIN_BODIES
 
     run = _smoke_study(tmp_path, "margin_tuning")
     metrics = json.loads((run / "metrics.json").read_text())
@@ -110,7 +117,7 @@ def _model_field(name: str):
 
 
 def _trajectories_per_region(path: str) -> int:
-    from fcvp_rl.checkpoint import load_checkpoint
+    from fcvp_rl.core.checkpoint import load_checkpoint
 
     return load_checkpoint(path, "force_model")["config"]["trajectories_per_region"]
 
@@ -174,7 +181,7 @@ def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(
 def test_a_variant_naming_a_part_nobody_trains_fails_before_any_work():
     from hydra import compose, initialize_config_module
 
-    from fcvp_rl.figure import build_methods
+    from fcvp_rl.pipeline.rows import build_methods
 
     with initialize_config_module(config_module="fcvp_rl.configs", version_base="1.3"):
         variant = "+variants.f={method:fcvp,parts:{force_model:nope}}"
@@ -244,7 +251,8 @@ def test_the_adaptation_study_plans_the_new_domains_data_force_models_and_heads(
     their own that the rows take; every row built before any work."""
     from hydra import compose, initialize_config_module
 
-    from fcvp_rl.figure import build_methods, part_outputs, study_stages
+    from fcvp_rl.pipeline.rows import build_methods
+    from fcvp_rl.pipeline.stages import part_outputs, study_stages
 
     with initialize_config_module(config_module="fcvp_rl.configs", version_base="1.3"):
         cfg = compose("figure", ["+study=adaptation", "env=sim_c"])

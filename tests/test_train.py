@@ -11,7 +11,7 @@ import pytest
 import torch
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-from fcvp_rl.checkpoint import load_checkpoint
+from fcvp_rl.core.checkpoint import load_checkpoint
 from fcvp_rl.models.policies import load_policy
 
 TINY = ["scale=smoke", "num_envs=2", "+env.substeps=10", "+env.settle_steps=3", "progress=false"]
@@ -76,8 +76,8 @@ def test_every_budget_maps_onto_its_trainers_configs(scale: str) -> None:
     from fcvp_rl.algos.force_regression import ForceTrainConfig
     from fcvp_rl.algos.sac import SACConfig
     from fcvp_rl.baselines import get_method, list_methods
-    from fcvp_rl.baselines.vision_only import SAC_NETWORK_OPTIONS
-    from fcvp_rl.schemas import structured
+    from fcvp_rl.training.schemas import structured
+    from fcvp_rl.training.vision import SAC_NETWORK_OPTIONS
 
     configs = Path(__file__).parents[1] / "configs"
     for name in list_methods():
@@ -105,10 +105,10 @@ def test_vision_sac_fine_tuning_stores_the_geometry_and_trains_the_actor(
     each update), and the actor's PointNet++ below its output layer learns."""
     from types import SimpleNamespace
 
-    from fcvp_rl.baselines.vision_only import _fine_tune
-    from fcvp_rl.checkpoint import save_checkpoint
+    from fcvp_rl.core.checkpoint import save_checkpoint
     from fcvp_rl.envs import DressingEnv
     from fcvp_rl.models.policies import PolicyConfig, make_actor, policy_config_dict
+    from fcvp_rl.training.vision import fine_tune
 
     torch.manual_seed(0)
     policy, actor = PolicyConfig(), make_actor()
@@ -124,7 +124,7 @@ def test_vision_sac_fine_tuning_stores_the_geometry_and_trains_the_actor(
         return env.policy_view()
 
     cfg = SimpleNamespace(seed=0, resume=False, progress=False)
-    result = _fine_tune(cfg, sac, policy, start, make_env, None, None, tmp_path)
+    result = fine_tune(cfg, sac, policy, start, make_env, None, None, tmp_path)
     assert result["updates"] == 4  # two batches, both past the random frames
     ckpt = load_checkpoint(tmp_path / "sac" / "last.pt", "sac")
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(100))

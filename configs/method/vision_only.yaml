@@ -29,7 +29,7 @@ budgets:
       eval_every: 1
       logger: csv
     validation:             # best-checkpoint selection, on training bodies
-      size: smoke           # fcvp_rl.splits sizes: smoke (4 episodes), cpu, paper
+      size: smoke           # fcvp_rl.engine.splits sizes: smoke (4 episodes), cpu, paper
       horizon: 10
     sac:                    # fcvp_rl.algos.sac.SACConfig fields (+ frozen_encoder, shared_encoder, store_geometry); total_frames 0 skips it
       frozen_encoder: true  # train the actor's output layer and a critic on its gripper feature

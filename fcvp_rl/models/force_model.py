@@ -59,7 +59,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torch import Tensor, nn
 
-from fcvp_rl.checkpoint import load_checkpoint, load_state
+from fcvp_rl.core.checkpoint import load_checkpoint, load_state
 from fcvp_rl.envs.config import as_dataclass
 from fcvp_rl.envs.keys import ACTION_DIM, PAST_ACTIONS_KEY
 from fcvp_rl.models.nets import PRESETS, PointNet2Encoder
@@ -468,7 +468,7 @@ def load_force_model(path: str | Path, device: str | torch.device = "cpu") -> Fo
         device: where the model goes.
 
     Raises:
-        fcvp_rl.checkpoint.CheckpointError: a missing, unreadable or mismatched checkpoint.
+        fcvp_rl.core.checkpoint.CheckpointError: a missing, unreadable or mismatched checkpoint.
     """
     payload = load_checkpoint(path, "force_model", map_location=device)
     model = ForceDynamicsModel(ForceModelConfig.from_dict(payload["config"]["model"]))

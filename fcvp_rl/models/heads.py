@@ -32,11 +32,10 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 
-from fcvp_rl.checkpoint import CheckpointError, load_checkpoint, load_state
+from fcvp_rl.core.checkpoint import CheckpointError, load_checkpoint, load_state
 from fcvp_rl.envs.config import as_dataclass
 from fcvp_rl.envs.keys import ACTION_DIM
-from fcvp_rl.models.policies import GripperPointNet
-from fcvp_rl.transforms.vision import FEATURE_KEY, VISION_ACTION_KEY
+from fcvp_rl.models.policies import FEATURE_KEY, VISION_ACTION_KEY, GripperPointNet
 
 KINDS = ("multimodal", "residual")
 
@@ -182,7 +181,7 @@ def load_head_actor(
             refused (heads trained before the reach was recorded are not checked).
 
     Raises:
-        fcvp_rl.checkpoint.CheckpointError: missing, unreadable or mismatched checkpoint.
+        fcvp_rl.core.checkpoint.CheckpointError: missing, unreadable or mismatched checkpoint.
         ValueError: the checkpoint was trained at another ``residual_scale``.
     """
     payload = load_checkpoint(path, ("sac",), map_location=device)

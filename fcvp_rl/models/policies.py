@@ -27,7 +27,7 @@ from tensordict.nn import TensorDictModule, TensorDictModuleBase
 from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 
-from fcvp_rl.checkpoint import load_checkpoint, load_state
+from fcvp_rl.core.checkpoint import load_checkpoint, load_state
 from fcvp_rl.envs.config import as_dataclass
 from fcvp_rl.envs.keys import ACTION_DIM, POLICY_KEYS
 from fcvp_rl.models.nets import PointNet2Encoder, PointNet2Seg, compact
@@ -35,6 +35,8 @@ from fcvp_rl.models.nets import PointNet2Encoder, PointNet2Seg, compact
 CLOUD_KEYS = ("pointcloud", "point_class", "point_mask")
 GRIPPER_CLASS = 2  # point_class column of the gripper point
 GEOMETRY_KEY = "geometry"  # a transition's PointNet++ geometry, as a replay buffer stores it
+FEATURE_KEY = "actor_feature"  # the vision actor's gripper-point feature, as a head reads it
+VISION_ACTION_KEY = "vision_action"  # the vision actor's mode action, beside a head's
 
 
 @dataclass(frozen=True)
@@ -383,7 +385,7 @@ def load_policy(path: str | Path, device: str = "cpu") -> ProbabilisticActor:
     """The actor stored in a checkpoint written by any trainer (``dagger``, ``sac``, ...).
 
     Raises:
-        fcvp_rl.checkpoint.CheckpointError: missing, unreadable or mismatched checkpoint.
+        fcvp_rl.core.checkpoint.CheckpointError: missing, unreadable or mismatched checkpoint.
     """
     payload = load_checkpoint(path, ("dagger", "sac", "policy"), map_location=device)
     actor = make_actor(payload["config"]["policy"])

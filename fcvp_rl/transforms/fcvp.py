@@ -33,8 +33,8 @@ from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase, Transform
 from torchrl.modules import TanhNormal
 
+from fcvp_rl.core.rng import LazyGenerator, mix_uniform
 from fcvp_rl.envs.keys import ACTION_DIM, PAST_ACTIONS_KEY
-from fcvp_rl.rng import LazyGenerator, mix_uniform
 
 LOG_PROB_EDGE = 1e-6
 """Candidates are clamped this far inside the box, where their ``TanhNormal`` log-prob is

@@ -22,10 +22,14 @@ from torchrl.envs import Transform
 from torchrl.modules import ProbabilisticActor
 
 from fcvp_rl.algos.teacher import TEACHER_KEY
-from fcvp_rl.models.policies import CLOUD_KEYS, frozen_heads, vision_net
+from fcvp_rl.models.policies import (
+    CLOUD_KEYS,
+    FEATURE_KEY,
+    VISION_ACTION_KEY,
+    frozen_heads,
+    vision_net,
+)
 
-FEATURE_KEY = "actor_feature"
-VISION_ACTION_KEY = "vision_action"
 EXECUTED_KEY = "executed_action"
 
 

@@ -14,11 +14,11 @@ import time
 from omegaconf import OmegaConf
 
 from fcvp_rl.baselines import make_method
-from fcvp_rl.checkpoint import git_commit
+from fcvp_rl.core.checkpoint import git_commit
+from fcvp_rl.core.stats import score_interval
+from fcvp_rl.engine.evaluate import evaluate
+from fcvp_rl.engine.rollout import validation_options
 from fcvp_rl.envs import Episode, load_env_config
-from fcvp_rl.evaluate import evaluate
-from fcvp_rl.rollout import validation_options
-from fcvp_rl.stats import score_interval
 
 COMMAND = "python results/heads_cpu/pi_v_validation.py > results/heads_cpu/pi_v_validation.json"
 
