@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 import torch
@@ -459,16 +460,39 @@ def _arm_and_box(num_envs: int) -> Colliders:
     )
 
 
+def _swung(cols: Colliders, step: int, deg_per_step: float) -> Colliders:
+    """``cols`` with the arm's capsules (0, 1: forearm, upper arm) turned about the
+    shoulder, around world y, by ``deg_per_step`` per step, ``step`` steps on."""
+    ang = math.radians(deg_per_step * step)
+    c, s = math.cos(ang), math.sin(ang)
+    rot = torch.tensor([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    shoulder = cols.capsule_b[:, 1:2]
+    a, b = cols.capsule_a.clone(), cols.capsule_b.clone()
+    a[:, :2] = shoulder + (a[:, :2] - shoulder) @ rot.T
+    b[:, :2] = shoulder + (b[:, :2] - shoulder) @ rot.T
+    return replace(cols, capsule_a=a, capsule_b=b)
+
+
 # torch and C++ stepped from the same states: (params, solver keywords, mixed garments
-# padded to 130 particles and 5 pins, whether the keep-sides rule undoes motion)
+# padded to 130 particles and 5 pins, whether the keep-sides rule undoes motion, degrees
+# the arm swings about its shoulder per step)
 CPP_CASES = {
-    "sleeves": (ClothParams(), {}, False, False),
-    "tethers": (ClothParams(tether_slack=0.05), {}, False, False),
-    "40_substeps_2_iterations": (ClothParams(), {"substeps": 40, "iterations": 2}, False, False),
-    "mixed_garments_padded": (None, {}, True, False),
+    "sleeves": (ClothParams(), {}, False, False, 0.0),
+    "tethers": (ClothParams(tether_slack=0.05), {}, False, False, 0.0),
+    "40_substeps_2_iterations": (
+        ClothParams(),
+        {"substeps": 40, "iterations": 2},
+        False,
+        False,
+        0.0,
+    ),
+    "mixed_garments_padded": (None, {}, True, False, 0.0),
     # held rigidly (compliance 0), the sleeves are dragged over the limbs: the keep-sides
     # rule has to undo faces crossing an axis
-    "rigid_grip": (ClothParams(grip_stiffness=math.inf), {}, False, True),
+    "rigid_grip": (ClothParams(grip_stiffness=math.inf), {}, False, True, 0.0),
+    # moving colliders: the arm swings down through the sleeve, its hand at 0.5 m/s
+    "moving_arm": (ClothParams(), {}, False, True, -5.0),
+    "moving_arm_rigid_grip": (ClothParams(grip_stiffness=math.inf), {}, False, True, -5.0),
 }
 
 
@@ -476,8 +500,8 @@ CPP_CASES = {
 def test_cpp_backend_steps_like_torch(case):
     # same states in, same states and forces out (to float rounding) and the same count
     # of keep-sides undos, step after step, with the gripper swept into limbs and cloth
-    # on a box
-    params, solver_kw, mixed, undoes = CPP_CASES[case]
+    # on a box, the arm still or swinging
+    params, solver_kw, mixed, undoes, swing = CPP_CASES[case]
     if mixed:
         meshes, pins, params = _mixed_batch()
         model = ClothModel.from_meshes(meshes, pins, params, num_particles=130, num_pins=5)
@@ -485,11 +509,14 @@ def test_cpp_backend_steps_like_torch(case):
         model = sleeve_on_bent_arm(num_envs=3, n_around=12, n_along=10, params=params).solver.model
     torch_, cpp = (ClothSolver(model, backend=b, **solver_kw) for b in BACKENDS)
     assert cpp.backend == "cpp" and torch_.backend == "torch"
-    cols = _arm_and_box(3)
+    still = _arm_and_box(3)
+    cols = still
     gen = torch.Generator().manual_seed(5)
     state = torch_.init_state()
     undone = 0.0
-    for _ in range(8):
+    for step in range(8):
+        if swing:
+            cols = _swung(still, step + 1, swing).moved_from(_swung(still, step, swing), cpp.dt)
         pos, quat = random_pin_motion(state, gen, 0.05, 10.0)
         pos = pos - torch.tensor([0.0, 0.0, 0.03])  # down, towards the box
         s_t, f_t = torch_.step(state, pos, quat, cols)
@@ -509,6 +536,42 @@ def test_cpp_backend_steps_like_torch(case):
         state = s_t
     assert f_t["contact_force_mag"][:, 3].sum() > 0.1  # the box carries cloth
     assert (undone > 0) == undoes, undone
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_capsules_moving_at_zero_speed_step_like_static_ones(backend):
+    # the moving-collider path (relative sweeps, friction and keep-sides) reduces to the
+    # static one bit for bit when nothing moves
+    scene = sleeve_on_bent_arm(num_envs=2, n_around=12, n_along=10)
+    solver = ClothSolver(scene.solver.model, backend=backend)
+    still = _arm_and_box(2)
+    gen = torch.Generator().manual_seed(1)
+    state = solver.init_state()
+    for _ in range(3):
+        pos, quat = random_pin_motion(state, gen, 0.05, 10.0)
+        s_static, f_static = solver.step(state, pos, quat, still)
+        s_moving, f_moving = solver.step(state, pos, quat, still.moved_from(still, solver.dt))
+        torch.testing.assert_close(s_moving, s_static, atol=0, rtol=0)
+        torch.testing.assert_close(f_moving, f_static, atol=0, rtol=0)
+        state = s_static
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_fast_swinging_arm_carries_its_sleeve_without_tunnelling(backend):
+    # the arm swings 5 degrees a step (its hand at 0.5 m/s, 1.2 mm a substep): the sleeve
+    # on it stays outside every capsule
+    scene = sleeve_on_bent_arm(num_envs=1, n_around=12, n_along=10)
+    solver = ClothSolver(scene.solver.model, backend=backend)
+    still = bent_arm(1)[0]
+    state = solver.init_state()
+    for step in range(10):
+        cols = _swung(still, step + 1, -5.0).moved_from(_swung(still, step, -5.0), solver.dt)
+        state, _ = solver.step(state, state["target_pos"], state["target_quat"], cols)
+        dist, _ = capsule_sdf(
+            state["pos"].unsqueeze(2), cols.capsule_a.unsqueeze(1), cols.capsule_b.unsqueeze(1),
+            cols.capsule_radius.unsqueeze(1),
+        )  # fmt: skip
+        assert dist.amin() > -2e-3, (step, dist.amin())
 
 
 @pytest.mark.parametrize("change", ["swap", "drop"])

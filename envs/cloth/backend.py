@@ -90,6 +90,24 @@ class Backend(abc.ABC):
         """One env step: see :meth:`~fcvp_rl.envs.cloth.ClothSolver.step`."""
 
 
+def capsule_path(colliders: Colliders, config: StepConfig) -> tuple[Tensor, Tensor] | None:
+    """Where moving capsules are at the substeps' boundaries: ``(S + 1, B, Nc, 3)`` axis
+    end points ``a`` and ``b``, from the step's start (``a - dt * vel``) to its end (the
+    colliders' poses, exactly), linear in time; ``None`` for static colliders. Every
+    backend reads its substeps' capsules (and their displacements, successive
+    differences) from these tables, so they move the same.
+    """
+    if not colliders.moving:
+        return None
+    dev = colliders.capsule_a.device
+    fracs = torch.cat([torch.zeros(1, device=dev), config.fracs(dev)])
+    back = ((1.0 - fracs) * config.dt).view(-1, 1, 1, 1)
+    return (
+        colliders.capsule_a.unsqueeze(0) - back * colliders.capsule_vel_a.unsqueeze(0),
+        colliders.capsule_b.unsqueeze(0) - back * colliders.capsule_vel_b.unsqueeze(0),
+    )
+
+
 def step_results(
     state: TensorDict,
     target_pos: Tensor,

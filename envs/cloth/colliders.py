@@ -2,14 +2,16 @@
 
 Every collider is convex, so its signed distance is convex along any segment;
 the solver's swept test relies on that. A sphere is a capsule whose two end
-points coincide. Colliders are constant within one env step (kinematic bodies
-that move between steps).
+points coincide. Boxes are constant within one env step; capsules may move
+kinematically (a person's arm): given their end points' velocities, the solver moves
+them linearly over the step's substeps, and the time-of-impact test, friction and
+the keep-sides rule take their motion relative to the moving surface.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 from torch import Tensor
@@ -33,6 +35,11 @@ class Colliders:
         box_rot: ``(B, Nb, 3, 3)`` box axes as columns (world from box).
         box_half: ``(B, Nb, 3)`` half extents.
         box_active: ``(B, Nb)`` bool.
+        capsule_vel_a: ``(B, Nc, 3)`` velocity of each ``capsule_a`` over the step that
+            ends at these poses, m/s; ``None`` (with ``capsule_vel_b``): static capsules.
+            The solver moves a capsule from ``capsule_a - dt * capsule_vel_a`` to
+            ``capsule_a`` over the step (:meth:`moved_from` sets both).
+        capsule_vel_b: ``(B, Nc, 3)`` the same for ``capsule_b``.
 
     Examples:
         >>> import torch
@@ -54,6 +61,22 @@ class Colliders:
     box_rot: Tensor
     box_half: Tensor
     box_active: Tensor
+    capsule_vel_a: Tensor | None = None
+    capsule_vel_b: Tensor | None = None
+
+    @property
+    def moving(self) -> bool:
+        """Whether the capsules carry velocities (move during the step)."""
+        return self.capsule_vel_a is not None
+
+    def moved_from(self, start: Colliders, dt: float) -> Colliders:
+        """These colliders, their capsules moving over ``dt`` seconds from their poses in
+        ``start`` (the same slots) to these: velocities ``(now - start) / dt``."""
+        return replace(
+            self,
+            capsule_vel_a=(self.capsule_a - start.capsule_a) / dt,
+            capsule_vel_b=(self.capsule_b - start.capsule_b) / dt,
+        )
 
     @property
     def batch_size(self) -> int:
@@ -144,6 +167,10 @@ class Colliders:
             "box_half": (batch, nb, 3),
             "box_active": (batch, nb),
         }
+        if (self.capsule_vel_a is None) != (self.capsule_vel_b is None):
+            raise ValueError("colliders: give both capsule_vel_a and capsule_vel_b, or neither")
+        if self.moving:
+            expected |= {"capsule_vel_a": (batch, nc, 3), "capsule_vel_b": (batch, nc, 3)}
         for name, shape in expected.items():
             got = tuple(getattr(self, name).shape)
             if got != shape:
@@ -155,6 +182,7 @@ class Colliders:
             "box_center",
             "box_rot",
             "box_half",
+            *(("capsule_vel_a", "capsule_vel_b") if self.moving else ()),
         ):
             value = getattr(self, name)
             bad = ~torch.isfinite(value.reshape(batch, -1)).all(-1)
@@ -169,10 +197,14 @@ class Colliders:
 
     def chunk(self, start: int, stop: int) -> Colliders:
         """The colliders of envs ``start:stop``."""
-        return Colliders(**{k: v[start:stop] for k, v in self.__dict__.items()})
+        return Colliders(
+            **{k: None if v is None else v[start:stop] for k, v in self.__dict__.items()}
+        )
 
     def to(self, device: torch.device | str) -> Colliders:
-        return Colliders(**{k: v.to(device) for k, v in self.__dict__.items()})
+        return Colliders(
+            **{k: None if v is None else v.to(device) for k, v in self.__dict__.items()}
+        )
 
 
 # Geometry below works on either layout: ``dim=-1`` for points as ``(..., 3)``, or
@@ -206,7 +238,7 @@ def capsule_sdf(
     """
     ab = b - a
     ap = x - a
-    t = (_dot(ap, ab, dim) / (_dot(ab, ab, dim) + EPS)).clamp(0.0, 1.0)
+    t = capsule_axis_param(x, a, b, dim)
     diff = ap - t.unsqueeze(dim) * ab
     norm = _dot(diff, diff, dim).sqrt()
     # On the axis itself any perpendicular direction is an exit; pick a fixed one.
@@ -216,6 +248,36 @@ def capsule_sdf(
     safe = (norm > AXIS_EPS).unsqueeze(dim)
     normal = torch.where(safe, diff / (norm.unsqueeze(dim) + EPS), fallback)
     return norm - radius, normal
+
+
+def capsule_axis_param(x: Tensor, a: Tensor, b: Tensor, dim: int = -1) -> Tensor:
+    """Where on each capsule axis ``a -> b`` the point nearest ``x`` lies, in ``[0, 1]``
+    (broadcasting, as :func:`capsule_sdf`)."""
+    ab = b - a
+    return (_dot(x - a, ab, dim) / (_dot(ab, ab, dim) + EPS)).clamp(0.0, 1.0)
+
+
+def capsule_surface_motion(
+    x: Tensor, a: Tensor, b: Tensor, da: Tensor, db: Tensor, dim: int = -1
+) -> Tensor:
+    """How far a moving capsule carries the surface nearest each point ``x``: the
+    displacement of the axis point nearest ``x``, interpolated between the end points'
+    displacements ``da`` and ``db`` (exact for translation, first order for rotation).
+
+    Args:
+        x: points, ``(..., 3)`` (or ``(3, ...)`` with ``dim=0``).
+        a, b: the capsule axes (after the motion), broadcastable against ``x``.
+        da, db: the displacements of ``a`` and ``b``, like ``a``.
+        dim: the vector axis, ``-1`` or ``0``.
+
+    Examples:
+        >>> a, b = torch.zeros(3), torch.tensor([1.0, 0.0, 0.0])
+        >>> up = torch.tensor([0.0, 0.0, 0.1])
+        >>> capsule_surface_motion(torch.tensor([0.75, 0.5, 0.0]), a, b, 0 * up, up).tolist()
+        [0.0, 0.0, 0.07500000298023224]
+    """
+    t = capsule_axis_param(x, a, b, dim).unsqueeze(dim)
+    return da + t * (db - da)
 
 
 def segment_capsule_sdf(

@@ -24,7 +24,7 @@ import torch
 from tensordict import TensorDict
 from torch import Tensor
 
-from .backend import GRAVITY, Backend, StepConfig, step_results
+from .backend import GRAVITY, Backend, StepConfig, capsule_path, step_results
 from .colliders import Colliders
 from .constants import CPP_DEFINES
 from .model import ClothModel
@@ -114,6 +114,8 @@ class _Step(ctypes.Structure):
         ("box_rot", _f),
         ("box_half", _f),
         ("box_on", _u8),
+        ("cap_a_path", _f),
+        ("cap_b_path", _f),
         ("f_pin", _f),
         ("f_vec", _f),
         ("f_mag", _f),
@@ -322,6 +324,9 @@ class CppBackend(Backend):
             "f_mag": torch.zeros(B, C),
             "sides_undone": torch.zeros(B),
         }
+        path = capsule_path(colliders, self.config)  # None (null pointers): static capsules
+        if path is not None:
+            arrays["cap_a_path"], arrays["cap_b_path"] = (read(p) for p in path)
         kinds = dict(_Step._fields_)
         step = _Step(
             S=S,

@@ -14,12 +14,13 @@ import torch
 from tensordict import TensorDict
 from torch import Tensor
 
-from .backend import GRAVITY, Backend, StepConfig, step_results
+from .backend import GRAVITY, Backend, StepConfig, capsule_path, step_results
 from .colliders import (
     Colliders,
     box_sdf,
     box_time_of_impact,
     capsule_sdf,
+    capsule_surface_motion,
     capsule_time_of_impact,
     segment_capsule_sdf,
     segment_crosses_triangle,
@@ -141,13 +142,21 @@ class TorchBackend(Backend):
             colliders.box_half.permute(2, 0, 1).contiguous(),
             colliders.box_active,
         )
+        path = capsule_path(colliders, self.config)
+        if path is not None:  # the capsules at each substep's end, and their displacements
+            path_a, path_b = (p.permute(0, 3, 1, 2).contiguous() for p in path)  # (S+1, 3, B, C)
+            moves_a, moves_b = path_a[1:] - path_a[:-1], path_b[1:] - path_b[:-1]
         f_pin = torch.zeros(3, B, device=m.device)
         f_vec = torch.zeros(3, B, colliders.num_colliders, device=m.device)
         f_mag = torch.zeros(B, colliders.num_colliders, device=m.device)
         undone = torch.zeros(B, device=m.device)
+        motion = None
         for s in range(S):
+            if path is not None:
+                cols = (path_a[s + 1], path_b[s + 1], *cols[2:])
+                motion = (moves_a[s], moves_b[s])
             x, v, gp, gv, fp, fv, fm, held = self._run_substep(
-                x, v, gp, gv, rels[s], targets[s], v_target, cols, self._h
+                x, v, gp, gv, rels[s], targets[s], v_target, cols, motion, self._h
             )
             f_pin = f_pin + fp
             f_vec = f_vec + fv
@@ -164,15 +173,16 @@ class TorchBackend(Backend):
             S,
         )
 
-    def _run_substep(self, x, v, gp, gv, rel, target, v_target, cols, h):
+    def _run_substep(self, x, v, gp, gv, rel, target, v_target, cols, motion, h):
         xp, gpp, f_robot, f_vec, f_mag, crossings = self._call(
-            self._substep, x, v, gp, gv, rel, target, v_target, cols, h
+            self._substep, x, v, gp, gv, rel, target, v_target, cols, motion, h
         )
         # the passes that undo crossings run only in a chunk where the first found one
         held = None  # (B,) crossings undone, where they ran
         if crossings is not None and bool(crossings[-1].any()):
+            x_ref, *found = crossings
             xp, f_vec, f_mag, held = self._call(
-                self._keep_sides, x, xp, cols, f_vec, f_mag, 1.0 / (h * h), *crossings
+                self._keep_sides, x_ref, xp, cols, f_vec, f_mag, 1.0 / (h * h), *found
             )
         v = (xp - x) / h
         gv = (gpp - gp) / h
@@ -207,25 +217,36 @@ class TorchBackend(Backend):
         d, n = box_sdf(pts, box_c[..., c, None], box_r[..., c, None], box_h[..., c, None], dim=0)
         return d, n, box_on[:, c]
 
-    def _sweep(self, start: Tensor, move: Tensor, cols: tuple, thick: Tensor):
+    def _sweep(self, start: Tensor, move: Tensor, cols: tuple, thick: Tensor, motion):
         """First contact of the grasped patch's motion with any collider.
 
-        Args: ``start``, ``move`` ``(3, B, K)``; ``thick`` ``(B, 1)``.
+        Args: ``start``, ``move`` ``(3, B, K)``; ``thick`` ``(B, 1)``; ``motion``: the
+        capsules' end point displacements ``(3, B, C)`` x 2 this substep, or ``None``.
 
-        Returns ``(toi (B,), normal (3, B), collider index (B,))``; ``toi = inf`` for
-        no contact. A particle already touching a collider (within the margin) and
-        moving into it is in contact at ``toi = 0``.
+        Returns ``(toi (B,), normal (3, B), collider index (B,), shift)``; ``toi = inf``
+        for no contact. A particle already touching a collider (within the margin) and
+        moving into it is in contact at ``toi = 0``. Against a moving capsule the motion
+        tested is the one relative to its surface, in the frame of its new pose: the
+        particle starts where the capsule carries it (``start + shift``) and moves
+        ``move - shift``; ``shift`` ``(3, B)`` is the hit particle's (zero against a
+        box), ``None`` for static colliders.
         """
         cap_a, cap_b, cap_r, cap_on, box_c, box_r, box_h, box_on = cols
-        B = start.shape[1]
+        B, K = start.shape[1:]
         s, d = start.unsqueeze(-1), move.unsqueeze(-1)  # (3, B, K, 1) against (3, B, 1, C)
         toi, touch, on = [], [], []
+        shift = None
         if cap_a.shape[-1]:
             a, b = cap_a.unsqueeze(2), cap_b.unsqueeze(2)
             r = (cap_r + thick).unsqueeze(1)
-            toi.append(capsule_time_of_impact(s, d, a, b, r, dim=0))
-            dist, n = capsule_sdf(s, a, b, r, dim=0)
-            touch.append((dist < TOUCH_DIST) & ((d * n).sum(0) < 0))
+            s_c, d_c = s, d
+            if motion is not None:
+                da, db = (t.unsqueeze(2) for t in motion)
+                shift = capsule_surface_motion(s, a, b, da, db, dim=0)  # (3, B, K, C)
+                s_c, d_c = s + shift, d - shift
+            toi.append(capsule_time_of_impact(s_c, d_c, a, b, r, dim=0))
+            dist, n = capsule_sdf(s_c, a, b, r, dim=0)
+            touch.append((dist < TOUCH_DIST) & ((d_c * n).sum(0) < 0))
             on.append(cap_on)
         if box_c.shape[-1]:
             c, rot = box_c.unsqueeze(2), box_r.unsqueeze(3)
@@ -245,12 +266,17 @@ class TorchBackend(Backend):
         index = k.view(1, B, 1).expand(3, B, 1)
         hit_pin = start.gather(2, index).squeeze(-1)
         hit_move = move.gather(2, index).squeeze(-1)
+        if shift is not None:
+            boxes = torch.zeros(3, B, K, box_c.shape[-1], device=start.device)
+            flat = torch.cat([shift, boxes], -1).reshape(3, B, -1)
+            shift = flat.gather(2, arg.view(1, B, 1).expand(3, B, 1)).squeeze(-1)
+            hit_pin, hit_move = hit_pin + shift, hit_move - shift
         point = (hit_pin + t_min.clamp(max=1.0) * hit_move).unsqueeze(-1)
         normal = torch.zeros_like(hit_pin)
         for c in range(num_cols):  # only the argmin's normal matters; C is small
             n = self._sdf(point, cols, c)[1].squeeze(-1)
             normal = torch.where(ci == c, n, normal)
-        return t_min, normal, ci
+        return t_min, normal, ci, shift
 
     def _collide_edges(self, xp, cols, near_d, near_c, f_vec, f_mag, inv_h2):
         """Pushes mesh edges out of the capsule nearest their nearer end point.
@@ -360,7 +386,9 @@ class TorchBackend(Backend):
         crosses after them keeps all its cloth where it was for this substep.
         Every pass tests the same :meth:`_face_candidates` (corners ``flat``), which
         hold every face that can cross at any mix of ``x`` and ``xp``; ``before``
-        says which crossed at ``x``, ``new`` which newly cross at ``xp``.
+        says which crossed at ``x``, ``new`` which newly cross at ``xp``. ``x`` is
+        where the cloth was relative to the capsules (:meth:`_substep`'s ``x_ref``:
+        carried with moving ones), what undone corners return to.
 
         Returns the positions, the forces, and ``(B,)`` the face-axis crossings it
         undid (over its passes; those left after them count again).
@@ -394,11 +422,14 @@ class TorchBackend(Backend):
         f_mag[:, :C] += (m.mass * (out - xp).norm(dim=0)).sum(-1, keepdim=True) * share * inv_h2
         return out, f_vec, f_mag, held.sum(-1)
 
-    def _substep(self, x, v, gp, gv, rel, target, v_target, cols, h):
+    def _substep(self, x, v, gp, gv, rel, target, v_target, cols, motion, h):
         """Steps 1-5 of a substep on structure-of-arrays tensors: particles ``(3, B, P)``,
-        gripper ``(3, B)``, grasped offsets ``rel`` ``(3, B, K)``. Returns the new
-        positions before the keep-sides passes, the forces, and that rule's first
-        pass (``None`` without edge collision); :meth:`_run_substep` does the rest."""
+        gripper ``(3, B)``, grasped offsets ``rel`` ``(3, B, K)``; ``cols`` at the
+        substep's end, ``motion`` the capsules' end point displacements over it
+        ``(3, B, C)`` x 2 (``None``: static). Returns the new positions before the
+        keep-sides passes, the forces, and that rule's first pass (``None`` without edge
+        collision): the positions it undoes motion to, the candidate faces and their
+        crossings; :meth:`_run_substep` does the rest."""
         m = self.model
         prm = self._params
         B, P = m.num_envs, m.num_particles
@@ -457,11 +488,13 @@ class TorchBackend(Backend):
         f_mag = torch.zeros(B, num_cols, device=x.device)
         if num_cols > 0 and m.num_pins > 0:
             patch_old = self._gather_pins(x)
-            t_min, normal, which = self._sweep(
-                patch_old, gpp.unsqueeze(-1) + rel - patch_old, cols, thick
+            t_min, normal, which, shift = self._sweep(
+                patch_old, gpp.unsqueeze(-1) + rel - patch_old, cols, thick, motion
             )
             t_min = t_min.clamp(max=1.0)
-            move = gpp - gp
+            start, move = gp, gpp - gp
+            if shift is not None:  # slide over the surface as it moves: relative motion
+                start, move = gp + shift, move - shift
             rest = (1.0 - t_min) * move
             into = (rest * normal).sum(0).clamp(max=0.0)
             tangent = rest - into * normal
@@ -472,7 +505,7 @@ class TorchBackend(Backend):
                 torch.zeros_like(t_len),
                 (1.0 - mu_k.squeeze(-1) * load / (t_len + EPS)).clamp(min=0.0),
             )
-            new_gpp = torch.where(t_min < 1.0, gp + t_min * move + tangent * keep, gpp)
+            new_gpp = torch.where(t_min < 1.0, start + t_min * move + tangent * keep, gpp)
             blocked = gpp - new_gpp  # motion the collider refused, pointing into it
             onehot = torch.nn.functional.one_hot(which, num_cols).float()  # (B, C)
             f_patch = M * blocked * inv_h2  # (3, B)
@@ -508,6 +541,11 @@ class TorchBackend(Backend):
             pen = (thick - dist).clamp(min=0.0) * on.unsqueeze(-1).float() * free  # (B, P)
             xp = xp + nrm * pen
             disp = xp - x
+            if motion is not None and ci < num_caps:  # friction acts on the slip over the
+                # moving surface, so a moving limb drags the cloth it holds
+                disp = disp - capsule_surface_motion(
+                    xp, *(t[..., ci, None] for t in (cols[0], cols[1], *motion)), dim=0
+                )
             tangent = disp - (disp * nrm).sum(0) * nrm
             t_len = (tangent * tangent).sum(0).sqrt()
             frac = (
@@ -528,7 +566,14 @@ class TorchBackend(Backend):
         xp = self._scatter_pins(xp, patch)
         crossings = None  # the keep-sides rule's first pass; the rest runs where it found any
         if sides:
-            flat = self._face_candidates(x, xp, cols)
-            before = self._crossings(x, cols, flat)
-            crossings = (flat, before, self._crossings(xp, cols, flat) & ~before)
+            # the rule compares with where the cloth was relative to the capsules: each
+            # particle carried by its nearest capsule's motion (unmoved where static)
+            x_ref = x
+            if motion is not None:
+                pick = near_c.unsqueeze(0).expand(3, B, P)
+                near = (t.gather(2, pick) for t in (cols[0], cols[1], *motion))
+                x_ref = x + capsule_surface_motion(x, *near, dim=0)
+            flat = self._face_candidates(x_ref, xp, cols)
+            before = self._crossings(x_ref, cols, flat)
+            crossings = (x_ref, flat, before, self._crossings(xp, cols, flat) & ~before)
         return xp, gpp, -f_robot, f_vec, f_mag, crossings

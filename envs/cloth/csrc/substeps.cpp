@@ -147,6 +147,14 @@ inline float box_toi(V3 start, V3 move, V3 c, const float* rot, V3 half) {
   return (hit && t_in >= 0) ? t_in : kInf;
 }
 
+// capsule_surface_motion (colliders.py): how far a moving capsule carries the surface
+// nearest x, its end points displaced by da and db.
+inline V3 surface_motion(V3 x, V3 a, V3 b, V3 da, V3 db) {
+  V3 ab = b - a;
+  float t = clamp01(dot(x - a, ab) / (dot(ab, ab) + kEps));
+  return da + t * (db - da);
+}
+
 // segment_capsule_sdf: returns dist, writes the normal and the segment parameter s.
 inline float segment_capsule_sdf(V3 p, V3 q, V3 a, V3 b, float radius, V3* n, float* s_out) {
   V3 d1 = q - p, d2 = b - a, r = p - a;
@@ -218,6 +226,9 @@ struct Step {
   const uint8_t* cap_on;               // (B, Nc)
   const float *box_c, *box_rot, *box_half;  // (B, Nb, 3), (B, Nb, 3, 3), (B, Nb, 3)
   const uint8_t* box_on;                    // (B, Nb)
+  // moving capsules (null: static): axis end points at the substeps' boundaries,
+  // (S + 1, B, Nc, 3) each; substep s moves them from row s to row s + 1
+  const float *cap_a_path, *cap_b_path;
   float* f_pin;  // (B, 3) sums over the substeps
   float* f_vec;  // (B, Nc + Nb, 3)
   float* f_mag;  // (B, Nc + Nb)
@@ -258,7 +269,7 @@ struct Tag<const uint8_t*> { static constexpr char value = 'U'; };
   X(Step, S) X(Step, Nc) X(Step, Nb) X(Step, h) X(Step, gravity) X(Step, x) X(Step, v)     \
   X(Step, gp) X(Step, gv) X(Step, rels) X(Step, targets) X(Step, v_target) X(Step, cap_a)  \
   X(Step, cap_b) X(Step, cap_r) X(Step, cap_on) X(Step, box_c) X(Step, box_rot)            \
-  X(Step, box_half) X(Step, box_on) X(Step, f_pin) X(Step, f_vec) X(Step, f_mag)           \
+  X(Step, box_half) X(Step, box_on) X(Step, cap_a_path) X(Step, cap_b_path) X(Step, f_pin) X(Step, f_vec) X(Step, f_mag)           \
   X(Step, sides_undone)
 
 }  // namespace
@@ -285,11 +296,19 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
   std::vector<uint8_t> before, now, stuck;
   std::vector<float> out, held, left;
   std::vector<V3> gpp(B), f_robot(B);
+  // the capsules at the substep's end; with their displacements over it where they move
+  const bool moving = st->cap_a_path != nullptr;
+  const float *cap_a = st->cap_a, *cap_b = st->cap_b;
+  std::vector<float> cap_da(moving ? B * Nc * 3 : 0), cap_db(cap_da.size()), xref(P * 3);
+  auto carried = [&](int64_t b, int64_t c, V3 p) {  // the surface motion nearest p
+    const int64_t q = (b * Nc + c) * 3;
+    return surface_motion(p, load(cap_a + q), load(cap_b + q), load(&cap_da[q]), load(&cap_db[q]));
+  };
 
   auto sdf = [&](int64_t b, int64_t c, V3 p, V3* n, bool* on) -> float {
     if (c < Nc) {
       *on = st->cap_on[b * Nc + c] != 0;
-      return capsule_sdf(p, load(st->cap_a + (b * Nc + c) * 3), load(st->cap_b + (b * Nc + c) * 3),
+      return capsule_sdf(p, load(cap_a + (b * Nc + c) * 3), load(cap_b + (b * Nc + c) * 3),
                          st->cap_r[b * Nc + c], n);
     }
     int64_t k = c - Nc;
@@ -300,6 +319,16 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
 
   for (int64_t s = 0; s < st->S; ++s) {
     float* x = st->x;
+    if (moving) {
+      const float* a0 = st->cap_a_path + s * B * Nc * 3;
+      const float* b0 = st->cap_b_path + s * B * Nc * 3;
+      cap_a = a0 + B * Nc * 3;
+      cap_b = b0 + B * Nc * 3;
+      for (int64_t n = 0; n < B * Nc * 3; ++n) {
+        cap_da[n] = cap_a[n] - a0[n];
+        cap_db[n] = cap_b[n] - b0[n];
+      }
+    }
     // 1. predict the free particles
     for (int64_t b = 0; b < B; ++b) {
       const float decay = std::exp(-m->damping[b] * h), vmax = m->max_speed[b];
@@ -380,16 +409,22 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
         for (int64_t k = 0; k < K; ++k) {
           const bool real = m->pin_mask[b * K + k] != 0;
           patch_old[k] = real ? load(x + (b * P + m->pin_index[b * K + k]) * 3) : V3{0, 0, 0};
-          V3 move = gpp[b] + load(rel + (b * K + k) * 3) - patch_old[k];
+          const V3 move = gpp[b] + load(rel + (b * K + k) * 3) - patch_old[k];
           for (int64_t c = 0; c < C; ++c) {
             float toi, dist;
             bool on;
-            V3 n;
+            V3 n, mv = move;
             if (c < Nc) {
-              V3 a = load(st->cap_a + (b * Nc + c) * 3), bb = load(st->cap_b + (b * Nc + c) * 3);
+              V3 a = load(cap_a + (b * Nc + c) * 3), bb = load(cap_b + (b * Nc + c) * 3);
               float r = st->cap_r[b * Nc + c] + thick;
-              toi = capsule_toi(patch_old[k], move, a, bb, r);
-              dist = capsule_sdf(patch_old[k], a, bb, r, &n);
+              V3 start = patch_old[k];
+              if (moving) {  // the motion relative to the moving surface, in its new frame
+                V3 shift = carried(b, c, start);
+                start = start + shift;
+                mv = mv - shift;
+              }
+              toi = capsule_toi(start, mv, a, bb, r);
+              dist = capsule_sdf(start, a, bb, r, &n);
               on = st->cap_on[b * Nc + c] != 0;
             } else {
               int64_t q = c - Nc;
@@ -400,7 +435,7 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
               dist = box_sdf(patch_old[k], ctr, rot, half, &n);
               on = st->box_on[b * Nb + q] != 0;
             }
-            if (dist < kTouchDist && dot(move, n) < 0) toi = 0.0f;
+            if (dist < kTouchDist && dot(mv, n) < 0) toi = 0.0f;
             if (!(on && real)) toi = kInf;
             if (toi < t_min) {  // the first minimum, as torch's min
               t_min = toi;
@@ -409,20 +444,27 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
           }
         }
         const int64_t hk = best / C, hc = best % C;
+        V3 shift{0, 0, 0};  // how far the hit capsule carries the hit particle
+        if (moving && hc < Nc) shift = carried(b, hc, patch_old[hk]);
         V3 hit_move = gpp[b] + load(rel + (b * K + hk) * 3) - patch_old[hk];
-        V3 point = patch_old[hk] + std::min(t_min, 1.0f) * hit_move;
+        if (moving) hit_move = hit_move - shift;
+        V3 point = (moving ? patch_old[hk] + shift : patch_old[hk]) + std::min(t_min, 1.0f) * hit_move;
         V3 normal;
         bool on;
         sdf(b, hc, point, &normal, &on);
         t_min = std::min(t_min, 1.0f);
-        V3 move = gpp[b] - gp;
+        V3 start = gp, move = gpp[b] - gp;
+        if (moving && Nc > 0) {  // slide over the surface as it moves: relative motion
+          start = gp + shift;
+          move = move - shift;
+        }
         V3 rest = (1.0f - t_min) * move;
         float into = std::min(dot(rest, normal), 0.0f);
         V3 tangent = rest - into * normal;
         float t_len = std::sqrt(dot(tangent, tangent));
         float load_ = -into;
         float keep = t_len < mu_s * load_ ? 0.0f : std::max(1.0f - mu_k * load_ / (t_len + kEps), 0.0f);
-        V3 new_gpp = t_min < 1.0f ? gp + t_min * move + keep * tangent : gpp[b];
+        V3 new_gpp = t_min < 1.0f ? start + t_min * move + keep * tangent : gpp[b];
         V3 f_patch = (M * inv_h2) * (gpp[b] - new_gpp);
         add(fv + hc * 3, f_patch);
         fm[hc] += std::sqrt(dot(f_patch, f_patch));
@@ -469,6 +511,8 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
           if (!(pe > 0)) continue;
           p = p + pe * n;
           V3 disp = p - load(x + i * 3);
+          // friction acts on the slip over a moving surface
+          if (moving && c < Nc) disp = disp - carried(b, c, p);
           V3 tangent = disp - dot(disp, n) * n;
           float t_len = std::sqrt(dot(tangent, tangent));
           float frac = t_len < mu_s * pe ? 1.0f : std::min(mu_k * pe / (t_len + kEps), 1.0f);
@@ -496,8 +540,8 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
           V3 n;
           float sp;
           float d = segment_capsule_sdf(load(&xp[(b * P + i) * 3]), load(&xp[(b * P + j) * 3]),
-                                        load(st->cap_a + (b * Nc + c) * 3),
-                                        load(st->cap_b + (b * Nc + c) * 3), st->cap_r[b * Nc + c],
+                                        load(cap_a + (b * Nc + c) * 3),
+                                        load(cap_b + (b * Nc + c) * 3), st->cap_r[b * Nc + c],
                                         &n, &sp);
           float pe = (sp > 0.0f && sp < 1.0f) ? std::max(-d, 0.0f) : 0.0f;
           if (!(pe > 0)) continue;
@@ -523,7 +567,14 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
 
       if (sides) {  // keep-sides: no face may newly cross a capsule's axis
         const int64_t* tri = m->faces + b * T * 3;
-        const float* xb = x + b * P * 3;  // this env's particles
+        // this env's particles where they were relative to the capsules: carried by
+        // their nearest capsule's motion where it moves
+        const float* xb = x + b * P * 3;
+        if (moving) {
+          for (int64_t i = 0; i < P; ++i)
+            store(&xref[i * 3], load(xb + i * 3) + carried(b, near_c[b * P + i], load(xb + i * 3)));
+          xb = xref.data();
+        }
         float* xpb = &xp[b * P * 3];
         auto corner = [&](const float* pos, int64_t f, int q) {
           return load(pos + tri[f * 3 + q] * 3);
@@ -542,7 +593,7 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
           const float reach = std::sqrt(reach2);
           for (int64_t c = 0; c < Nc; ++c) {
             if (!st->cap_on[b * Nc + c]) continue;
-            V3 a = load(st->cap_a + (b * Nc + c) * 3), ab = load(st->cap_b + (b * Nc + c) * 3) - a;
+            V3 a = load(cap_a + (b * Nc + c) * 3), ab = load(cap_b + (b * Nc + c) * 3) - a;
             V3 ac = centre - a;
             float t = clamp01(dot(ac, ab) / (dot(ab, ab) + kEps));
             V3 off = ac - t * ab;
@@ -559,7 +610,7 @@ void fcvp_cloth_advance(const Model* m, Step* st) {
             V3 v0 = corner(pos, cand[k], 0), v1 = corner(pos, cand[k], 1), v2 = corner(pos, cand[k], 2);
             for (int64_t c = 0; c < Nc; ++c) {
               if (!st->cap_on[b * Nc + c]) continue;
-              V3 a = load(st->cap_a + (b * Nc + c) * 3), bb = load(st->cap_b + (b * Nc + c) * 3);
+              V3 a = load(cap_a + (b * Nc + c) * 3), bb = load(cap_b + (b * Nc + c) * 3);
               res[k * Nc + c] = crosses(a, bb - a, v0, v1, v2);
             }
           }
