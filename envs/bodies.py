@@ -120,6 +120,8 @@ class Body:
         wrist: ``(3,)``.
         elbow: ``(3,)``.
         shoulder: ``(3,)`` shoulder joint, the upper arm's proximal end.
+        joints: ``(3,)`` float64 flexion, abduction and elbow angle, radians: the pose
+            :func:`pose_arm` turns back into the arm's capsules.
     """
 
     region: int
@@ -131,6 +133,7 @@ class Body:
     wrist: Tensor
     elbow: Tensor
     shoulder: Tensor
+    joints: Tensor
 
     @property
     def arm_polyline(self) -> Tensor:
@@ -144,6 +147,12 @@ class Body:
     @property
     def upper_arm_length(self) -> float:
         return float((self.elbow - self.shoulder).norm())
+
+    @property
+    def arm_segments(self) -> Tensor:
+        """``(3,)`` float64 upper arm, forearm and hand lengths, m."""
+        line = self.arm_polyline.double()
+        return (line[:-1] - line[1:]).norm(dim=-1).flip(0)
 
     @property
     def arm_length(self) -> float:
@@ -239,7 +248,48 @@ def sample_body(region: int, index: int, seed: int = 0) -> Body:
         wrist=t(wrist),
         elbow=t(elbow),
         shoulder=t(shoulder),
+        joints=torch.tensor([flex, abd, bend], dtype=torch.float64),
     )
+
+
+def pose_arm(
+    shoulder: Tensor, lengths: Tensor, hand_radius: Tensor, joints: Tensor
+) -> tuple[Tensor, Tensor, Tensor]:
+    """The arm's capsules and polyline in another pose, batched (:func:`sample_body`'s
+    construction, in torch): how a moving arm is posed each step.
+
+    Args:
+        shoulder: ``(B, 3)`` shoulder joints.
+        lengths: ``(B, 3)`` upper arm, forearm and hand lengths (:attr:`Body.arm_segments`).
+        hand_radius: ``(B,)``.
+        joints: ``(B, 3)`` flexion, abduction and elbow angle, radians.
+
+    Returns:
+        ``a`` and ``b`` ``(B, 3, 3)``, the axes of the upper arm, forearm and hand (the
+        capsules :data:`CAPSULE_NAMES` ``[2:]``), and the polyline ``(B, 4, 3)``
+        fingertip, wrist, elbow, shoulder; in the dtype of ``joints``.
+
+    Examples:
+        >>> body = sample_body(1, 4)
+        >>> a, b, line = pose_arm(body.shoulder[None], body.arm_segments[None],
+        ...                       body.capsule_radius[None, 4], body.joints[None])
+        >>> torch.allclose(b[0].float(), body.capsule_b[2:], atol=1e-6)
+        True
+    """
+    dt = joints.dtype
+    shoulder, lengths, hand_radius = shoulder.to(dt), lengths.to(dt), hand_radius.to(dt)
+    flex, abd, bend = joints.unbind(-1)
+    upper_dir = torch.stack([abd.sin(), abd.cos() * flex.sin(), -abd.cos() * flex.cos()], -1)
+    bend_dir = torch.stack([torch.zeros_like(flex), flex.cos(), flex.sin()], -1)
+    fore_dir = bend.cos().unsqueeze(-1) * upper_dir + bend.sin().unsqueeze(-1) * bend_dir
+    l_upper, l_fore, l_hand = (x.unsqueeze(-1) for x in lengths.unbind(-1))
+    elbow = shoulder + l_upper * upper_dir
+    wrist = elbow + l_fore * fore_dir
+    fingertip = wrist + l_hand * fore_dir
+    hand_end = wrist + (l_hand - hand_radius.unsqueeze(-1)) * fore_dir
+    a = torch.stack([shoulder, elbow, wrist], 1)
+    b = torch.stack([elbow, wrist, hand_end], 1)
+    return a, b, torch.stack([fingertip, wrist, elbow, shoulder], 1)
 
 
 def bodies_to_colliders(bodies: Sequence[Body], device: torch.device | str = "cpu") -> Colliders:

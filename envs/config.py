@@ -19,6 +19,7 @@ from omegaconf import OmegaConf
 from .bodies import BODIES_PER_REGION, REGIONS
 from .cloth import ClothParams
 from .garments import GARMENTS, Garment
+from .motion import MotionConfig
 from .pointcloud import CameraConfig
 from .task import RewardConfig
 
@@ -77,33 +78,48 @@ class PhysicsConfig:
 
 @dataclass(frozen=True)
 class Episode:
-    """What one episode of one env slot dresses: a body, a garment, its elasticity.
+    """What one episode of one env slot dresses: a body, a garment, its elasticity, and
+    how the arm moves.
 
     Args:
         region: arm-pose region, ``0..3``.
         body: body shape within the region, ``0 .. BODIES_PER_REGION - 1``.
         garment: a garment name of :data:`~fcvp_rl.envs.garments.GARMENTS`.
         elastic_scale: spring scale of the garment (the elastic family).
+        motion_seed: what the arm's motion draws (:func:`~fcvp_rl.envs.motion.plan_motion`:
+            the drift's target, the lift's step, the tremor's direction) under the
+            scenario's :class:`~fcvp_rl.envs.motion.MotionConfig`; sampled episodes draw
+            it when the arm moves, else it is 0. The settled garment does not depend on
+            it (the arm is still at reset).
     """
 
     region: int
     body: int
     garment: str
     elastic_scale: float = 1.0
+    motion_seed: int = 0
 
     @classmethod
     def parse(cls, entry: Episode | Sequence | Mapping) -> Episode:
-        """An episode from ``(region, body, garment[, elastic_scale])`` or a mapping."""
+        """An episode from ``(region, body, garment[, elastic_scale[, motion_seed]])`` or
+        a mapping."""
         if isinstance(entry, Episode):
             return entry
         if isinstance(entry, Mapping):
             return cls(**entry)
-        if isinstance(entry, str) or len(entry) not in (3, 4):
+        if isinstance(entry, str) or len(entry) not in (3, 4, 5):
             raise ValueError(
-                f"an episode is (region, body, garment[, elastic_scale]), got {entry!r}"
+                "an episode is (region, body, garment[, elastic_scale[, motion_seed]]), "
+                f"got {entry!r}"
             )
-        region, body, garment, *scale = entry
-        return cls(int(region), int(body), str(garment), float(scale[0]) if scale else 1.0)
+        region, body, garment, *rest = entry
+        scale, seed = (*rest, 1.0, 0)[:2]
+        return cls(int(region), int(body), str(garment), float(scale), int(seed))
+
+    @property
+    def settled_key(self) -> Episode:
+        """This episode as the settled-state cache knows it: without its motion."""
+        return replace(self, motion_seed=0)
 
 
 @dataclass(frozen=True)
@@ -117,8 +133,12 @@ class ScenarioConfig:
         regions: arm-pose regions to sample bodies from.
         body_indices: body shapes to sample within each region (default all of them).
         episodes: a deterministic schedule of :class:`Episode` entries (or tuples
-            ``(region, body, garment[, elastic_scale])``) that resets walk through in
-            order, slot by slot, cycling; ``None``: sample from the fields above.
+            ``(region, body, garment[, elastic_scale[, motion_seed]])``) that resets walk
+            through in order, slot by slot, cycling; ``None``: sample from the fields
+            above.
+        motion: how the arm moves during an episode:
+            :class:`~fcvp_rl.envs.motion.MotionConfig`, its fields, or a family name
+            (``"none"``, the default: still; ``"drift"``, ``"lift"``, ``"tremor"``).
         body_seed: seed of the procedural body shapes.
         insert_depth: how far behind the fingertip the armhole starts, m.
         settle_steps: steps the garment settles at reset, held by the gripper.
@@ -129,6 +149,7 @@ class ScenarioConfig:
     regions: tuple[int, ...] = (0, 1, 2, 3)
     body_indices: tuple[int, ...] = tuple(range(BODIES_PER_REGION))
     episodes: tuple[Episode, ...] | None = None
+    motion: MotionConfig = field(default_factory=MotionConfig)
     body_seed: int = 0
     insert_depth: float = 0.06
     settle_steps: int = 15
@@ -141,6 +162,8 @@ class ScenarioConfig:
         set_(self, "body_indices", tuple(int(i) for i in self.body_indices))
         if self.episodes is not None:
             set_(self, "episodes", tuple(Episode.parse(e) for e in self.episodes))
+        motion = MotionConfig(self.motion) if isinstance(self.motion, str) else self.motion
+        set_(self, "motion", as_dataclass(MotionConfig, motion, "motion"))
         named = self.garments + tuple(e.garment for e in self.episodes or ())
         unknown = sorted(set(named) - set(GARMENTS))
         if not self.garments or unknown:
@@ -159,15 +182,20 @@ class ScenarioConfig:
             raise ValueError(f"settle_steps must be >= 0, got {self.settle_steps}")
 
     def sample(self, generator: torch.Generator) -> Episode:
-        """A uniformly sampled episode: region, body, garment and elastic scale."""
+        """A uniformly sampled episode: region, body, garment and elastic scale, and the
+        motion's seed where the arm moves (a still arm draws nothing more)."""
 
         def pick(options):
             return options[int(torch.randint(len(options), (1,), generator=generator))]
 
-        return Episode(
+        episode = Episode(
             pick(self.regions), pick(self.body_indices), pick(self.garments),
             pick(self.elastic_scales),
         )  # fmt: skip
+        if not self.motion.moving:
+            return episode
+        seed = int(torch.randint(2**31 - 1, (1,), generator=generator))
+        return replace(episode, motion_seed=seed)
 
     def all_episodes(self) -> list[Episode]:
         """The schedule, or every region x body x garment x elastic scale, without repeats."""

@@ -12,6 +12,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase, ExcludeTransform, TransformedEnv
 from tqdm import tqdm
 
+from .bodies import pose_arm
 from .cloth import axis_angle_to_quat, quat_mul
 from .config import (
     ALL_GARMENTS,
@@ -26,6 +27,7 @@ from .config import (
 )
 from .garments import _frame_quat, garment_placement
 from .keys import ACTION_DIM, METRIC_KEYS, POLICY_KEYS, PRIVILEGED_KEYS, observation_spec
+from .motion import carry_with_capsules, joint_angles, plan_motion
 from .pointcloud import PointCloudSensor, assemble_cloud, sample_capsule_surface
 from .scene_batch import HAND, SceneBatch
 from .settled import SettledCache, fingerprint, settle
@@ -40,18 +42,23 @@ class DressingEnv(EnvBase):
 
     **Task Description.** A robot gripper holds a garment (a hospital gown or a
     cardigan) by the shoulder seam of its armhole; the person's arm, kinematic capsules
-    in a SAPIEN scene, is held still in a pose. The robot pulls the sleeve from the
-    fingertip to the shoulder: each action is a 6D world-frame delta, translation
-    (``max_translation`` m per unit) and axis-angle rotation (``max_rotation_deg`` per
-    unit), at 10 steps/s; the commanded position stops ``gripper_margin`` outside the
-    body. The cloth (:mod:`fcvp_rl.envs.cloth`) collides with every collision shape of
-    the scene but the gripper, read from SAPIEN each step. Reward, success, the safety
-    stop and the episode rule are :class:`~fcvp_rl.envs.task.DressingTask`'s.
+    in a SAPIEN scene, is held still in a pose, or moves during the episode
+    (``motion``: a drift, a lift or a tremor of the shoulder and elbow,
+    :mod:`fcvp_rl.envs.motion`; the cloth takes the capsules as moving colliders, and
+    the arm polyline, the dressed ratio and the arm cloud follow them). The robot pulls
+    the sleeve from the fingertip to the shoulder: each action is a 6D world-frame
+    delta, translation (``max_translation`` m per unit) and axis-angle rotation
+    (``max_rotation_deg`` per unit), at 10 steps/s; the commanded position stops
+    ``gripper_margin`` outside the body. The cloth (:mod:`fcvp_rl.envs.cloth`) collides
+    with every collision shape of the scene but the gripper, read from SAPIEN each step.
+    Reward, success, the safety stop and the episode rule are
+    :class:`~fcvp_rl.envs.task.DressingTask`'s.
 
     **Randomizations.** Per slot and reset, from the slot's seeded generator: the body
     (``regions`` x ``body_indices``: 4 arm poses x 54 shapes), the garment (any slot
-    holds any of ``garments``) and its elastic scale; or the next :class:`Episode` of
-    the ``episodes`` schedule, slot by slot. The garment is placed with its armhole
+    holds any of ``garments``) and its elastic scale, and what a moving arm's motion
+    draws (its ``motion_seed``); or the next :class:`Episode` of the ``episodes``
+    schedule, slot by slot. The garment is placed with its armhole
     around the fingers and settles, held, for ``settle_steps``; settled states are
     cached per (episode, physics), so a repeated reset costs no simulation.
 
@@ -122,6 +129,8 @@ class DressingEnv(EnvBase):
         self.physics = as_physics(physics)
         self.scenario, self.task_config = cfg["scenario"], cfg["task"]
         self.sensor_config, self.cloth_config = cfg["sensor"], cfg["cloth"]
+        self.motion = self.scenario.motion
+        self.motion.check_substeps(DT, self.cloth_config.substeps)
         self.num_envs, dev = num_envs, self.device
         self.task = DressingTask(self.task_config, num_envs, dev)
         self.max_translation = self.task_config.max_translation
@@ -150,6 +159,13 @@ class DressingEnv(EnvBase):
         self._polyline = torch.zeros(B, 4, 3, device=dev)
         self._hand_radius = torch.zeros(B, device=dev)
         self._history = torch.zeros(B, N, 3, device=dev)
+        # a moving arm: each slot's body (shoulder, segment lengths, own pose), its
+        # motion's plan, and its arm capsules (axes, radii) as posed now
+        f64 = {"dtype": torch.float64, "device": dev}
+        self._shoulder, self._segments = torch.zeros(B, 3, **f64), torch.zeros(B, 3, **f64)
+        self._joints0, self._plan = torch.zeros(B, 3, **f64), torch.zeros(B, 5, **f64)
+        self._arm_axes = torch.zeros(B, 2, 3, 3, device=dev)
+        self._arm_radius = torch.zeros(B, 3, device=dev)
         self._make_specs()
         self._set_seed(seed)
 
@@ -194,12 +210,58 @@ class DressingEnv(EnvBase):
         return TransformedEnv(self, ExcludeTransform(*hidden))
 
     def _use_episodes(self, episodes: Mapping[int, Episode]) -> None:
-        """Puts each slot's episode in place: its body in the scene, its garment in the solver."""
+        """Puts each slot's episode in place: its body in the scene (a moving arm in its
+        own pose, its motion planned), its garment in the solver."""
         for i, ep in episodes.items():
             self.world.set_body(i, ep.region, ep.body)
             self.episodes[i] = ep
         self.slots.use([m if e is None else (e.garment, e.elastic_scale)
                         for e, m in zip(self.episodes, self.slots.mix, strict=True)])  # fmt: skip
+        if self.motion.moving and episodes:
+            self._plan_motion(list(episodes))
+
+    # ------------------------------------------------------------------ the moving arm
+
+    def _plan_motion(self, envs: list[int]) -> None:
+        """Draws the motion of the episodes of ``envs`` and poses their arms as built."""
+        dev = self.device
+        for i in envs:
+            body, ep = self.world.bodies[i], self.episodes[i]
+            self._shoulder[i] = body.shoulder.to(dev, torch.float64)
+            self._segments[i] = body.arm_segments.to(dev)
+            self._joints0[i] = body.joints.to(dev)
+            self._plan[i] = plan_motion(self.motion, ep.region, body.joints, ep.motion_seed, DT)
+        a, b, r = self.world.arm_capsules(envs)
+        self.world.move_arms(envs, a, b)
+        idx = torch.tensor(envs, device=dev)
+        self._arm_axes[idx] = torch.stack([a, b], 1)
+        self._arm_radius[idx] = r
+
+    def _pose_arms(self, envs: list[int], steps: torch.Tensor, carry_cloud: bool) -> None:
+        """Poses the moving arms of ``envs`` where their motion has them ``steps`` ``(n,)``
+        steps into the episode: the SAPIEN capsules, the polyline and (``carry_cloud``)
+        the arm cloud, which moves with its capsules."""
+        idx = torch.tensor(envs, device=self.device)
+        t = steps.to(torch.float64) * DT
+        q = joint_angles(self.motion.family, self._joints0[idx], self._plan[idx], t)
+        a, b, line = (
+            x.float() for x in pose_arm(self._shoulder[idx], self._segments[idx],
+                                        self._hand_radius[idx], q)
+        )  # fmt: skip
+        # at step 0 the arm is exactly as built (the kinematics would round it otherwise)
+        still = (steps == 0).view(-1, 1, 1)
+        a0, b0, _ = self.world.arm_capsules(envs)
+        built = torch.stack([self.world.bodies[i].arm_polyline for i in envs]).to(self.device)
+        a, b = torch.where(still, a0, a), torch.where(still, b0, b)
+        line = torch.where(still, built, line)
+        if carry_cloud:
+            old = self._arm_axes[idx]
+            self._arm_cloud[idx] = carry_with_capsules(
+                self._arm_cloud[idx], old[:, 0], old[:, 1], self._arm_radius[idx], a, b
+            )
+        self.world.move_arms(envs, a, b)
+        self._arm_axes[idx] = torch.stack([a, b], 1)
+        self._polyline[idx] = line
 
     # ------------------------------------------------------------------ seeding and schedules
 
@@ -240,7 +302,7 @@ class DressingEnv(EnvBase):
             self.cache[self._cache_key(i)] = (state[i].clone(), tare[i].clone(), contact[i].clone())
 
     def _cache_key(self, i: int) -> tuple[Episode, PhysicsConfig]:
-        return self.episodes[i], self.physics
+        return self.episodes[i].settled_key, self.physics
 
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
         mask = None if tensordict is None else tensordict.get("_reset", None)
@@ -287,6 +349,9 @@ class DressingEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = self._check_action(tensordict.get("action").to(self.device, torch.float32))
         cols = self.world.colliders()
+        if self.motion.moving:  # the arm moves to its next pose over this step
+            self._pose_arms(list(range(self.num_envs)), self.task.steps + 1, carry_cloud=True)
+            cols = self.world.colliders().moved_from(cols, DT)
         state = self._state
         target = state["target_pos"] + self.max_translation * action[:, :3]
         margin = self.task_config.gripper_margin
@@ -371,7 +436,10 @@ class DressingEnv(EnvBase):
         ``task`` (the episode statistics of :class:`~fcvp_rl.envs.task.DressingTask`:
         ``steps``, ``max_ratio``), ``episode`` (``region``, ``body``, ``garment`` (its
         index in :data:`~fcvp_rl.envs.config.ALL_GARMENTS`), ``elastic_scale``, float64
-        so it returns exactly) and the random streams. Of those, ``episode_rng`` is each
+        so it returns exactly, ``motion_seed``) and the random streams. A moving arm's
+        state is its motion (the episode's ``motion_seed`` under the env's ``motion``)
+        at the step ``steps``: :meth:`set_state` poses it there; the arm cloud moves
+        with it and is saved as it is now. Of those, ``episode_rng`` is each
         slot's own generator (what its next reset samples); ``noise_rng`` (the sensor's
         generator: point cloud noise, dropout, subsampling, the arm cloud at reset) and
         ``schedule`` (the position in the ``episodes`` schedule) belong to the whole
@@ -379,7 +447,8 @@ class DressingEnv(EnvBase):
         others whenever it draws. Those two are stored in every row alike, and only a
         restore of all slots puts them back.
 
-        The arm polyline and the hand radius follow from the episode's body, the garment
+        The arm polyline and the hand radius follow from the episode's body (and its
+        motion), the garment
         tables from its garment; the cache of settled states is no slot's state.
 
         Returns:
@@ -421,6 +490,7 @@ class DressingEnv(EnvBase):
                     elastic_scale=torch.tensor(
                         [e.elastic_scale for e in eps], dtype=torch.float64, device=dev
                     ),
+                    motion_seed=torch.tensor([e.motion_seed for e in eps], device=dev),
                     batch_size=[B],
                 ),
                 "episode_rng": torch.stack([g.get_state() for g in self._rngs]).to(dev),
@@ -481,7 +551,8 @@ class DressingEnv(EnvBase):
                     f"set_state: garment {garment!r} is not one of this env's "
                     f"{sorted(self.slots.garments)}"
                 )
-            episodes[i] = Episode(ep["region"][j], ep["body"][j], garment, ep["elastic_scale"][j])
+            episodes[i] = Episode(ep["region"][j], ep["body"][j], garment, ep["elastic_scale"][j],
+                                  ep["motion_seed"][j])  # fmt: skip
         own = {"tare": self._tare, "force_history": self._history,
                "arm_cloud": self._arm_cloud, ("cloth", "pos"): self._state["pos"]}  # fmt: skip
         for key, tensor in own.items():
@@ -504,6 +575,8 @@ class DressingEnv(EnvBase):
             body = self.world.bodies[i]
             self._polyline[i] = body.arm_polyline.to(dev)
             self._hand_radius[i] = float(body.capsule_radius[HAND])
+        if self.motion.moving:
+            self._pose_arms(idx.tolist(), self.task.steps[at], carry_cloud=False)
         if len(idx) == B:
             self._noise_rng.set_state(state["noise_rng"][0].cpu().clone())
             self._schedule = int(state["schedule"][0])
@@ -527,7 +600,8 @@ class DressingEnv(EnvBase):
         Returns:
             The number of states settled (0 when all were cached already).
         """
-        todo = [e for e in self.scenario.all_episodes() if (e, self.physics) not in self.cache]
+        todo = [e for e in dict.fromkeys(e.settled_key for e in self.scenario.all_episodes())
+                if (e, self.physics) not in self.cache]  # fmt: skip
         before, mix, state = list(self.episodes), self.slots.mix, self._state.clone()
         B = self.num_envs
         for start in tqdm(range(0, len(todo), B), desc="settle", leave=False):
@@ -539,6 +613,10 @@ class DressingEnv(EnvBase):
             self.episodes = before
             self.slots.use(mix)
             self._state = state
+            if self.motion.moving:  # the arms back where their episodes have them now
+                envs = [i for i, e in enumerate(before) if e is not None]
+                if envs:
+                    self._pose_arms(envs, self.task.steps[envs], carry_cloud=False)
         return len(todo)
 
     def save_settled(self, path: str | Path) -> int:

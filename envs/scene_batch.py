@@ -5,7 +5,7 @@ from __future__ import annotations
 import sapien
 import torch
 
-from .bodies import Body, SceneColliders, build_body, make_scene, sample_body
+from .bodies import Body, SceneColliders, _quat_x_to, build_body, make_scene, sample_body
 from .cloth import Colliders
 
 GRIPPER = "gripper"  # entity name; excluded from the cloth's colliders
@@ -77,6 +77,15 @@ class SceneBatch:
             torch.stack([getattr(b, k)[caps] for b in arm]).to(self.device)
             for k in ("capsule_a", "capsule_b", "capsule_radius")
         )
+
+    def move_arms(self, envs: list[int], a: torch.Tensor, b: torch.Tensor) -> None:
+        """Poses the arm capsules (upper arm, forearm, hand) of ``envs``: axes from ``a``
+        to ``b`` ``(n, 3, 3)``, as :func:`~fcvp_rl.envs.bodies.build_body` poses them (the
+        limbs are rigid: only their poses change)."""
+        a, b = a.detach().double().cpu().numpy(), b.detach().double().cpu().numpy()
+        for i, ends_a, ends_b in zip(envs, a, b, strict=True):
+            for c, pa, pb in zip(ARM_CAPSULES, ends_a, ends_b, strict=True):
+                self._entities[i][c].set_pose(sapien.Pose(0.5 * (pa + pb), _quat_x_to(pb - pa)))
 
     def move_grippers(self, pos: torch.Tensor, quat: torch.Tensor) -> None:
         """Poses the gripper entities: ``pos`` ``(B, 3)``, ``quat`` ``(B, 4)`` wxyz."""
