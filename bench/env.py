@@ -10,6 +10,7 @@ the timed window (long horizon, no safety stop).
     python bench/env.py --backend torch --batch 4 --eager  # the torch solver, uncompiled
     python bench/env.py --batch 16 --against 384d838       # and a previous commit, alternating
     python bench/env.py --batch 16 --arm-views full partial   # the partial arm view, the full
+    python bench/env.py --batch 16 --motions none tremor   # a moving arm against a still one
     python bench/env.py --device cuda --backend torch --batch 256 1024   # a GPU (bench/gpu.sh)
 """
 
@@ -57,10 +58,13 @@ def bench(
     backend: str = "auto",
     device: str = "cpu",
     arm_view: str = "full",
+    motion: str = "none",
 ) -> dict:
     extra = {} if substeps is None else {"substeps": substeps}
     if arm_view != "full":  # an older commit's env has no arm_view
         extra["arm_view"] = arm_view
+    if motion != "none":  # nor motion
+        extra["motion"] = motion
     env = DressingEnv(
         device=device,
         num_envs=batch,
@@ -153,6 +157,8 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3, help="with --against: alternations")
     parser.add_argument("--arm-views", nargs=2, metavar=("A", "B"),
                         help="instead: two arm views in alternating rounds")  # fmt: skip
+    parser.add_argument("--motions", nargs=2, metavar=("A", "B"),
+                        help="instead: two arm motion families in alternating rounds")  # fmt: skip
     parser.add_argument(
         "--garments",
         nargs="+",
@@ -161,7 +167,9 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     if args.arm_views:
-        return compare_views(args)
+        return compare_options(args, "arm_view", args.arm_views)
+    if args.motions:
+        return compare_options(args, "motion", args.motions)
     print(
         f"torch {torch.__version__}, {args.threads} torch thread(s), {args.workers} cloth "
         f"worker(s), cloth backend {args.backend} ({'eager' if args.eager else 'compiled'} if "
@@ -204,18 +212,20 @@ def main() -> None:
         compare(args, results)
 
 
-def compare_views(args: argparse.Namespace) -> None:
-    """Two arm views of this tree in alternating rounds (in one process, so the machine's
-    drift hits both alike): medians of env-steps/s per batch and the second's ratio."""
-    first, second = args.arm_views
+def compare_options(args: argparse.Namespace, option: str, values: list[str]) -> None:
+    """Two values of one env option (``arm_view``, ``motion``) on this tree in alternating
+    rounds (in one process, so the machine's drift hits both alike): medians of
+    env-steps/s per batch and the second's ratio to the first."""
+    first, second = values
     rates: dict[tuple[int, str], list[float]] = defaultdict(list)
     for _ in range(args.rounds):
-        for view in (first, second):
+        for value in (first, second):
             for b in args.batch:
                 r = bench(b, args.steps, args.warmup, not args.eager, args.garments,
-                          args.substeps, args.workers, args.backend, args.device, view)  # fmt: skip
-                rates[b, view].append(r["steps_per_s"])
-    print(f"arm views {first} and {second}, {args.rounds} alternating round(s), env-steps/s:")
+                          args.substeps, args.workers, args.backend, args.device,
+                          **{option: value})  # fmt: skip
+                rates[b, value].append(r["steps_per_s"])
+    print(f"{option} {first} and {second}, {args.rounds} alternating round(s), env-steps/s:")
     for b in args.batch:
         a, c = (statistics.median(rates[b, v]) for v in (first, second))
         print(f"B={b}: {first} {a:.1f}, {second} {c:.1f}, {second}/{first} {c / a:.2f}x")

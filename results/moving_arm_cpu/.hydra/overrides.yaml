@@ -1,0 +1,4 @@
+- +env.motion.family=drift
+- +env.motion.drift_duration=2.0
+- episode.steps=20
+- output=render_drift.gif
