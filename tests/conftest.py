@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from fcvp_rl.envs.cloth import ClothSolver
-from fcvp_rl.reporting.report import FILES
+from fcvp_rl.reporting.files import FILES
 
 
 def pytest_addoption(parser):
@@ -57,7 +57,7 @@ def one_thread():
 @pytest.fixture
 def figure_files():
     """Checks that a ``fcvp-rl figure`` run folder holds every file the figure writes
-    (:data:`fcvp_rl.reporting.report.FILES`), its ``config.yaml`` and the ``extra`` names given,
+    (:data:`fcvp_rl.reporting.files.FILES`), its ``config.yaml`` and the ``extra`` names given,
     none empty and every ``.png`` a PNG."""
 
     def check(run, extra=()) -> None:

@@ -14,16 +14,16 @@ from pathlib import Path
 import pytest
 
 from fcvp_rl.apps.card import card_markdown_for
-from fcvp_rl.reporting.prose import README_TEMPLATE, TEMPLATE, check_literals, render_folder
-from fcvp_rl.reporting.report import (
+from fcvp_rl.reporting.files import (
     DISCUSSION,
     FILES,
     README_BLOCK,
     README_PROSE,
     card_text,
     readme_tables,
-    write_card,
 )
+from fcvp_rl.reporting.prose import README_TEMPLATE, TEMPLATE, check_literals, render_folder
+from fcvp_rl.reporting.report import write_card
 
 REPO = Path(__file__).resolve().parents[1]
 CARDS = sorted(p.parent for p in (REPO / "results").rglob(FILES["card"]))

@@ -6,7 +6,6 @@ import csv
 import json
 import subprocess
 import sys
-import types
 from types import SimpleNamespace
 
 import pytest
@@ -14,7 +13,10 @@ import torch
 from torchrl.envs import StepCounter, TransformedEnv
 from torchrl.envs.utils import ExplorationType, exploration_type
 
-from fcvp_rl.core.stats import episode_metrics, interval, separated, summarize
+from fcvp_rl.core.checkpoint import CheckpointError
+from fcvp_rl.core.metrics import episode_metrics
+from fcvp_rl.core.stats import interval, separated, summarize
+from fcvp_rl.engine import policies
 from fcvp_rl.engine.evaluate import evaluate, write_results
 from fcvp_rl.engine.policies import RandomPolicy, make_policy
 from fcvp_rl.engine.rollout import validation_options
@@ -218,13 +220,10 @@ def test_make_policy_errors_and_checkpoint_loading(tmp_path, monkeypatch):
         make_policy("runs/none.pt", env)
     assert isinstance(make_policy("random", env), RandomPolicy)
     ckpt = tmp_path / "actor.pt"
-    ckpt.write_bytes(b"")
-    monkeypatch.setitem(sys.modules, "fcvp_rl.models.policies", None)  # not written yet
-    with pytest.raises(ImportError, match="needs fcvp_rl.models.policies.load_policy"):
+    ckpt.write_bytes(b"")  # a truncated file: a clear error, not a pickle traceback
+    with pytest.raises(CheckpointError, match="actor.pt"):
         make_policy(str(ckpt), env)
-    fake = types.ModuleType("fcvp_rl.models.policies")
-    fake.load_policy = lambda path, device: ("loaded", path, device)
-    monkeypatch.setitem(sys.modules, "fcvp_rl.models.policies", fake)
+    monkeypatch.setattr(policies, "load_policy", lambda path, device: ("loaded", path, device))
     assert make_policy(str(ckpt), env) == ("loaded", str(ckpt), "cpu")
 
 

@@ -37,7 +37,8 @@ LAYERS = (
 
 RANK = {name: rank for rank, names in enumerate(LAYERS) for name in names}
 
-LIGHT = ("fcvp_rl.core.layout", "fcvp_rl.core.paper", "fcvp_rl.core.stats")
+LIGHT = ("fcvp_rl.core", "fcvp_rl.core.layout", "fcvp_rl.core.metrics", "fcvp_rl.core.paper",
+         "fcvp_rl.core.stats")  # fmt: skip
 """What of ``core`` the reporting layer may read: the modules without torch."""
 
 

@@ -203,8 +203,10 @@ def test_the_reporting_modules_import_no_simulator_and_no_torch() -> None:
     and plots: importing them loads neither torch, torchrl nor SAPIEN (nor the env)."""
     code = (
         "import sys\n"
-        "import fcvp_rl.core.layout, fcvp_rl.core.paper, fcvp_rl.core.stats\n"
+        "import fcvp_rl.core.layout, fcvp_rl.core.metrics, fcvp_rl.core.paper, fcvp_rl.core.stats\n"
         "import fcvp_rl.reporting.cards, fcvp_rl.reporting.curves, fcvp_rl.reporting.diagnostics\n"
+        "import fcvp_rl.reporting.figure_card, fcvp_rl.reporting.files\n"
+        "import fcvp_rl.reporting.folder_data, fcvp_rl.reporting.plots\n"
         "import fcvp_rl.reporting.prose, fcvp_rl.reporting.report, fcvp_rl.reporting.study\n"
         "import fcvp_rl.reporting.tables\n"
         "heavy = ('torch', 'torchrl', 'tensordict', 'sapien', 'fcvp_rl.envs')\n"

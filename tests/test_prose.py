@@ -8,7 +8,8 @@ import json
 
 import pytest
 
-from fcvp_rl.reporting.prose import FolderData, TemplateError, check_literals, render, render_folder
+from fcvp_rl.reporting.folder_data import FolderData, TemplateError
+from fcvp_rl.reporting.prose import check_literals, render, render_folder
 
 
 def _row(label, violation, ci, ratio=0.8, stop=0.1):

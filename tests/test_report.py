@@ -10,17 +10,17 @@ import struct
 import numpy as np
 import pytest
 
+from fcvp_rl.core.metrics import cell, episode_metrics
 from fcvp_rl.core.paper import PAPER_SIM2SIM
-from fcvp_rl.core.stats import cell, episode_metrics, summarize
-from fcvp_rl.reporting.prose import TEMPLATE, TemplateError
+from fcvp_rl.core.stats import summarize
+from fcvp_rl.reporting.figure_card import COST_COLUMNS, paper_claims
+from fcvp_rl.reporting.files import DISCUSSION, FILES
+from fcvp_rl.reporting.folder_data import TemplateError
+from fcvp_rl.reporting.prose import TEMPLATE
 from fcvp_rl.reporting.report import (
-    COST_COLUMNS,
-    DISCUSSION,
-    FILES,
     MethodResult,
     load_figure,
     method_metrics,
-    paper_claims,
     replot,
     write_card,
     write_figure,

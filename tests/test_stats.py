@@ -7,13 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fcvp_rl.core.stats import (
-    TRAIN_SEED,
-    episode_metrics,
-    hierarchical_interval,
-    interval,
-    summarize,
-)
+from fcvp_rl.core.metrics import episode_metrics
+from fcvp_rl.core.stats import TRAIN_SEED, hierarchical_interval, interval, summarize
 
 
 def _episodes(rng, mean, n=30):

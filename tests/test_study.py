@@ -276,3 +276,31 @@ def test_the_adaptation_study_plans_the_new_domains_data_force_models_and_heads(
     assert methods["multimodal_safe_rl_n20"].checkpoint_path == snapshot
     assert methods["fcvp_n10"].force_model_path == "run/train/force_model_c_n10/force_model.pt"
     assert methods["multimodal"].checkpoint_path == parts["multimodal"]  # zero-shot: sim B's
+
+
+def test_the_moving_arm_study_runs_each_family_with_the_partial_view_and_plans_its_data():
+    """Every row acts in an env of its own motion family, each with the partial view of the
+    arm; the retrained force model learns from data collected with the arm drifting."""
+    from hydra import compose, initialize_config_module
+
+    from fcvp_rl.envs.motion import MOTION_FAMILIES
+    from fcvp_rl.pipeline.rows import build_methods, figure_rows, row_env
+    from fcvp_rl.pipeline.stages import part_outputs, study_stages
+
+    with initialize_config_module(config_module="fcvp_rl.configs", version_base="1.3"):
+        cfg = compose("figure", ["+study=moving_arm"])
+    env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
+    families = {}
+    for row in figure_rows(cfg):
+        env = row_env(cfg, env_cfg, row)
+        assert env["arm_view"] == "partial"
+        families.setdefault(env["motion"], []).append(row)
+    assert sorted(families) == sorted(MOTION_FAMILIES)
+    assert all(len(rows) == 4 for rows in families.values())  # FCVP twice, Vision Only, the head
+    parts = {k: str(v) for k, v in cfg.checkpoints.items()}
+    stages = study_stages(cfg, Path("run/train"), parts)
+    assert [s.name for s in stages] == ["collect_moving_arm", "force_model_moving"]
+    assert "+env.motion=drift" in stages[0].args and "+env.arm_view=partial" in stages[0].args
+    methods = build_methods(cfg, {**parts, **part_outputs(stages)})
+    assert methods["fcvp_moving_tremor"].force_model_path.endswith("force_model_moving/force_model.pt")
+    assert methods["fcvp_tremor"].force_model_path == parts["force_model"]

@@ -9,7 +9,8 @@ from pathlib import Path
 
 from fcvp_rl.reporting.cards import folder_card, seed_runs, seeds_card
 from fcvp_rl.reporting.diagnostics import diagnose_card, reach_card
-from fcvp_rl.reporting.report import card_markdown, write_generated, write_readme_tables
+from fcvp_rl.reporting.figure_card import card_markdown
+from fcvp_rl.reporting.files import write_generated, write_readme_tables
 from fcvp_rl.training.cards import train_card
 
 
@@ -17,7 +18,7 @@ def card_markdown_for(folder: str | Path) -> str:
     """The generated part of any card: by what the folder holds, a training run's
     (:func:`~fcvp_rl.training.cards.train_card`), a head's training seeds
     (:func:`~fcvp_rl.reporting.cards.seeds_card`), a figure's or study's
-    (:func:`fcvp_rl.reporting.report.card_markdown`), a force model's diagnostics
+    (:func:`fcvp_rl.reporting.figure_card.card_markdown`), a force model's diagnostics
     (:func:`fcvp_rl.reporting.diagnostics.diagnose_card`), an action-gap folder's
     (:func:`fcvp_rl.reporting.diagnostics.reach_card`), else
     :func:`~fcvp_rl.reporting.cards.folder_card`."""
@@ -43,7 +44,7 @@ def card_markdown_for(folder: str | Path) -> str:
 def run(cfg) -> Path:
     """``fcvp-rl card folder=<folder> [readme=README.md]``: rewrites any card
     (:func:`card_markdown_for`, then the folder's rendered discussion template), and
-    the README's blocks for the folder (:func:`fcvp_rl.reporting.report.write_readme_tables`)
+    the README's blocks for the folder (:func:`fcvp_rl.reporting.files.write_readme_tables`)
     when ``readme`` is given."""
     if cfg.folder is None:
         raise ValueError("give the folder: fcvp-rl card folder=<folder>")

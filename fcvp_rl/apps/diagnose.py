@@ -22,7 +22,7 @@ from fcvp_rl.engine.diagnose import sample_states, scores, write_plots
 from fcvp_rl.engine.rollout import schedule_env, schedule_env_options
 from fcvp_rl.engine.splits import schedule
 from fcvp_rl.reporting.diagnostics import diagnose_card
-from fcvp_rl.reporting.report import write_generated
+from fcvp_rl.reporting.files import write_generated
 
 
 def run(cfg, out: str | Path | None = None) -> dict[str, Any]:

@@ -24,7 +24,7 @@ from fcvp_rl.engine.reach import action_gaps, by_region
 from fcvp_rl.engine.rollout import schedule_env_options
 from fcvp_rl.pipeline.rows import build_methods, figure_rows, figure_schedule
 from fcvp_rl.reporting.diagnostics import reach_card
-from fcvp_rl.reporting.report import FILES, write_generated
+from fcvp_rl.reporting.files import FILES, write_generated
 
 
 def run(argv: Sequence[str] | None = None) -> dict:

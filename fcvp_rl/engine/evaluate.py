@@ -31,7 +31,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
 from fcvp_rl.core.layout import REGIONS
-from fcvp_rl.core.stats import episode_metrics
+from fcvp_rl.core.metrics import episode_metrics
 from fcvp_rl.engine.policies import make_policy
 from fcvp_rl.engine.rollout import (
     Policy,
@@ -125,7 +125,7 @@ def evaluate(
         ``episode`` (its index), ``region``, ``region_name``, ``body``, ``garment``,
         ``elastic_scale``, ``max_dressed_ratio``, ``stopped`` (the env ended it at the
         safety stop: only with ``stop_at_limit=True``), ``steps`` (executed), both
-        protocols' metrics (:func:`fcvp_rl.core.stats.episode_metrics`: ``dressed_ratio``,
+        protocols' metrics (:func:`fcvp_rl.core.metrics.episode_metrics`: ``dressed_ratio``,
         ``avg_force_violation``, ``above_tau``, ``would_stop``, ..., ``robot_*``); where
         the env records FCVP's decisions, also
         ``fcvp_infeasible_ratio`` (the share of the filtered steps with no feasible

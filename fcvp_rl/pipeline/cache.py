@@ -12,7 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from fcvp_rl.engine.collect import file_sha256
-from fcvp_rl.reporting.report import FILES, load_figure
+from fcvp_rl.reporting.files import FILES
+from fcvp_rl.reporting.report import load_figure
 
 log = logging.getLogger(__name__)
 

@@ -7,8 +7,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from fcvp_rl.reporting.prose import read_scalars
-from fcvp_rl.reporting.report import COST_COLUMNS
+from fcvp_rl.reporting.figure_card import COST_COLUMNS
+from fcvp_rl.reporting.folder_data import read_scalars
 
 
 def seed_runs(folder: str | Path) -> list[Path]:

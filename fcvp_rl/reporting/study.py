@@ -32,7 +32,7 @@ import matplotlib
 import matplotlib.pyplot as plt
 
 from fcvp_rl.core.layout import REGIONS
-from fcvp_rl.core.stats import cell
+from fcvp_rl.core.metrics import cell
 
 TRAJECTORIES = "sim_b_trajectories"  # a curve's x: each row's sim-B trajectories per region
 

@@ -9,7 +9,7 @@ import csv
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from fcvp_rl.core.stats import METRICS, PROTOCOLS, cell
+from fcvp_rl.core.metrics import METRICS, PROTOCOLS, cell
 
 FORCE_COLUMNS = ("force", "arm_force", "ee_force")
 """Per-step series of an evaluation's forces (:func:`fcvp_rl.engine.evaluate.evaluate`'s second
@@ -21,7 +21,7 @@ REGION_COLUMNS = tuple(
     (protocol, name) for protocol, names in PROTOCOLS.items() for name in names
     if METRICS[name].per_region
 )  # fmt: skip
-"""The per-region table's columns: (protocol, metric) of :data:`~fcvp_rl.core.stats.METRICS`."""
+"""The per-region table's columns: (protocol, metric) of :data:`~fcvp_rl.core.metrics.METRICS`."""
 
 
 def table_markdown(summaries: Mapping[str, dict], split: str, physics: str = "") -> str:

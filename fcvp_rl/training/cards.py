@@ -7,7 +7,7 @@ stage's validation table and the shipped checkpoint. :func:`force_model_card` re
 published ``fcvp-rl train-force-model`` run from its ``train.json``: the L1 errors against
 persistence and the training mean per split. :func:`train_card` picks the one for a
 folder and :func:`write_train_card` writes it above the card's hand-written discussion
-(after :data:`fcvp_rl.reporting.report.DISCUSSION`), which it keeps.
+(after :data:`fcvp_rl.reporting.files.DISCUSSION`), which it keeps.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import torch
 
 from fcvp_rl.models.force_model import ForceModelConfig
 from fcvp_rl.reporting.cards import folder_card
-from fcvp_rl.reporting.prose import head_log_path, read_scalars
+from fcvp_rl.reporting.folder_data import head_log_path, read_scalars
 
 STAGES = {"pretrain": "sim A", "finetune": "sim B"}
 """A head run's stages, in order, and the sim each trains in."""
