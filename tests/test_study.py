@@ -302,5 +302,6 @@ def test_the_moving_arm_study_runs_each_family_with_the_partial_view_and_plans_i
     assert [s.name for s in stages] == ["collect_moving_arm", "force_model_moving"]
     assert "+env.motion=drift" in stages[0].args and "+env.arm_view=partial" in stages[0].args
     methods = build_methods(cfg, {**parts, **part_outputs(stages)})
-    assert methods["fcvp_moving_tremor"].force_model_path.endswith("force_model_moving/force_model.pt")
+    retrained = methods["fcvp_moving_tremor"].force_model_path
+    assert retrained.endswith("force_model_moving/force_model.pt")
     assert methods["fcvp_tremor"].force_model_path == parts["force_model"]
