@@ -36,6 +36,7 @@ from torchrl.modules import ProbabilisticActor
 from torchrl.record.loggers import get_logger
 from tqdm import tqdm
 
+from fcvp_rl.algos.optim import guarded_step
 from fcvp_rl.algos.teacher import TEACHER_KEY, teacher_nll
 from fcvp_rl.core.checkpoint import git_commit, load_checkpoint, load_state, save_checkpoint
 
@@ -189,13 +190,8 @@ def train_dagger(
         losses = []
         for _ in range(cfg.updates_per_iteration):
             loss = teacher_nll(actor, buffer.sample())
-            if not torch.isfinite(loss):
-                raise FloatingPointError(f"DAgger loss is {loss.item()} at update {updates}")
-            optim.zero_grad()
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(actor.parameters(), cfg.grad_clip)
-            optim.step()
-            losses.append(loss.item())
+            losses.append(guarded_step(optim, loss, actor.parameters(), cfg.grad_clip,
+                                       "DAgger", f"update {updates}"))  # fmt: skip
             updates += 1
         logs = {
             "nll": sum(losses) / len(losses),

@@ -48,6 +48,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.record.loggers import get_logger
 from tqdm import tqdm
 
+from fcvp_rl.algos.optim import guarded_step
 from fcvp_rl.core.checkpoint import git_commit, load_checkpoint, load_state, save_checkpoint
 from fcvp_rl.data.dataset import DatasetError, load_dataset, row_history
 from fcvp_rl.envs.keys import PAST_ACTIONS_KEY
@@ -465,13 +466,8 @@ def train_force_model(
             pred = _members(model, rows, None if geometry is None else geometry[idx])
             error = (pred - target[idx].reshape(1, -1)) / model.target_scale
             loss = error.square().mean()
-            if not torch.isfinite(loss):
-                raise FloatingPointError(f"force model loss is {loss.item()} at epoch {epoch}")
-            optim.zero_grad()
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
-            optim.step()
-            losses.append(loss.item())
+            losses.append(guarded_step(optim, loss, model.parameters(), cfg.grad_clip,
+                                       "force model", f"epoch {epoch}"))  # fmt: skip
             state["updates"] += 1
         val_l1 = l1_error(model, data, val_rows, cfg.eval_batch_size, geometry, target)
         state["epoch"] = epoch + 1
