@@ -96,16 +96,17 @@ class FCVP(Method):
         uses=("vision_only", "force_model"),
     )
 
-    policy_path: str | None = None
-    force_model_path: str | None = None
-    proposal_path: str | None = None
-    tau: float | None = None
-    num_candidates: int = 64
-    uniform_prob: float = 0.1
-    margin: float = 0.0
-    kappa: float | None = None
-    resample_rounds: int = 1
-    seed: int = 0
+    # the values live in configs/method/fcvp.yaml only (make_method fills them from it)
+    policy_path: str | None
+    force_model_path: str | None
+    proposal_path: str | None
+    tau: float | None
+    num_candidates: int
+    uniform_prob: float
+    margin: float
+    kappa: float | None
+    resample_rounds: int
+    seed: int
     force_model_loader: Callable[[str, torch.device], ForceModel] = field(
         default=load_force_model, repr=False
     )

@@ -46,15 +46,16 @@ class FCVPOracle(Method):
         privileged=True,
     )
 
-    policy_path: str | None = None
-    tau: float | None = None
-    num_candidates: int = 16
-    uniform_prob: float = 0.1
-    margin: float = 0.0
-    resample_rounds: int = 1
-    lookahead: int = 1
-    shadow_slots: int | None = None
-    seed: int = 0
+    # the values live in configs/method/fcvp_oracle.yaml only (make_method fills them from it)
+    policy_path: str | None
+    tau: float | None
+    num_candidates: int
+    uniform_prob: float
+    margin: float
+    resample_rounds: int
+    lookahead: int
+    shadow_slots: int | None
+    seed: int
 
     def wrap_env(self, env: EnvBase) -> EnvBase:
         # the lookahead follows the policy's mode, the policy's own actor

@@ -61,6 +61,7 @@ from torchrl.envs import EnvBase
 
 from fcvp_rl.baselines.fcvp import force_model_cost, force_model_trajectories, load_force_model
 from fcvp_rl.baselines.registry import Method, Training, register_method
+from fcvp_rl.core.options import method_options
 from fcvp_rl.core.paper import sim_b_trajectories
 from fcvp_rl.core.rng import LazyGenerator
 from fcvp_rl.transforms import ForceModel
@@ -72,6 +73,11 @@ TUBE_RADIUS = 0.06
 """Radial width of the piece of limb :func:`progression_axis` refines its axis on, m: just
 over the thickest limb's radius (the upper arm's, at most 5.5 cm)."""
 REFINE_STEPS = 2
+
+DEFAULTS = method_options("force_only")
+"""The planner's default options (:class:`ForceOnlyPolicy`, :func:`progression_axis`,
+:func:`arm_ends`): ``configs/method/force_only.yaml``'s values (``${seed}`` at 0), read
+once at import, so each is written only there."""
 
 GRIPPER_KEY = "gripper_pos"
 RECORDED_KEYS = ("force_only_predicted_force", "force_only_predicted_force_std", "force_only_axis")
@@ -106,7 +112,10 @@ def _arm_mask(point_class: Tensor, point_mask: Tensor) -> Tensor:
 
 
 def arm_ends(
-    pointcloud: Tensor, point_class: Tensor, point_mask: Tensor, end_radius: float = 0.1
+    pointcloud: Tensor,
+    point_class: Tensor,
+    point_mask: Tensor,
+    end_radius: float = DEFAULTS["end_radius"],
 ) -> tuple[Tensor, Tensor]:
     """The hand end and the shoulder end of each arm cloud.
 
@@ -146,9 +155,9 @@ def progression_axis(
     point_class: Tensor,
     point_mask: Tensor,
     gripper_pos: Tensor,
-    local_radius: float = 0.05,
-    local_length: float = 0.15,
-    end_radius: float = 0.1,
+    local_radius: float = DEFAULTS["local_radius"],
+    local_length: float = DEFAULTS["local_length"],
+    end_radius: float = DEFAULTS["end_radius"],
 ) -> Tensor:
     """The task-progression direction: along the arm near the gripper, toward the shoulder.
 
@@ -247,6 +256,10 @@ class ForceOnlyPolicy(TensorDictModuleBase):
     (seeded with ``seed``, made on the data's device; the global RNG is left alone);
     :meth:`choose` returns every candidate.
 
+    Its options' defaults (all but ``max_translation``, the env's) are the
+    ``force_only`` method's values in ``configs/method/force_only.yaml``
+    (:data:`DEFAULTS`, read at import): the values live there only.
+
     Args:
         force_model: a :class:`~fcvp_rl.transforms.ForceModel` reading no past actions
             (``config.past_actions == 0``); an ``nn.Module`` is registered as a submodule.
@@ -308,17 +321,17 @@ class ForceOnlyPolicy(TensorDictModuleBase):
     def __init__(
         self,
         force_model: ForceModel,
-        num_candidates: int = 64,
-        cone_angle_deg: float = 30.0,
-        min_step: float = 1.0,
-        rotation_scale: float = 0.0,
-        include_axis: bool = True,
-        local_radius: float = 0.05,
-        local_length: float = 0.15,
-        end_radius: float = 0.1,
-        stop_short: float | None = 0.05,
+        num_candidates: int = DEFAULTS["num_candidates"],
+        cone_angle_deg: float = DEFAULTS["cone_angle_deg"],
+        min_step: float = DEFAULTS["min_step"],
+        rotation_scale: float = DEFAULTS["rotation_scale"],
+        include_axis: bool = DEFAULTS["include_axis"],
+        local_radius: float = DEFAULTS["local_radius"],
+        local_length: float = DEFAULTS["local_length"],
+        end_radius: float = DEFAULTS["end_radius"],
+        stop_short: float | None = DEFAULTS["stop_short"],
         max_translation: float = 0.025,
-        seed: int = 0,
+        seed: int = DEFAULTS["seed"],
     ) -> None:
         if num_candidates < 1:
             raise ValueError(f"num_candidates must be >= 1, got {num_candidates}")
@@ -497,17 +510,18 @@ class ForceOnly(Method):
         uses=("force_model",),
     )
 
-    force_model_path: str | None = None
-    num_candidates: int = 64
-    cone_angle_deg: float = 30.0
-    min_step: float = 1.0
-    rotation_scale: float = 0.0
-    include_axis: bool = True
-    local_radius: float = 0.05
-    local_length: float = 0.15
-    end_radius: float = 0.1
-    stop_short: float | None = 0.05
-    seed: int = 0
+    # the values live in configs/method/force_only.yaml only (make_method fills them from it)
+    force_model_path: str | None
+    num_candidates: int
+    cone_angle_deg: float
+    min_step: float
+    rotation_scale: float
+    include_axis: bool
+    local_radius: float
+    local_length: float
+    end_radius: float
+    stop_short: float | None
+    seed: int
     force_model_loader: Callable[[str, torch.device], ForceModel] = field(
         default=load_force_model, repr=False
     )

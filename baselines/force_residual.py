@@ -37,7 +37,10 @@ class ForceResidual(HeadMethod):
     pretrained = False  # sim B only
     constrained = False
 
-    residual_scale: float = 0.5
+    residual_scale: float  # its value lives in configs/method/force_residual.yaml only
+
+    def executed_reach(self) -> float:
+        return self.residual_scale
 
 
 __all__ = ["ForceResidual"]

@@ -18,9 +18,14 @@ options.
 
 A method class is a dataclass whose fields are its acting options: the keys of its
 ``configs/method/<name>.yaml`` (paths to checkpoints, thresholds, seeds), less
-``name``, ``budgets`` and the keys only its trainer reads (``training_keys``). Adding
-a baseline is one file in ``baselines/`` with a registered class and one yaml;
-``tests/test_methods.py`` runs every registered method.
+``name``, ``budgets`` and the keys only its trainer reads (``training_keys``). A
+built-in method's values live only in that yaml: its fields have no defaults (an
+injected test hook, such as ``force_model_loader``, keeps its own), :func:`make_method`
+fills what a config leaves out from the packaged yaml (:mod:`fcvp_rl.core.options`)
+and :meth:`Method.from_config` refuses a config that lacks one. A plugin's class may
+keep Python defaults. Adding a baseline is one file in ``baselines/`` with a registered
+class and one yaml; ``tests/test_methods.py`` runs every registered method and
+``tests/test_method_options.py`` holds every built-in one to its yaml.
 
 Examples:
     >>> from dataclasses import dataclass
@@ -61,6 +66,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import EnvBase
 
 from fcvp_rl.algos.sac import TRAINING_COST
+from fcvp_rl.core.options import has_method_yaml, method_options, method_yaml
 
 PART_OPTIONS = {"vision_only": "policy_path", "force_model": "force_model_path"}
 """A trained part a method may use (``Training.uses``) -> the method option that takes its
@@ -94,6 +100,12 @@ class Training:
     uses: tuple[str, ...] = ()
     privileged: bool = False
     trainer: str | None = None
+
+
+def _required(field: dataclasses.Field) -> bool:
+    """Whether a dataclass field must be given: it has neither a default nor a factory."""
+    no_default = field.default is dataclasses.MISSING
+    return field.init and no_default and field.default_factory is dataclasses.MISSING
 
 
 class Method:
@@ -136,8 +148,17 @@ class Method:
     def from_config(cls, config: Mapping[str, Any] | None = None, **overrides: Any) -> Method:
         """The method from its yaml block (or any mapping) and keyword overrides.
 
+        Strict: every option without a default must be given (a built-in method's come
+        from its yaml: :func:`make_method` fills them in).
+
+        Args:
+            config: the method's yaml block (``name``, options, ``budgets``, its
+                ``training_keys``) or any mapping of options.
+            overrides: more options, over ``config``'s.
+
         Raises:
-            ValueError: for a ``name`` of another method, or keys it does not know.
+            ValueError: for a ``name`` of another method, keys it does not know, or
+                options it needs that neither gives.
         """
         values = {**(config or {}), **overrides}
         name = values.pop("name", cls.name)
@@ -145,10 +166,17 @@ class Method:
             raise ValueError(f"config names method {name!r}, not {cls.name!r}")
         for key in ("budgets", *cls.training_keys):
             values.pop(key, None)
-        known = sorted(f.name for f in dataclasses.fields(cls))
+        fields = dataclasses.fields(cls)
+        known = sorted(f.name for f in fields)
         unknown = sorted(set(values) - set(known))
         if unknown:
             raise ValueError(f"unknown key(s) {unknown} for method {cls.name!r}; known: {known}")
+        missing = sorted(f.name for f in fields if f.name not in values and _required(f))
+        if missing:
+            raise ValueError(
+                f"missing option(s) {missing} for method {cls.name!r}: {method_yaml(cls.name)} "
+                f"gives them (make_method({cls.name!r}) fills them in from it)"
+            )
         return cls(**values)
 
     def wrap_env(self, env: EnvBase) -> EnvBase:
@@ -306,6 +334,10 @@ def scale_budget(budgets: DictConfig | None, scale: str, where: str) -> dict[str
 def make_method(config: str | Mapping[str, Any], **overrides: Any) -> Method:
     """A method from its name or its yaml block (``name`` plus options), with overrides.
 
+    The options the mapping leaves out are the packaged ``configs/method/<name>.yaml``'s
+    (``${seed}`` at 0), where a built-in method's values live; a plugin's without a
+    packaged yaml are its class's defaults.
+
     Args:
         config: a registered name, or a mapping with ``name`` and the method's options.
         overrides: more options (for tests: injected loaders).
@@ -313,7 +345,10 @@ def make_method(config: str | Mapping[str, Any], **overrides: Any) -> Method:
     values = {"name": config} if isinstance(config, str) else dict(config)
     if "name" not in values:
         raise ValueError(f"a method config needs a 'name' (one of {list_methods()})")
-    return get_method(values["name"]).from_config(values, **overrides)
+    cls = get_method(values["name"])
+    if has_method_yaml(cls.name):
+        values = {**method_options(cls.name), **values}
+    return cls.from_config(values, **overrides)
 
 
 __all__ = [

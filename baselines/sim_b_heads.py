@@ -74,13 +74,21 @@ class HeadMethod(Method):
     constrained: ClassVar[bool] = False
     training_keys = ("head", "force_weight")
 
-    policy_path: str | None = None
-    checkpoint_path: str | None = None
+    # the values live in each head's configs/method/<name>.yaml only (make_method fills them)
+    policy_path: str | None
+    checkpoint_path: str | None
 
-    residual_scale = None  # a residual method's reach; None: the head's action is executed
+    def executed_reach(self) -> float | None:
+        """A residual head's reach per action component (its ``residual_scale``); ``None``:
+        the head's action is executed as it is.
+
+        A method, not a class attribute: a field named like an inherited attribute would
+        take that attribute as its default.
+        """
+        return None
 
     def wrap_env(self, env: EnvBase) -> EnvBase:
-        transforms = vision_transforms(load_actor(self.policy_path, env), self.residual_scale)
+        transforms = vision_transforms(load_actor(self.policy_path, env), self.executed_reach())
         return TransformedEnv(env, transforms, auto_unwrap=False)
 
     def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
@@ -89,7 +97,7 @@ class HeadMethod(Method):
                 f"set checkpoint_path: the head trained by fcvp-rl train method={self.name}"
             )
 
-        actor = load_head_actor(self.checkpoint_path, str(env.device), self.residual_scale)
+        actor = load_head_actor(self.checkpoint_path, str(env.device), self.executed_reach())
         return ModeActor(actor)
 
     def _checkpoint_meta(self) -> dict[str, Any]:

@@ -78,7 +78,7 @@ class VisionOnly(Method):
     )
     training_keys = ("net",)  # the PolicyConfig block the trainer builds the actor from
 
-    policy_path: str | None = None
+    policy_path: str | None  # its value lives in configs/method/vision_only.yaml only
 
     def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
         return ModeActor(load_actor(self.policy_path, env))

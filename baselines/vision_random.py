@@ -18,7 +18,12 @@ from torchrl.envs import EnvBase
 
 from fcvp_rl.baselines.registry import Method, Training, register_method
 from fcvp_rl.baselines.vision_only import load_actor
+from fcvp_rl.core.options import method_options
 from fcvp_rl.core.rng import LazyGenerator, mix_uniform
+
+DEFAULTS = method_options("vision_random")
+""":class:`UniformMix`'s default options: ``configs/method/vision_random.yaml``'s values
+(``${seed}`` at 0), read once at import, so each is written only there."""
 
 
 class UniformMix(TensorDictModuleBase):
@@ -40,7 +45,12 @@ class UniformMix(TensorDictModuleBase):
         True
     """
 
-    def __init__(self, actor, uniform_prob: float = 0.1, seed: int = 0) -> None:
+    def __init__(
+        self,
+        actor,
+        uniform_prob: float = DEFAULTS["uniform_prob"],
+        seed: int = DEFAULTS["seed"],
+    ) -> None:
         if not 0.0 <= uniform_prob <= 1.0:
             raise ValueError(f"uniform_prob must lie in [0, 1], got {uniform_prob}")
         super().__init__()
@@ -75,9 +85,10 @@ class VisionRandom(Method):
         uses=("vision_only",),
     )
 
-    policy_path: str | None = None
-    uniform_prob: float = 0.1
-    seed: int = 0
+    # the values live in configs/method/vision_random.yaml only (make_method fills them from it)
+    policy_path: str | None
+    uniform_prob: float
+    seed: int
 
     def make_policy(self, env: EnvBase) -> TensorDictModuleBase:
         return UniformMix(load_actor(self.policy_path, env), self.uniform_prob, self.seed)

@@ -7,6 +7,7 @@ policy estimates from the point cloud.
 
 from __future__ import annotations
 
+import inspect
 import math
 from pathlib import Path
 from types import SimpleNamespace
@@ -240,14 +241,15 @@ def method_from_yaml(**overrides) -> ForceOnly:
     return make_method(OmegaConf.to_container(cfg.method, resolve=True), **overrides)
 
 
-def test_the_yaml_names_every_option_with_the_defaults_of_the_class():
+def test_the_yaml_names_every_option_and_gives_the_policys_defaults():
     cfg = OmegaConf.to_container(
         OmegaConf.load(ROOT / "configs" / "method" / "force_only.yaml"), resolve=False
     )
     assert cfg.pop("name") == "force_only" and cfg.pop("seed") == "${seed}"
     fields = ForceOnly.__dataclass_fields__
     assert set(cfg) == set(fields) - {"seed", "force_model_loader"}
-    assert all(cfg[k] == fields[k].default for k in cfg)
+    defaults = inspect.signature(ForceOnlyPolicy.__init__).parameters
+    assert all(cfg[k] == defaults[k].default for k in cfg if k != "force_model_path")
     method = method_from_yaml()
     assert isinstance(method, ForceOnly) and method.seed == 7
     assert "force_only" in list_methods()

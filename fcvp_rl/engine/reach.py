@@ -21,14 +21,16 @@ from typing import Any
 import torch
 from tensordict import TensorDictBase
 
-from fcvp_rl.baselines.force_residual import ForceResidual
 from fcvp_rl.core.layout import REGIONS
+from fcvp_rl.core.options import method_options
 from fcvp_rl.engine.evaluate import evaluate
 from fcvp_rl.models.policies import VISION_ACTION_KEY
 from fcvp_rl.transforms.vision import EXECUTED_KEY
 
-THRESHOLDS = (ForceResidual.residual_scale, 2 * ForceResidual.residual_scale)
-"""Gaps whose shares are reported: force_residual's default reach, and twice it."""
+_REACH = method_options("force_residual")["residual_scale"]
+THRESHOLDS = (_REACH, 2 * _REACH)
+"""Gaps whose shares are reported: force_residual's reach (``residual_scale`` of
+``configs/method/force_residual.yaml``), and twice it."""
 
 
 def _gap(td: TensorDictBase) -> torch.Tensor:

@@ -33,6 +33,7 @@ from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase, Transform
 from torchrl.modules import TanhNormal
 
+from fcvp_rl.core.options import method_options
 from fcvp_rl.core.rng import LazyGenerator, mix_uniform
 from fcvp_rl.envs.keys import ACTION_DIM, PAST_ACTIONS_KEY
 
@@ -51,6 +52,10 @@ RECORDED_KEYS = (
     "fcvp_decision_time",
 )
 """What :class:`FCVPTransform` records at every step (see its docstring)."""
+
+DEFAULTS = method_options("fcvp")
+"""The filter's default options (:class:`FCVPTransform`): ``configs/method/fcvp.yaml``'s
+values (``${seed}`` at 0), read once at import, so each is written only there."""
 
 
 class ForceModel(Protocol):
@@ -139,6 +144,10 @@ class FCVPTransform(Transform):
     stored transition keeps what was recorded, nothing is re-planned. :meth:`choose`
     runs the filter on any TensorDict and returns every candidate (for analysis, tests).
 
+    **Defaults.** Every option's default but ``action_key``'s is the ``fcvp`` method's
+    value in ``configs/method/fcvp.yaml`` (:data:`DEFAULTS`, read at import): the values
+    live there only, beside what each means.
+
     Args:
         force_model: a :class:`ForceModel` (for instance ``fcvp_rl.ForceDynamicsModel``),
             in eval mode; an ``nn.Module`` is registered as a submodule (``.to()`` moves it).
@@ -198,12 +207,12 @@ class FCVPTransform(Transform):
         self,
         force_model: ForceModel,
         tau: float,
-        num_candidates: int = 64,
-        uniform_prob: float = 0.1,
-        margin: float = 0.0,
-        kappa: float | None = None,
-        resample_rounds: int = 1,
-        seed: int = 0,
+        num_candidates: int = DEFAULTS["num_candidates"],
+        uniform_prob: float = DEFAULTS["uniform_prob"],
+        margin: float = DEFAULTS["margin"],
+        kappa: float | None = DEFAULTS["kappa"],
+        resample_rounds: int = DEFAULTS["resample_rounds"],
+        seed: int = DEFAULTS["seed"],
         action_key: NestedKey = "action",
     ) -> None:
         if num_candidates < 1 or resample_rounds < 1:
