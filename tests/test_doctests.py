@@ -14,6 +14,7 @@ import pytest
 
 PACKAGES = (
     "fcvp_rl",
+    "fcvp_rl.core",
     "fcvp_rl.models",
     "fcvp_rl.models.nets",
     "fcvp_rl.transforms",
