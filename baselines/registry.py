@@ -173,10 +173,10 @@ class Method:
             raise ValueError(f"unknown key(s) {unknown} for method {cls.name!r}; known: {known}")
         missing = sorted(f.name for f in fields if f.name not in values and _required(f))
         if missing:
-            raise ValueError(
-                f"missing option(s) {missing} for method {cls.name!r}: {method_yaml(cls.name)} "
-                f"gives them (make_method({cls.name!r}) fills them in from it)"
-            )
+            where = "its class has no default"
+            if has_method_yaml(cls.name):
+                where = f"{method_yaml(cls.name)} gives them (make_method fills them in from it)"
+            raise ValueError(f"missing option(s) {missing} for method {cls.name!r}: {where}")
         return cls(**values)
 
     def wrap_env(self, env: EnvBase) -> EnvBase:
