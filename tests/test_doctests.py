@@ -12,26 +12,23 @@ import pkgutil
 
 import pytest
 
-PACKAGES = (
-    "fcvp_rl",
-    "fcvp_rl.core",
-    "fcvp_rl.models",
-    "fcvp_rl.models.nets",
-    "fcvp_rl.transforms",
-    "fcvp_rl.envs",
-    "fcvp_rl.envs.cloth",
-    "fcvp_rl.algos",
-    "fcvp_rl.baselines",
-)
+ROOTS = ("fcvp_rl", "fcvp_rl.envs", "fcvp_rl.algos", "fcvp_rl.baselines")
+"""The installed package's roots: ``fcvp_rl`` and the folders pyproject.toml maps into it."""
 
 
 def _modules() -> list[str]:
-    # each package's own folder: the editable install maps subpackages to other folders
-    names = set(PACKAGES)
-    for pkg in PACKAGES:
-        path = importlib.import_module(pkg).__path__
-        names |= {f"{pkg}.{m.name}" for m in pkgutil.iter_modules(path) if not m.ispkg}
+    """Every module under the roots, sub-packages found by walking (a new one is included)."""
+    names = set(ROOTS)
+    for root in ROOTS:
+        path = importlib.import_module(root).__path__
+        names |= {m.name for m in pkgutil.walk_packages(path, prefix=f"{root}.")}
     return sorted(n for n in names if not n.endswith("__main__"))
+
+
+def test_the_walk_finds_every_layer() -> None:
+    found = {n.split(".")[1] for n in _modules() if n.count(".") >= 1}
+    assert found >= {"apps", "core", "data", "engine", "models", "pipeline", "reporting",
+                     "training", "transforms", "envs", "algos", "baselines"}  # fmt: skip
 
 
 @pytest.mark.parametrize("name", _modules())

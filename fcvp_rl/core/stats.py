@@ -247,6 +247,7 @@ def summarize(records: Sequence[Mapping], resamples: int = RESAMPLES) -> dict:
         ValueError: for no records.
 
     Examples:
+        >>> from fcvp_rl.core.metrics import episode_metrics
         >>> rec = episode_metrics([1.0, 20.0], [0.2, 0.4], [False, False], 1.5, 15.0, 2)
         >>> s = summarize([dict(rec, region=0), dict(rec, region=1)], resamples=0)
         >>> s["all"]["episodes"], s["all"]["paper"]["force_violation"]["value"]

@@ -38,7 +38,8 @@ def table_markdown(summaries: Mapping[str, dict], split: str, physics: str = "")
         across-region row.
 
     Examples:
-        >>> from fcvp_rl.core.stats import episode_metrics, summarize
+        >>> from fcvp_rl.core.metrics import episode_metrics
+        >>> from fcvp_rl.core.stats import summarize
         >>> rec = dict(episode_metrics([0.5], [0.9], [True], 0.4, 15.0, 1), region=0)
         >>> print(table_markdown({"scripted": summarize([rec], 0)}, "heldout").splitlines()[-1])
         | scripted | **all regions** | 1 | 0.900 | 0.100 | 100.0% | 0.0% | 0.900 | 0.100 | 0.0% |
