@@ -382,7 +382,8 @@ def test_nan_input_raises_naming_env_and_keeps_state():
     quat[3, 0] = math.inf
     with pytest.raises(ValueError, match=r"env\(s\) \[3\]"):
         scene.solver.step(state, state["target_pos"], quat, scene.colliders)
-    bad = Colliders(**{k: v.clone() for k, v in scene.colliders.__dict__.items()})
+    fields = scene.colliders.__dict__.items()  # a still scene's velocities are None
+    bad = Colliders(**{k: v if v is None else v.clone() for k, v in fields})
     bad.capsule_radius[1, 0] = math.nan
     with pytest.raises(ValueError, match=r"capsule_radius is NaN/inf in env\(s\) \[1\]"):
         scene.solver.step(state, state["target_pos"], state["target_quat"], bad)
