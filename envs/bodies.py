@@ -325,7 +325,7 @@ def make_scene() -> sapien.Scene:
     return sapien.Scene([sapien.physx.PhysxCpuSystem()])
 
 
-def _quat_x_to(direction: np.ndarray) -> np.ndarray:
+def quat_x_to(direction: np.ndarray) -> np.ndarray:
     """Unit quaternion (wxyz) of the shortest rotation taking +x onto ``direction``."""
     u = direction / np.linalg.norm(direction)
     # half-way quaternion (1 + x.u, x cross u), normalised
@@ -366,7 +366,7 @@ def build_body(scene: sapien.Scene, body: Body, name: str = "body") -> list[sapi
         axis = b - a
         builder = scene.create_actor_builder()
         builder.add_capsule_collision(radius=radius, half_length=0.5 * float(np.linalg.norm(axis)))
-        builder.set_initial_pose(sapien.Pose(0.5 * (a + b), _quat_x_to(axis)))
+        builder.set_initial_pose(sapien.Pose(0.5 * (a + b), quat_x_to(axis)))
         entities.append(builder.build_kinematic(name=f"{name}/{cap}"))
     return entities
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sapien
 import torch
 
-from .bodies import Body, SceneColliders, _quat_x_to, build_body, make_scene, sample_body
+from .bodies import Body, SceneColliders, build_body, make_scene, quat_x_to, sample_body
 from .cloth import Colliders
 
 GRIPPER = "gripper"  # entity name; excluded from the cloth's colliders
@@ -85,7 +85,7 @@ class SceneBatch:
         a, b = a.detach().double().cpu().numpy(), b.detach().double().cpu().numpy()
         for i, ends_a, ends_b in zip(envs, a, b, strict=True):
             for c, pa, pb in zip(ARM_CAPSULES, ends_a, ends_b, strict=True):
-                self._entities[i][c].set_pose(sapien.Pose(0.5 * (pa + pb), _quat_x_to(pb - pa)))
+                self._entities[i][c].set_pose(sapien.Pose(0.5 * (pa + pb), quat_x_to(pb - pa)))
 
     def move_grippers(self, pos: torch.Tensor, quat: torch.Tensor) -> None:
         """Poses the gripper entities: ``pos`` ``(B, 3)``, ``quat`` ``(B, 4)`` wxyz."""
