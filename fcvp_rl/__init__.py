@@ -4,13 +4,15 @@ A point-cloud SAC policy trained in one simulator, a force dynamics model learne
 in a second one, and a random-shooting action filter that keeps the predicted
 force under a threshold, on a batched XPBD cloth solver inside SAPIEN scenes.
 
-Subpackages: :mod:`fcvp_rl.envs` (the dressing simulation), :mod:`fcvp_rl.models.nets`
-(PointNet++), :mod:`fcvp_rl.algos` (learning algorithms), :mod:`fcvp_rl.transforms`
-(the FCVP action filter), :mod:`fcvp_rl.baselines` (the compared methods); modules
-:mod:`fcvp_rl.models.policies` (the vision actor and critics), :mod:`fcvp_rl.models.force_model`,
-:mod:`fcvp_rl.engine.evaluate`, :mod:`fcvp_rl.reporting.report` (the comparison's table and plots),
-:mod:`fcvp_rl.engine.collect` and :mod:`fcvp_rl.engine.splits`. The ``fcvp-rl`` command line
-lives in :mod:`fcvp_rl.cli`.
+Layers, lowest first (``docs/architecture.md``; each imports only those below it):
+:mod:`fcvp_rl.core` (regions, the paper's numbers, metrics, intervals, checkpoints),
+:mod:`fcvp_rl.reporting` (JSON to markdown and PNG, no torch), :mod:`fcvp_rl.envs` (the
+dressing simulation), :mod:`fcvp_rl.data` and :mod:`fcvp_rl.models` (PointNet++ policies,
+heads, the force model), :mod:`fcvp_rl.algos` and :mod:`fcvp_rl.transforms` (learning
+algorithms, the FCVP action filter), :mod:`fcvp_rl.baselines` (the compared methods),
+:mod:`fcvp_rl.engine` (evaluation and collection on schedules), :mod:`fcvp_rl.training`
+(the trainers), :mod:`fcvp_rl.pipeline` (the figure's rows, stages and cache) and
+:mod:`fcvp_rl.apps` (one per subcommand of :mod:`fcvp_rl.cli`, the ``fcvp-rl`` command).
 
 ``FCVPTransform`` and ``ForceDynamicsModel`` are imported on first use, so
 ``import fcvp_rl`` (and ``fcvp-rl --help``) stays light.
