@@ -78,7 +78,7 @@ def test_run_writes_the_card_metrics_and_plots(tmp_path, monkeypatch):
     policy = tmp_path / "policy.pt"
     save_checkpoint(policy, kind="policy", config={"policy": policy_config_dict(PolicyConfig())},
                     state={"actor": make_actor().state_dict()})  # fmt: skip
-    monkeypatch.setattr("fcvp_rl.baselines.fcvp.load_force_model", lambda path, device: Constant())
+    monkeypatch.setattr("fcvp_rl.apps.diagnose.load_force_model", lambda path, device: Constant())
     cfg = OmegaConf.merge(
         OmegaConf.load(CONFIG),
         {"env": {"physics": {"name": "sim_b"}, "tau": 2.0, "horizon": 4, **FAST},
