@@ -107,19 +107,19 @@ def test_episodes_draw_their_motion_from_the_slot_and_schedules_fix_it():
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_no_particle_ends_inside_a_capsule_at_the_speed_bound(seed):
-    # the fastest motion the bound allows, with the fewest substeps it allows: a short
-    # episode (25 steps, 2.5 s of tremor: a full one takes too long for the suite),
-    # random actions
-    options = {"motion": FASTEST_TREMOR, "settle_steps": 3}
+    # the fastest motion the bound allows, with the fewest substeps it allows, random
+    # actions, over a full episode (15 s of tremor)
+    options = {"motion": FASTEST_TREMOR, "settle_steps": 3, "stop_at_limit": False}
     with pytest.raises(ValueError, match="substeps >= 21"):
         DressingEnv(num_envs=1, substeps=20, **options)
     env = DressingEnv(num_envs=2, garments=("gown", "cardigan_1"), regions=(1, 3), seed=seed,
                       substeps=21, **options)  # fmt: skip
     gen = torch.Generator().manual_seed(seed)
     td = env.reset()
-    for _ in range(25):
+    for _ in range(env.task_config.horizon):  # no safety stop: every step moves the cloth
         td = env.step(td.set("action", 2 * torch.rand(2, 6, generator=gen) - 1))["next"]
         assert (capsule_depth(env) <= 1e-3).all(), capsule_depth(env)
+    assert not td["done"].any() or bool(td["truncated"].all())  # it ran to the horizon
 
 
 def test_motion_beyond_the_speed_bound_is_refused():

@@ -75,3 +75,23 @@ def test_render_rejects_unknown_key_and_bad_path(tmp_path):
     proc = fcvp_rl("render", "episode.policy=clever", f"hydra.run.dir={tmp_path}/p", cwd=tmp_path)
     assert proc.returncode != 0
     assert "episode.policy must be 'scripted' or 'random'" in proc.stderr
+
+
+def test_render_shows_a_moving_arm():
+    """With a motion family the recorded arm capsules move from frame to frame (the GIF
+    draws each frame's capsules), while a still arm's stay put."""
+    from hydra import compose, initialize_config_module
+
+    from fcvp_rl.engine.render import simulate_env
+
+    def capsules(*overrides: str):
+        with initialize_config_module(config_module="fcvp_rl.configs", version_base="1.3"):
+            cfg = compose("render", ["episode.steps=6", "+env.settle_steps=2",
+                                     "+env.substeps=20", *overrides])  # fmt: skip
+        frames = simulate_env(cfg).frames
+        return [f["capsules"][0] for f in (frames[0], frames[-1])]
+
+    first, last = capsules("+env.motion.family=drift", "+env.motion.drift_duration=1.0")
+    assert (first - last).norm(dim=-1).max() > 0.01  # the hand moved by over a centimetre
+    first, last = capsules()
+    assert (first - last).abs().max() == 0
