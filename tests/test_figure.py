@@ -279,6 +279,23 @@ def test_a_rows_key_follows_its_files_contents_not_their_place(tmp_path):
     assert key(first, [{"body": 30}]) != before
 
 
+def test_a_still_arms_episodes_key_as_before_episodes_had_a_motion_seed():
+    """The committed figures' rows stay reusable (``resume=true``): a still arm's episode
+    keys as it did before ``Episode.motion_seed`` existed; a moving arm's keys its seed."""
+    from fcvp_rl.baselines import make_method
+    from fcvp_rl.envs import Episode
+    from fcvp_rl.pipeline.cache import row_key
+
+    method = make_method({"name": "vision_random"})
+
+    def key(episodes: list) -> str:
+        return row_key(method, {"physics": "sim_b"}, episodes, [0], 4)
+
+    old = "Episode(region=1, body=40, garment='gown', elastic_scale=1.0)"
+    assert key([Episode(1, 40, "gown")]) == key([old])
+    assert key([Episode(1, 40, "gown", motion_seed=3)]) != key([old])
+
+
 @pytest.mark.parametrize(
     "overrides, message",
     [

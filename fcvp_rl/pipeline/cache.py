@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from fcvp_rl.engine.collect import file_sha256
+from fcvp_rl.envs import Episode
 from fcvp_rl.reporting.files import FILES
 from fcvp_rl.reporting.report import load_figure
 
@@ -28,10 +29,14 @@ def _fingerprint(value: Any) -> Any:
     if isinstance(value, list | tuple):
         return [_fingerprint(v) for v in value]
     if isinstance(value, str | Path) and Path(value).is_file():
-
         return "sha256:" + file_sha256(value)
+    if isinstance(value, Episode) and value.motion_seed == 0:
+        # a still arm's episode keys as it did before episodes had a motion seed, so the
+        # rows of earlier figures stay reusable (their episodes ran exactly so)
+        fields = dataclasses.asdict(value)
+        del fields["motion_seed"]
+        return "Episode(" + ", ".join(f"{k}={v!r}" for k, v in fields.items()) + ")"
     return value
-
 
 
 def row_key(method: Any, env: dict[str, Any], episodes: list, seeds: list[int],
@@ -59,7 +64,6 @@ def row_key(method: Any, env: dict[str, Any], episodes: list, seeds: list[int],
                "episodes": episodes, "seeds": seeds, "num_envs": num_envs}  # fmt: skip
     text = json.dumps(_fingerprint(payload), sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
-
 
 
 def earlier_rows(out: Path) -> dict[str, tuple[dict, Any, float | None]]:
