@@ -296,6 +296,20 @@ def test_a_still_arms_episodes_key_as_before_episodes_had_a_motion_seed():
     assert key([Episode(1, 40, "gown", motion_seed=3)]) != key([old])
 
 
+def test_the_committed_figure_resumes_without_evaluating_a_row():
+    """``fcvp-rl figure resume=true`` with the committed figure's own config keeps every
+    row: a method option added since, left unset, and the still arm's episodes key as the
+    rows were evaluated (re-evaluating them is an hour on 2 cores)."""
+    from omegaconf import OmegaConf
+
+    from fcvp_rl.apps.figure import row_keys
+
+    folder = REPO / "results" / "figure_cpu"
+    stored = json.loads((folder / "metrics.json").read_text())["meta"]["rows"]
+    keys = row_keys(OmegaConf.load(folder / "config.yaml"))
+    assert keys == {name: row["key"] for name, row in stored.items()}
+
+
 @pytest.mark.parametrize(
     "overrides, message",
     [

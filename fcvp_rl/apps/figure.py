@@ -91,67 +91,6 @@ from fcvp_rl.reporting.study import check_study, write_study
 log = logging.getLogger(__name__)
 
 
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
 def _used(methods: list[Any]) -> tuple[Any, Any, Any]:
     """The sim-B trajectories, frames and training-time cost of a row's methods (one per
     training seed): their mean per seed."""
@@ -160,9 +99,35 @@ def _used(methods: list[Any]) -> tuple[Any, Any, Any]:
             per_seed_mean([m.used_sim_b_cost() for m in methods]))  # fmt: skip
 
 
+def _row(cfg: DictConfig, name: str, method: Any, by_seed: dict[int, dict[str, Any]],
+         env_cfg: dict[str, Any], episodes: list) -> tuple[list[Any], bool, str]:  # fmt: skip
+    """A row's method per evaluation seed, whether they differ by training seed, and its key."""
+    seeds = list(by_seed)
+    seeded = [by_seed[s][name] for s in seeds]
+    retrained = len({json.dumps(part_files(m), default=str) for m in seeded}) > 1
+    acting = seeded if retrained else method  # a row's key covers each seed's files
+    key = row_key(acting, row_env(cfg, env_cfg, name), row_episodes(cfg, episodes, name),
+                  seeds, int(cfg.num_envs))  # fmt: skip
+    return seeded, retrained, key
+
+
+def row_keys(cfg: DictConfig) -> dict[str, str]:
+    """Every row's resume key (:func:`~fcvp_rl.pipeline.cache.row_key`) for a
+    ``train=false`` figure config, without evaluating: what ``resume=true`` compares with
+    the folder's ``metrics.json``."""
+    _, episodes = figure_schedule(cfg)
+    parts = {k: [resolve_path(p) for p in v] if OmegaConf.is_list(v) else resolve_path(v)
+             for k, v in cfg.checkpoints.items()}  # fmt: skip
+    env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
+    methods = build_methods(cfg, seed_parts(parts, 0))
+    by_seed = {s: build_methods(cfg, seed_parts(parts, k), seed=s)
+               for k, s in enumerate(config_seeds(cfg))}  # fmt: skip
+    return {name: _row(cfg, name, method, by_seed, env_cfg, episodes)[2]
+            for name, method in methods.items()}  # fmt: skip
+
+
 def run(cfg: DictConfig) -> dict[str, Path]:
     """The ``fcvp-rl figure`` app (``configs/figure.yaml``); returns the written files."""
-
 
     started, commit = time.perf_counter(), git_commit()
     out = Path(HydraConfig.get().runtime.output_dir)
@@ -186,7 +151,6 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         row_env(cfg, env_cfg, row)
     study = None if cfg.study is None else OmegaConf.to_container(cfg.study, resolve=True)
     if study is not None:
-
         check_study(study, list(figure_rows(cfg)))
     commands: list[str] = []
     if cfg.train:
@@ -204,10 +168,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     for name, method in tqdm(methods.items(), desc="figure", disable=not cfg.progress):
         schedule_of_row = row_episodes(cfg, episodes, name)
         env_of_row = row_env(cfg, env_cfg, name)
-        seeded = [by_seed[s][name] for s in seeds]
-        retrained = len({json.dumps(part_files(m), default=str) for m in seeded}) > 1
-        acting = seeded if retrained else method  # a row's key covers each seed's files
-        key = row_key(acting, env_of_row, schedule_of_row, seeds, int(cfg.num_envs))
+        seeded, retrained, key = _row(cfg, name, method, by_seed, env_cfg, episodes)
         entry, result, seconds = earlier.get(name, ({}, None, None))
         if result is not None and entry.get("key") == key:
             log.info("resume: %s evaluated before (commit %s), kept", name, entry.get("commit"))
@@ -257,7 +218,6 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     }
     paths = write_figure(out, results, meta, PAPER_SIM2SIM if cfg.paper else None)
     if study is not None:
-
         paths.update(write_study(out, study))
     paths["config"] = out / "config.yaml"
     paths["config"].write_text(OmegaConf.to_yaml(cfg, resolve=True))
@@ -266,4 +226,4 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     return paths
 
 
-__all__ = ["run"]
+__all__ = ["row_keys", "run"]

@@ -18,6 +18,10 @@ from fcvp_rl.reporting.report import load_figure
 
 log = logging.getLogger(__name__)
 
+# Options added to a method after figures were committed: a row keys them only when set, so
+# a row that leaves them at None (and so runs exactly as before they existed) keeps its key.
+_LATER_OPTIONS = ("proposal_path",)
+
 
 def _fingerprint(value: Any) -> Any:
     """``value`` with every path of an existing file replaced by its contents' digest and
@@ -55,7 +59,8 @@ def row_key(method: Any, env: dict[str, Any], episodes: list, seeds: list[int],
     """
 
     def options_of(m: Any) -> dict[str, Any]:
-        return {f.name: getattr(m, f.name) for f in dataclasses.fields(m)}
+        options = {f.name: getattr(m, f.name) for f in dataclasses.fields(m)}
+        return {k: v for k, v in options.items() if not (k in _LATER_OPTIONS and v is None)}
 
     several = isinstance(method, list)  # one method per training seed
     options = [options_of(m) for m in method] if several else options_of(method)
