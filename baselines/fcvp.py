@@ -80,7 +80,10 @@ class FCVP(Method):
             safety layer over another policy (``None``: ``pi_v``, the paper's FCVP). A
             residual head is refused: its distribution is over its residual, not over
             the executed action the force model predicts for.
-        tau: the force threshold; ``None`` takes the env's (``task_config.tau``).
+        tau: the force threshold; ``None`` takes the env's (``task_config.tau``), which
+            needs a model of the env's constrained force (``force_key``). A model of the
+            wrist force (``ee_force``) in an env that scores the arm force takes its own
+            tau: FCVP constrains what a robot senses, the metrics read the arm.
         num_candidates, uniform_prob, margin, kappa, resample_rounds, seed:
             :class:`~fcvp_rl.transforms.FCVPTransform`'s.
         force_model_loader: ``(path, device) -> force model``; tests inject stand-ins.
@@ -114,8 +117,18 @@ class FCVP(Method):
     def wrap_env(self, env: EnvBase) -> EnvBase:
         if self.force_model_path is None:
             raise ValueError("set force_model_path: the force dynamics model checkpoint")
+        model = self.force_model_loader(self.force_model_path, env.device)
+        if self.tau is None:  # the env's tau is a threshold of the env's constrained force
+            predicted = model.config.force_key
+            constrained = getattr(getattr(env, "task_config", None), "force_key", predicted)
+            if predicted != constrained:
+                raise ValueError(
+                    f"the force model predicts {predicted} but the env constrains {constrained}: "
+                    f"the env's tau is not a threshold of {predicted}; set the method's tau "
+                    f"(fcvp-rl calibrate-tau on {predicted} data)"
+                )
         transform = FCVPTransform(
-            self.force_model_loader(self.force_model_path, env.device),
+            model,
             tau=env_tau(env) if self.tau is None else self.tau,
             num_candidates=self.num_candidates,
             uniform_prob=self.uniform_prob,

@@ -19,7 +19,7 @@ checkpoints:              # train=false: the trained parts (paths relative to th
   force_model: results/fcvp_cpu/force_model/force_model.pt       # force_model_path of every method that uses it (fcvp, force_only)
   multimodal: results/multimodal_cpu/policy.pt                   # checkpoint_path of that method
   force_residual: results/force_residual_cpu/policy.pt
-  multimodal_safe_rl: results/multimodal_safe_rl_cpu/policy.pt
+  multimodal_safe_rl: results/heads_cpu/multimodal_safe_rl/s0/policy.pt   # trained to convergence (seed 0; s1, s2 beside it)
 plugins: []               # python files or modules that register more methods (README: Add a baseline)
 method_options: {}        # per-method options over their yaml: +method_options.fcvp.num_candidates=256
 variants: {}              # more rows: a method run again with other options, row -> {method: <name>, options}:

@@ -206,6 +206,23 @@ def test_the_constrained_input_is_read_added_back_and_declared_simulator_only():
         assert fcvp.is_privileged() is privileged
 
 
+def test_fcvp_takes_the_envs_tau_only_for_the_force_the_env_constrains():
+    """A model of the wrist force in an env that constrains the arm force has no threshold
+    of its own there: FCVP refuses the env's tau and names the fix, and runs with its own."""
+    from fcvp_rl.baselines import make_method
+
+    def loader(path, device):
+        return ForceDynamicsModel(ForceModelConfig(latent=16, hidden=(8,), force_key="ee_force"))
+
+    env = DressingEnv(num_envs=1, garments=("gown",), regions=(0,), **FAST_ENV)
+    fcvp = make_method({"name": "fcvp", "force_model_path": "m.pt"}, force_model_loader=loader)
+    with pytest.raises(ValueError, match="predicts ee_force but the env constrains arm_force"):
+        fcvp.wrap_env(env)
+    own = make_method({"name": "fcvp", "force_model_path": "m.pt", "tau": 1.6},
+                      force_model_loader=loader)  # fmt: skip
+    assert own.wrap_env(env).transform.tau == 1.6
+
+
 @pytest.mark.parametrize(("past_actions", "constrained"), [(0, False), (3, False), (0, True)])
 def test_the_fcvp_action_filter_runs_on_the_model(past_actions, constrained):
     env = DressingEnv(num_envs=2, garments=("gown",), regions=(0,), **FAST_ENV)
