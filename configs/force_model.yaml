@@ -11,7 +11,7 @@ defaults:
   - scale: cpu            # which of `budgets` (configs/scale/): smoke | cpu | paper
   - _self_
 seed: 0
-resume: false             # continue from the run folder's last checkpoint
+resume: false             # continue from the run folder's last checkpoint (none yet: start the run)
 progress: true            # tqdm bars
 data: null                # the training dataset: a folder written by fcvp-rl collect (sim B, training bodies)
 heldout_data: null        # a dataset of held-out bodies (collect split=heldout), scored at the end only

@@ -576,7 +576,8 @@ def test_collect_then_train_from_the_command_line(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     assert "collected 2 trajectories, 6 steps" in done.stdout
     run = tmp_path / "run"
-    done = _cli("train-force-model", "scale=smoke", f"data={data}",
+    # resume=true on a fresh run folder starts the run, as the heads' training does
+    done = _cli("train-force-model", "scale=smoke", f"data={data}", "resume=true",
                 f"heldout_data={data}", "progress=false", f"hydra.run.dir={run}",
                 cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]

@@ -35,7 +35,8 @@ def train_force_model_part(cfg: DictConfig, out: Path) -> dict[str, Any]:
         heldout_path=None if cfg.heldout_data is None else Path(cfg.heldout_data),
         trajectories_per_region=cfg.trajectories_per_region,
         init_from=cfg.get("init_from"),
-        resume=bool(cfg.resume),
+        # as the heads' stages: resume=true on a fresh run folder starts the run
+        resume=bool(cfg.resume) and (out / "force_model" / "last.pt").exists(),
         progress=bool(cfg.progress),
     )
     shutil.copyfile(summary["force_model"], out / "force_model.pt")
