@@ -37,7 +37,7 @@ checkpoints:
   force_model: results/fcvp_cpu/force_model/force_model.pt
   multimodal: results/multimodal_cpu/policy.pt
   force_residual: results/force_residual_cpu/policy.pt
-  multimodal_safe_rl: results/multimodal_safe_rl_cpu/policy.pt
+  multimodal_safe_rl: results/heads_cpu/multimodal_safe_rl/s0/policy.pt
 plugins: []
 method_options: {}
 variants:
@@ -65,6 +65,36 @@ variants:
     method: vision_only
     env:
       tau: 7.0
+  multimodal_safe_rl_tau4:
+    method: multimodal_safe_rl
+    env:
+      tau: 4.0
+  multimodal_safe_rl_tau55:
+    method: multimodal_safe_rl
+    env:
+      tau: 5.5
+  multimodal_safe_rl_tau7:
+    method: multimodal_safe_rl
+    env:
+      tau: 7.0
+  fcvp_over_safe_rl_tau4:
+    method: fcvp
+    env:
+      tau: 4.0
+    parts:
+      proposal_path: multimodal_safe_rl
+  fcvp_over_safe_rl_tau55:
+    method: fcvp
+    env:
+      tau: 5.5
+    parts:
+      proposal_path: multimodal_safe_rl
+  fcvp_over_safe_rl_tau7:
+    method: fcvp
+    env:
+      tau: 7.0
+    parts:
+      proposal_path: multimodal_safe_rl
 study:
   name: threshold
   curves:
@@ -86,13 +116,31 @@ study:
       - vision_only_tau4
       - vision_only_tau55
       - vision_only_tau7
+    SAC-Lagrangian, tau (N):
+      x:
+      - 4.0
+      - 5.5
+      - 7.0
+      rows:
+      - multimodal_safe_rl_tau4
+      - multimodal_safe_rl_tau55
+      - multimodal_safe_rl_tau7
+    FCVP over SAC-Lagrangian, tau (N):
+      x:
+      - 4.0
+      - 5.5
+      - 7.0
+      rows:
+      - fcvp_over_safe_rl_tau4
+      - fcvp_over_safe_rl_tau55
+      - fcvp_over_safe_rl_tau7
   metrics:
   - paper.force_violation
   - paper.above_tau
   - paper.dressed_ratio
   - robot.stop
 stage_overrides: []
-resume: false
+resume: true
 stage_launcher:
   cluster: null
   parameters: {}
