@@ -42,10 +42,21 @@ methods:
 train: false
 checkpoints:
   vision_only: results/vision_only_cpu/policy.pt
-  force_model: results/fcvp_cpu/force_model/force_model.pt
+  force_model:
+  - results/fcvp_cpu/force_model/force_model.pt
+  - results/fcvp_cpu/force_model_s1/force_model.pt
+  - results/fcvp_cpu/force_model_s2/force_model.pt
   multimodal: results/multimodal_cpu/policy.pt
   force_residual: results/force_residual_cpu/policy.pt
-  multimodal_safe_rl: results/multimodal_safe_rl_cpu/policy.pt
+  multimodal_safe_rl:
+  - results/heads_cpu/multimodal_safe_rl/s0/policy.pt
+  - results/heads_cpu/multimodal_safe_rl/s1/policy.pt
+  - results/heads_cpu/multimodal_safe_rl/s2/policy.pt
+  multimodal_safe_rl_16k:
+  - results/heads_cpu/multimodal_safe_rl/s0/snapshots/frames_16000.pt
+  - results/heads_cpu/multimodal_safe_rl/s1/snapshots/frames_16000.pt
+  - results/heads_cpu/multimodal_safe_rl/s2/snapshots/frames_16000.pt
+  force_model_ee: results/force_model_ee_cpu/force_model.pt
 plugins: []
 method_options:
   fcvp_oracle:
@@ -57,6 +68,19 @@ variants:
   fcvp_delta:
     method: fcvp
     force_model_path: results/force_model_delta_cpu/force_model.pt
+  multimodal_safe_rl_16k:
+    method: multimodal_safe_rl
+    parts:
+      checkpoint_path: multimodal_safe_rl_16k
+  fcvp_over_safe_rl:
+    method: fcvp
+    parts:
+      proposal_path: multimodal_safe_rl
+  fcvp_ee:
+    method: fcvp
+    tau: 3.8008
+    parts:
+      force_model_path: force_model_ee
 study: null
 stage_overrides: []
 resume: true

@@ -28,165 +28,6 @@ env:
   history: 5
 scale:
   name: cpu
-  vision_only:
-    horizon: 80
-    dagger:
-      iterations: 16
-      steps_per_iteration: 80
-      beta0: 1.0
-      beta_decay: 0.6
-      updates_per_iteration: 250
-      batch_size: 64
-      lr: 0.0003
-      grad_clip: 1.0
-      buffer_size: 50000
-      eval_every: 4
-      logger: csv
-    validation:
-      size: cpu
-      horizon: 150
-    sac:
-      total_frames: 0
-  force_model:
-    epochs: 30
-    batch_size: 64
-    lr: 0.0003
-    grad_clip: 1.0
-    patience: 5
-    updates_per_epoch: 0
-    eval_batch_size: 256
-    cache_geometry: true
-    logger: csv
-  multimodal:
-    pretrain:
-      horizon: 150
-      validation:
-        bodies:
-        - 30
-        - 35
-        garments:
-        - gown
-        - cardigan_2
-        horizon: 150
-      sac:
-        total_frames: 10000
-        frames_per_batch: 800
-        init_random_frames: 0
-        batch_size: 256
-        updates_per_batch: 200
-        critic_warmup: 1600
-        bc_weight: 2.0
-        buffer_size: 100000
-        alpha_init: 0.01
-        lr_actor: 0.0001
-        eval_every: 5000
-        patience: 3
-        checkpoint_every: 5000
-        logger: csv
-    finetune:
-      horizon: 150
-      validation:
-        bodies:
-        - 30
-        - 35
-        garments:
-        - gown
-        - cardigan_2
-        horizon: 150
-      sac:
-        total_frames: 30000
-        frames_per_batch: 800
-        init_random_frames: 0
-        batch_size: 256
-        updates_per_batch: 200
-        critic_warmup: 1600
-        bc_weight: 2.0
-        buffer_size: 100000
-        alpha_init: 0.01
-        lr_actor: 0.0001
-        eval_every: 5000
-        patience: 3
-        checkpoint_every: 5000
-        logger: csv
-  force_residual:
-    finetune:
-      horizon: 150
-      validation:
-        bodies:
-        - 30
-        - 35
-        garments:
-        - gown
-        - cardigan_2
-        horizon: 150
-      sac:
-        total_frames: 30000
-        frames_per_batch: 800
-        init_random_frames: 0
-        batch_size: 256
-        updates_per_batch: 200
-        critic_warmup: 1600
-        bc_weight: 2.0
-        buffer_size: 100000
-        alpha_init: 0.01
-        lr_actor: 0.0001
-        eval_every: 5000
-        patience: 3
-        checkpoint_every: 5000
-        logger: csv
-  multimodal_safe_rl:
-    pretrain:
-      horizon: 150
-      validation:
-        bodies:
-        - 30
-        - 35
-        garments:
-        - gown
-        - cardigan_2
-        horizon: 150
-      sac:
-        total_frames: 10000
-        frames_per_batch: 800
-        init_random_frames: 0
-        batch_size: 256
-        updates_per_batch: 200
-        critic_warmup: 1600
-        bc_weight: 2.0
-        buffer_size: 100000
-        alpha_init: 0.01
-        lr_actor: 0.0001
-        eval_every: 5000
-        patience: 3
-        checkpoint_every: 5000
-        logger: csv
-        cost_limit: 0.02
-    finetune:
-      horizon: 150
-      validation:
-        bodies:
-        - 30
-        - 35
-        garments:
-        - gown
-        - cardigan_2
-        horizon: 150
-      sac:
-        total_frames: 30000
-        frames_per_batch: 800
-        init_random_frames: 0
-        batch_size: 256
-        updates_per_batch: 200
-        critic_warmup: 1600
-        bc_weight: 2.0
-        buffer_size: 100000
-        alpha_init: 0.01
-        lr_actor: 0.0001
-        eval_every: 5000
-        patience: 3
-        checkpoint_every: 5000
-        logger: csv
-        cost_limit: 0.02
   figure:
     train: false
 methods:
@@ -197,17 +38,55 @@ methods:
 - multimodal
 - force_residual
 - multimodal_safe_rl
+- fcvp_oracle
 train: ${scale.figure.train}
 checkpoints:
-  vision_policy: results/vision_only_cpu/policy.pt
-  force_model: results/fcvp_cpu/force_model/force_model.pt
+  vision_only: results/vision_only_cpu/policy.pt
+  force_model:
+  - results/fcvp_cpu/force_model/force_model.pt
+  - results/fcvp_cpu/force_model_s1/force_model.pt
+  - results/fcvp_cpu/force_model_s2/force_model.pt
   multimodal: results/multimodal_cpu/policy.pt
   force_residual: results/force_residual_cpu/policy.pt
-  multimodal_safe_rl: results/multimodal_safe_rl_cpu/policy.pt
+  multimodal_safe_rl:
+  - results/heads_cpu/multimodal_safe_rl/s0/policy.pt
+  - results/heads_cpu/multimodal_safe_rl/s1/policy.pt
+  - results/heads_cpu/multimodal_safe_rl/s2/policy.pt
+  multimodal_safe_rl_16k:
+  - results/heads_cpu/multimodal_safe_rl/s0/snapshots/frames_16000.pt
+  - results/heads_cpu/multimodal_safe_rl/s1/snapshots/frames_16000.pt
+  - results/heads_cpu/multimodal_safe_rl/s2/snapshots/frames_16000.pt
+  force_model_ee: results/force_model_ee_cpu/force_model.pt
 plugins: []
-method_options: {}
+method_options:
+  fcvp_oracle:
+    num_candidates: 3
+variants:
+  fcvp_h3:
+    method: fcvp
+    force_model_path: results/force_model_h3_cpu/force_model.pt
+  fcvp_delta:
+    method: fcvp
+    force_model_path: results/force_model_delta_cpu/force_model.pt
+  multimodal_safe_rl_16k:
+    method: multimodal_safe_rl
+    parts:
+      checkpoint_path: multimodal_safe_rl_16k
+  fcvp_over_safe_rl:
+    method: fcvp
+    parts:
+      proposal_path: multimodal_safe_rl
+  fcvp_ee:
+    method: fcvp
+    tau: 3.8008
+    parts:
+      force_model_path: force_model_ee
+study: null
 stage_overrides: []
-resume: false
+resume: true
+stage_launcher:
+  cluster: null
+  parameters: {}
 split: heldout
 size: null
 num_envs: 16

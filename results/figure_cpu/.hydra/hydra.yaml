@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: results/figure_cpu
+    dir: /work/runs/figure4
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
@@ -110,15 +110,27 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=results/figure_cpu
+    - hydra.run.dir=/work/runs/figure4
     - hydra.mode=RUN
     task:
+    - methods=[fcvp,vision_only,vision_random,force_only,multimodal,force_residual,multimodal_safe_rl,fcvp_oracle]
+    - +variants.fcvp_h3={method:fcvp,force_model_path:results/force_model_h3_cpu/force_model.pt}
+    - +variants.fcvp_delta={method:fcvp,force_model_path:results/force_model_delta_cpu/force_model.pt}
+    - +method_options.fcvp_oracle.num_candidates=3
     - seeds=[0,1,2]
+    - checkpoints.force_model=[results/fcvp_cpu/force_model/force_model.pt,results/fcvp_cpu/force_model_s1/force_model.pt,results/fcvp_cpu/force_model_s2/force_model.pt]
+    - checkpoints.multimodal_safe_rl=[results/heads_cpu/multimodal_safe_rl/s0/policy.pt,results/heads_cpu/multimodal_safe_rl/s1/policy.pt,results/heads_cpu/multimodal_safe_rl/s2/policy.pt]
+    - +checkpoints.multimodal_safe_rl_16k=[results/heads_cpu/multimodal_safe_rl/s0/snapshots/frames_16000.pt,results/heads_cpu/multimodal_safe_rl/s1/snapshots/frames_16000.pt,results/heads_cpu/multimodal_safe_rl/s2/snapshots/frames_16000.pt]
+    - +variants.multimodal_safe_rl_16k={method:multimodal_safe_rl,parts:{checkpoint_path:multimodal_safe_rl_16k}}
+    - +variants.fcvp_over_safe_rl={method:fcvp,parts:{proposal_path:multimodal_safe_rl}}
+    - +variants.fcvp_ee={method:fcvp,tau:3.8008,parts:{force_model_path:force_model_ee}}
+    - +checkpoints.force_model_ee=results/force_model_ee_cpu/force_model.pt
     - progress=false
+    - resume=true
   job:
     name: figure
     chdir: null
-    override_dirname: progress=false,seeds=[0,1,2]
+    override_dirname: +checkpoints.force_model_ee=results/force_model_ee_cpu/force_model.pt,+checkpoints.multimodal_safe_rl_16k=[results/heads_cpu/multimodal_safe_rl/s0/snapshots/frames_16000.pt,results/heads_cpu/multimodal_safe_rl/s1/snapshots/frames_16000.pt,results/heads_cpu/multimodal_safe_rl/s2/snapshots/frames_16000.pt],+method_options.fcvp_oracle.num_candidates=3,+variants.fcvp_delta={method:fcvp,force_model_path:results/force_model_delta_cpu/force_model.pt},+variants.fcvp_ee={method:fcvp,tau:3.8008,parts:{force_model_path:force_model_ee}},+variants.fcvp_h3={method:fcvp,force_model_path:results/force_model_h3_cpu/force_model.pt},+variants.fcvp_over_safe_rl={method:fcvp,parts:{proposal_path:multimodal_safe_rl}},+variants.multimodal_safe_rl_16k={method:multimodal_safe_rl,parts:{checkpoint_path:multimodal_safe_rl_16k}},checkpoints.force_model=[results/fcvp_cpu/force_model/force_model.pt,results/fcvp_cpu/force_model_s1/force_model.pt,results/fcvp_cpu/force_model_s2/force_model.pt],checkpoints.multimodal_safe_rl=[results/heads_cpu/multimodal_safe_rl/s0/policy.pt,results/heads_cpu/multimodal_safe_rl/s1/policy.pt,results/heads_cpu/multimodal_safe_rl/s2/policy.pt],methods=[fcvp,vision_only,vision_random,force_only,multimodal,force_residual,multimodal_safe_rl,fcvp_oracle],progress=false,resume=true,seeds=[0,1,2]
     id: ???
     num: ???
     config_name: figure
@@ -132,7 +144,7 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/run_wt
+    cwd: /work/wfig
     config_sources:
     - path: hydra.conf
       schema: pkg
@@ -143,7 +155,7 @@ hydra:
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/run_wt/results/figure_cpu
+    output_dir: /work/runs/figure4
     choices:
       scale: cpu
       env: sim_b
