@@ -119,9 +119,10 @@ class FCVP(Method):
             raise ValueError("set force_model_path: the force dynamics model checkpoint")
         model = self.force_model_loader(self.force_model_path, env.device)
         if self.tau is None:  # the env's tau is a threshold of the env's constrained force
-            predicted = model.config.force_key
+            # (a stand-in model without a config's force_key is taken at its word)
+            predicted = getattr(getattr(model, "config", None), "force_key", None)
             constrained = getattr(getattr(env, "task_config", None), "force_key", predicted)
-            if predicted != constrained:
+            if predicted is not None and predicted != constrained:
                 raise ValueError(
                     f"the force model predicts {predicted} but the env constrains {constrained}: "
                     f"the env's tau is not a threshold of {predicted}; set the method's tau "
