@@ -99,16 +99,25 @@ def _used(methods: list[Any]) -> tuple[Any, Any, Any]:
             per_seed_mean([m.used_sim_b_cost() for m in methods]))  # fmt: skip
 
 
-def _row(cfg: DictConfig, name: str, method: Any, by_seed: dict[int, dict[str, Any]],
-         env_cfg: dict[str, Any], episodes: list) -> tuple[list[Any], bool, str]:  # fmt: skip
-    """A row's method per evaluation seed, whether they differ by training seed, and its key."""
-    seeds = list(by_seed)
-    seeded = [by_seed[s][name] for s in seeds]
+def _checkpoint_parts(cfg: DictConfig) -> dict[str, Any]:
+    """``cfg.checkpoints`` with each path resolved (a list: one file per training seed)."""
+    return {k: [resolve_path(p) for p in v] if OmegaConf.is_list(v) else resolve_path(v)
+            for k, v in cfg.checkpoints.items()}  # fmt: skip
+
+
+def _seeded_methods(cfg: DictConfig, parts: dict[str, Any],
+                    seeds: list[int]) -> dict[int, dict[str, Any]]:  # fmt: skip
+    """Each evaluation seed's methods: the k-th seed samples with itself and acts with the
+    k-th training seed's parts."""
+    return {s: build_methods(cfg, seed_parts(parts, k), seed=s) for k, s in enumerate(seeds)}
+
+
+def _row(method: Any, seeded: list[Any], env_of_row: dict[str, Any], schedule_of_row: list,
+         seeds: list[int], num_envs: int) -> tuple[bool, str]:  # fmt: skip
+    """Whether a row's methods differ by training seed, and the row's resume key."""
     retrained = len({json.dumps(part_files(m), default=str) for m in seeded}) > 1
     acting = seeded if retrained else method  # a row's key covers each seed's files
-    key = row_key(acting, row_env(cfg, env_cfg, name), row_episodes(cfg, episodes, name),
-                  seeds, int(cfg.num_envs))  # fmt: skip
-    return seeded, retrained, key
+    return retrained, row_key(acting, env_of_row, schedule_of_row, seeds, num_envs)
 
 
 def row_keys(cfg: DictConfig) -> dict[str, str]:
@@ -116,14 +125,12 @@ def row_keys(cfg: DictConfig) -> dict[str, str]:
     ``train=false`` figure config, without evaluating: what ``resume=true`` compares with
     the folder's ``metrics.json``."""
     _, episodes = figure_schedule(cfg)
-    parts = {k: [resolve_path(p) for p in v] if OmegaConf.is_list(v) else resolve_path(v)
-             for k, v in cfg.checkpoints.items()}  # fmt: skip
+    parts, seeds = _checkpoint_parts(cfg), config_seeds(cfg)
     env_cfg = OmegaConf.to_container(cfg.env, resolve=True)
-    methods = build_methods(cfg, seed_parts(parts, 0))
-    by_seed = {s: build_methods(cfg, seed_parts(parts, k), seed=s)
-               for k, s in enumerate(config_seeds(cfg))}  # fmt: skip
-    return {name: _row(cfg, name, method, by_seed, env_cfg, episodes)[2]
-            for name, method in methods.items()}  # fmt: skip
+    by_seed = _seeded_methods(cfg, parts, seeds)
+    return {name: _row(method, [by_seed[s][name] for s in seeds], row_env(cfg, env_cfg, name),
+                       row_episodes(cfg, episodes, name), seeds, int(cfg.num_envs))[1]
+            for name, method in build_methods(cfg, seed_parts(parts, 0)).items()}  # fmt: skip
 
 
 def run(cfg: DictConfig) -> dict[str, Path]:
@@ -132,8 +139,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
     started, commit = time.perf_counter(), git_commit()
     out = Path(HydraConfig.get().runtime.output_dir)
     size, episodes = figure_schedule(cfg)
-    parts = {k: [resolve_path(p) for p in v] if OmegaConf.is_list(v) else resolve_path(v)
-             for k, v in cfg.checkpoints.items()}  # fmt: skip
+    parts = _checkpoint_parts(cfg)
     seeds = config_seeds(cfg)
     trained_seeds = training_seeds(parts)
     if trained_seeds > 1 and len(seeds) != trained_seeds:
@@ -162,13 +168,13 @@ def run(cfg: DictConfig) -> dict[str, Path]:
 
     results, wall, rows = {}, {}, {}
     earlier = earlier_rows(out) if cfg.resume else {}
-    # each seed's methods sample with that seed; with training seeds, the k-th evaluation
-    # seed acts with the k-th training seed's parts
-    by_seed = {s: build_methods(cfg, seed_parts(parts, k), seed=s) for k, s in enumerate(seeds)}
+    by_seed = _seeded_methods(cfg, parts, seeds)
     for name, method in tqdm(methods.items(), desc="figure", disable=not cfg.progress):
         schedule_of_row = row_episodes(cfg, episodes, name)
         env_of_row = row_env(cfg, env_cfg, name)
-        seeded, retrained, key = _row(cfg, name, method, by_seed, env_cfg, episodes)
+        seeded = [by_seed[s][name] for s in seeds]
+        retrained, key = _row(method, seeded, env_of_row, schedule_of_row, seeds,
+                              int(cfg.num_envs))  # fmt: skip
         entry, result, seconds = earlier.get(name, ({}, None, None))
         if result is not None and entry.get("key") == key:
             log.info("resume: %s evaluated before (commit %s), kept", name, entry.get("commit"))
