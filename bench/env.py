@@ -11,6 +11,8 @@ the timed window (long horizon, no safety stop).
     python bench/env.py --batch 16 --against 384d838       # and a previous commit, alternating
     python bench/env.py --batch 16 --arm-views full partial   # the partial arm view, the full
     python bench/env.py --batch 16 --motions none tremor   # a moving arm against a still one
+    python bench/env.py --batch 16 --variants static motion=tremor arm_view=partial \
+        motion=tremor,arm_view=partial                     # each against the first, one run
     python bench/env.py --device cuda --backend torch --batch 256 1024   # a GPU (bench/gpu.sh)
 """
 
@@ -159,6 +161,9 @@ def main() -> None:
                         help="instead: two arm views in alternating rounds")  # fmt: skip
     parser.add_argument("--motions", nargs=2, metavar=("A", "B"),
                         help="instead: two arm motion families in alternating rounds")  # fmt: skip
+    parser.add_argument("--variants", nargs="+", metavar="K=V,...",
+                        help="instead: env option sets (arm_view, motion; 'static': the "
+                             "defaults) in alternating rounds, each against the first")  # fmt: skip
     parser.add_argument(
         "--garments",
         nargs="+",
@@ -167,9 +172,11 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     if args.arm_views:
-        return compare_options(args, "arm_view", args.arm_views)
+        return compare_variants(args, [f"arm_view={v}" for v in args.arm_views])
     if args.motions:
-        return compare_options(args, "motion", args.motions)
+        return compare_variants(args, [f"motion={v}" for v in args.motions])
+    if args.variants:
+        return compare_variants(args, args.variants)
     print(
         f"torch {torch.__version__}, {args.threads} torch thread(s), {args.workers} cloth "
         f"worker(s), cloth backend {args.backend} ({'eager' if args.eager else 'compiled'} if "
@@ -212,23 +219,40 @@ def main() -> None:
         compare(args, results)
 
 
-def compare_options(args: argparse.Namespace, option: str, values: list[str]) -> None:
-    """Two values of one env option (``arm_view``, ``motion``) on this tree in alternating
-    rounds (in one process, so the machine's drift hits both alike): medians of
-    env-steps/s per batch and the second's ratio to the first."""
-    first, second = values
+VARIANT_OPTIONS = ("arm_view", "motion")
+"""The env options a ``--variants`` set may name (:func:`bench`'s keywords)."""
+
+
+def variant(spec: str) -> dict[str, str]:
+    """``"motion=tremor,arm_view=partial"`` as :func:`bench` keywords; ``"static"``: none."""
+    if spec == "static":
+        return {}
+    options = dict(item.split("=", 1) for item in spec.split(","))
+    unknown = set(options) - set(VARIANT_OPTIONS)
+    if unknown:
+        raise SystemExit(f"unknown variant option(s) {sorted(unknown)}; use {VARIANT_OPTIONS}")
+    return options
+
+
+def compare_variants(args: argparse.Namespace, specs: list[str]) -> None:
+    """Env option sets on this tree in alternating rounds (in one process, so the
+    machine's drift hits all alike): medians of env-steps/s per batch and each set's
+    ratio to the first."""
+    options = {spec: variant(spec) for spec in specs}
     rates: dict[tuple[int, str], list[float]] = defaultdict(list)
     for _ in range(args.rounds):
-        for value in (first, second):
+        for spec in specs:
             for b in args.batch:
                 r = bench(b, args.steps, args.warmup, not args.eager, args.garments,
                           args.substeps, args.workers, args.backend, args.device,
-                          **{option: value})  # fmt: skip
-                rates[b, value].append(r["steps_per_s"])
-    print(f"{option} {first} and {second}, {args.rounds} alternating round(s), env-steps/s:")
+                          **options[spec])  # fmt: skip
+                rates[b, spec].append(r["steps_per_s"])
+    print(f"{', '.join(specs)}: {args.rounds} alternating round(s), env-steps/s:")
     for b in args.batch:
-        a, c = (statistics.median(rates[b, v]) for v in (first, second))
-        print(f"B={b}: {first} {a:.1f}, {second} {c:.1f}, {second}/{first} {c / a:.2f}x")
+        median = {spec: statistics.median(rates[b, spec]) for spec in specs}
+        cells = [f"{spec} {rate:.1f} ({rate / median[specs[0]]:.2f}x)"
+                 for spec, rate in median.items()]  # fmt: skip
+        print(f"B={b}: " + ", ".join(cells))
 
 
 def compare(args: argparse.Namespace, results: dict) -> None:
