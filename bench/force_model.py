@@ -13,13 +13,14 @@ the dressing env's reset clouds (16 envs, sim B). Medians over ``--repeat`` runs
     python bench/force_model.py                    # both presets, 2 threads
     python bench/force_model.py --presets cpu --threads 1
     python bench/force_model.py --training         # training throughput: rows/s per update
+    python bench/force_model.py --training --presets cpu --threads 1 2 --batches 32 64
 
 ``--training`` times one training update (a minibatch of rows: encode, predict the
 executed action, MSE, backward, clipped Adam step, as ``fcvp-rl train-force-model`` runs
-it) at batch 64 and 256, with the encoder's sampling and grouping geometry computed in
-each update or cached once per row (``cache_geometry``), and prints rows/s and the hours
-the cpu budget's epochs of the paper-regime dataset (900 trajectories of 150 steps)
-would take.
+it) at each of ``--batches`` (64 and 256) and ``--threads`` in turn, with the encoder's
+sampling and grouping geometry computed in each update or cached once per row
+(``cache_geometry``), and prints rows/s and the hours the cpu budget's epochs of the
+paper-regime dataset (900 trajectories of 150 steps) would take.
 """
 
 from __future__ import annotations
@@ -42,15 +43,18 @@ KS = (16, 64, 256, 1024)
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presets", nargs="+", default=["cpu", "paper"])
-    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--threads", type=int, nargs="+", default=[2],
+                        help="torch threads; with --training several, alternating")  # fmt: skip
     parser.add_argument("--repeat", type=int, default=10)
     parser.add_argument("--training", action="store_true", help="time training updates instead")
+    parser.add_argument("--batches", type=int, nargs="+", default=[64, 256],
+                        help="with --training: minibatch sizes")  # fmt: skip
     args = parser.parse_args()
-    torch.set_num_threads(args.threads)
+    torch.set_num_threads(args.threads[0])
     obs = DressingEnv(num_envs=16, physics="sim_b", settle_steps=3).reset()
     if args.training:
         return training(obs, args)
-    print(f"threads {args.threads}, clouds of {obs['pointcloud'].shape[1]} points, "
+    print(f"threads {args.threads[0]}, clouds of {obs['pointcloud'].shape[1]} points, "
           f"median of {args.repeat}, ms")  # fmt: skip
     print("| preset | heads | what | B=1 | B=16 |")
     print("|---|---|---|---|---|")
@@ -99,25 +103,28 @@ def training(obs, args) -> None:
     rows["action"] = torch.rand(T, 6) * 2 - 1
     rows["force"] = torch.rand(T, 1) * 8
     target = torch.rand(T) * 8
-    print(f"threads {args.threads}, clouds of {obs['pointcloud'].shape[1]} points, "
-          f"median of {args.repeat}, one update")  # fmt: skip
-    print(f"| preset | batch | geometry | ms per update | rows/s | {epochs} epochs of "
-          f"{PAPER_ROWS // 1000}k rows (h) |")  # fmt: skip
-    print("|---|---|---|---|---|---|")
+    print(f"clouds of {obs['pointcloud'].shape[1]} points, median of {args.repeat}, one "
+          "update")  # fmt: skip
+    print(f"| preset | threads | batch | geometry | ms per update | rows/s | {epochs} epochs "
+          f"of {PAPER_ROWS // 1000}k rows (h) |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|")
     for preset in args.presets:
         model = ForceDynamicsModel(ForceModelConfig(preset=preset)).train()
         optim = torch.optim.Adam(model.parameters(), lr=3e-4)
         geometry = row_geometry(model, rows, 128)
         gen = torch.Generator().manual_seed(0)
-        for batch in (64, 256):
+        for batch in args.batches:
             for cached in (False, True):
-                update = partial(_update, model, optim, rows, target,
-                                 geometry if cached else None, batch, gen)  # fmt: skip
-                ms = median_ms(update, args.repeat)
-                rate = batch / ms * 1e3
-                where = "cached" if cached else "per update"
-                hours = epochs * PAPER_ROWS / rate / 3600
-                print(f"| {preset} | {batch} | {where} | {ms:.1f} | {rate:.0f} | {hours:.1f} |")
+                for threads in args.threads:
+                    torch.set_num_threads(threads)
+                    update = partial(_update, model, optim, rows, target,
+                                     geometry if cached else None, batch, gen)  # fmt: skip
+                    ms = median_ms(update, args.repeat)
+                    rate = batch / ms * 1e3
+                    where = "cached" if cached else "per update"
+                    hours = epochs * PAPER_ROWS / rate / 3600
+                    print(f"| {preset} | {threads} | {batch} | {where} | {ms:.1f} | {rate:.0f} "
+                          f"| {hours:.1f} |")  # fmt: skip
 
 
 if __name__ == "__main__":

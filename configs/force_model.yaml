@@ -18,6 +18,7 @@ heldout_data: null        # a dataset of held-out bodies (collect split=heldout)
 trajectories_per_region: null  # train on the first n training trajectories of each region (learning curves); null: all
 init_from: null           # a force model (force_model.pt) of the same model config to fine-tune from (a new domain's few trajectories); null: fresh
 publish: null             # a folder to copy force_model.pt, train.json and the CSV log to
+threads: null             # torch intra-op threads; null: torch's (the cores). 1 beside another job on 2 cores: two 2-thread jobs at once run 3-7x slower (docs/benchmarks.md)
 model:                    # fcvp_rl.models.force_model.ForceModelConfig
   preset: cpu             # PointNet++ encoder widths: cpu (narrow) or paper (the prior work's)
   latent: 128             # cloud latent width

@@ -578,7 +578,7 @@ def test_collect_then_train_from_the_command_line(tmp_path):
     run = tmp_path / "run"
     # resume=true on a fresh run folder starts the run, as the heads' training does
     done = _cli("train-force-model", "scale=smoke", f"data={data}", "resume=true",
-                f"heldout_data={data}", "progress=false", f"hydra.run.dir={run}",
+                f"heldout_data={data}", "progress=false", f"hydra.run.dir={run}", "threads=1",
                 cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
     model = load_force_model(run / "force_model.pt")
@@ -592,3 +592,5 @@ def test_collect_then_train_from_the_command_line(tmp_path):
     assert "| val | persistence |" in force_model_card(run)
     with pytest.raises(ValueError, match="needs data="):
         train_force_model_part(OmegaConf.create({"data": None}), tmp_path)
+    with pytest.raises(ValueError, match="threads must be >= 1"):
+        train_force_model_part(OmegaConf.create({"data": str(data), "threads": 0}), tmp_path)

@@ -11,6 +11,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+import torch
 from omegaconf import DictConfig, OmegaConf
 
 from fcvp_rl.algos.force_regression import ForceTrainConfig, train_force_model
@@ -23,6 +24,11 @@ def train_force_model_part(cfg: DictConfig, out: Path) -> dict[str, Any]:
     """The force dynamics model on ``cfg.data``; returns the trainer's summary."""
     if cfg.data is None:
         raise ValueError("train-force-model needs data=<a dataset folder from fcvp-rl collect>")
+    threads = cfg.get("threads")
+    if threads is not None:
+        if int(threads) < 1:
+            raise ValueError(f"threads must be >= 1 or null, got {threads}")
+        torch.set_num_threads(int(threads))
     block = scale_budget(cfg.budgets, cfg.scale.name, "configs/force_model.yaml")
     train_cfg = structured(ForceTrainConfig, {**block, "seed": int(cfg.seed)}, "force_model")
     model = ForceModelConfig.from_dict(OmegaConf.to_container(cfg.model, resolve=True))
@@ -44,8 +50,6 @@ def train_force_model_part(cfg: DictConfig, out: Path) -> dict[str, Any]:
     l1 = ", ".join(f"{k} {v:.4f}" for k, v in summary["l1"].items())
     print(f"force model (lookahead H = {summary['lookahead']}) L1 error (N): {l1}")
     return summary
-
-
 
 
 __all__ = ["train_force_model_part"]
