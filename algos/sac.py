@@ -116,7 +116,8 @@ class SACConfig:
         snapshot_episodes: training-env episode counts at which the collect policy is
             saved as ``snapshots/episodes_<n>.pt`` (``best.pt``'s format, so a head's
             ``checkpoint_path``): points of a learning curve in episodes, whatever the
-            early stopping picks. ``last.pt`` is saved with each, so a resumed run
+            early stopping picks. A count the envs' first episodes reach (``n`` at most
+            the envs) is the starting policy. ``last.pt`` is saved with each, so a resumed run
             never writes one twice.
         snapshot_frames: the same at frame counts (``snapshots/frames_<n>.pt``, saved
             after the first batch that reaches ``n``): a head at another method's
@@ -612,6 +613,8 @@ def train_sac(
     run.start(resume)
     keys = stored_keys(actor, qvalue, cost_critic, shared_encoder)
 
+    if run.frames == 0:  # counts the envs' first episodes already reach: the starting policy
+        run.snapshot(0, 0)
     if run.frames < cfg.total_frames:
         collector = _make_collector(cfg, env, make_env, collect_policy, run.frames)
         bar = tqdm(total=cfg.total_frames, initial=run.frames, disable=not progress, desc="sac")

@@ -246,8 +246,14 @@ def test_a_stages_own_overrides_win_over_the_figures(tmp_path, monkeypatch):
     import fcvp_rl.pipeline.stages as stages
 
     ran = []
-    monkeypatch.setattr(stages, "_stage", lambda args, log_path, launcher=None: ran.append(args))
     folder = tmp_path / "force_model_s1"
+
+    def stage_run(args, log_path, launcher=None) -> None:  # the stage, as if it trained
+        ran.append(args)
+        folder.mkdir()
+        (folder / "force_model.pt").touch()
+
+    monkeypatch.setattr(stages, "_stage", stage_run)
     stage = stages.Stage("force_model_s1",
                          ("train-force-model", "data=d", "seed=1", "budgets.cpu.epochs=2"),
                          folder / "force_model.pt", folder / "train.json")  # fmt: skip
@@ -257,6 +263,27 @@ def test_a_stages_own_overrides_win_over_the_figures(tmp_path, monkeypatch):
     assert args[0] == "train-force-model"
     assert [a for a in args if a.startswith("seed=")][-1] == "seed=1"
     assert [a for a in args if a.startswith("budgets.cpu.epochs=")][-1] == "budgets.cpu.epochs=2"
+
+
+def test_a_stage_that_finishes_without_a_file_it_promises_fails_naming_it(
+    tmp_path, monkeypatch
+):
+    """A head's training that never reaches a snapshot count exits 0; the figure stops
+    there, naming the snapshot, not when a row loads it after the other stages."""
+    import fcvp_rl.pipeline.stages as stages
+
+    folder = tmp_path / "head"
+
+    def stage_run(args, log_path, launcher=None) -> None:  # trains, writes no snapshot
+        folder.mkdir()
+        (folder / "policy.pt").touch()
+
+    monkeypatch.setattr(stages, "_stage", stage_run)
+    shot = folder / "finetune" / "snapshots" / "episodes_80.pt"
+    stage = stages.Stage("head", ("train", "method=multimodal"), folder / "policy.pt",
+                         folder / "train.json", (shot,))  # fmt: skip
+    with pytest.raises(RuntimeError, match="stage head finished without .*episodes_80.pt"):
+        stages.train_parts(_figure_cfg(), tmp_path, [stage])
 
 
 def test_a_rows_key_follows_its_files_contents_not_their_place(tmp_path):

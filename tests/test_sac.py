@@ -245,19 +245,25 @@ def test_snapshots_at_episode_counts_for_learning_curves(tmp_path: Path) -> None
     from fcvp_rl.training.schemas import structured
 
     torch.manual_seed(0)
-    cfg = structured(SACConfig, {"snapshot_episodes": [3, 6, 100], "snapshot_frames": [30]}, "sac")
-    assert cfg.snapshot_episodes == (3, 6, 100)  # a yaml list becomes the tuple
+    cfg = structured(SACConfig, {"snapshot_episodes": [2, 3, 6, 100], "snapshot_frames": [30]},
+                     "sac")  # fmt: skip
+    assert cfg.snapshot_episodes == (2, 3, 6, 100)  # a yaml list becomes the tuple
     modules = make_modules()
+    start = {k: v.clone() for k, v in modules["actor"].state_dict().items()}
     # 2 envs of horizon 10, 20 frames a batch: 2 episodes begun, then 4, then 6
     result = run(tmp_path, modules, snapshot_episodes=cfg.snapshot_episodes,
                  snapshot_frames=cfg.snapshot_frames)  # fmt: skip
     assert result["episodes"] == 6
     shots = sorted(p.name for p in (tmp_path / "snapshots").iterdir())
-    assert shots == ["episodes_3.pt", "episodes_6.pt", "frames_30.pt"]  # 100 never reached
-    # frames_30: the first batch that reached 30 frames, the second (40)
-    for name, frames in (("episodes_3.pt", 20), ("episodes_6.pt", 40), ("frames_30.pt", 40)):
+    assert shots == ["episodes_2.pt", "episodes_3.pt", "episodes_6.pt", "frames_30.pt"]
+    # episodes_2: the envs' first episodes, the starting policy; frames_30: the first
+    # batch that reached 30 frames, the second (40); 100 never reached
+    for name, frames in (("episodes_2.pt", 0), ("episodes_3.pt", 20), ("episodes_6.pt", 40),
+                         ("frames_30.pt", 40)):  # fmt: skip
         shot = load_checkpoint(tmp_path / "snapshots" / name, "sac")
         assert shot["meta"]["frames"] == frames and set(shot["state"]) == {"actor"}
+    first = load_checkpoint(tmp_path / "snapshots" / "episodes_2.pt", "sac")["state"]["actor"]
+    assert all(torch.equal(v, start[k]) for k, v in first.items())
     last = load_checkpoint(tmp_path / "snapshots" / "episodes_6.pt", "sac")["state"]["actor"]
     assert all(torch.equal(v, modules["actor"].state_dict()[k]) for k, v in last.items())
 

@@ -26,13 +26,13 @@ from fcvp_rl.reporting.study import (
 TINY = ["env.horizon=4", "+env.settle_steps=3", "num_envs=4", "progress=false"]
 
 
-def _smoke_study(tmp_path, name: str):
+def _smoke_study(tmp_path, name: str, *extra: str):
     """Runs ``fcvp-rl figure +study=<name>`` at smoke size on the committed checkpoints
-    and returns its run folder."""
+    (``extra``: more overrides) and returns its run folder."""
     run = tmp_path / "run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", f"+study={name}",
-                           "size=smoke", "train=false", *TINY, f"hydra.run.dir={run}"],
+                           "size=smoke", "train=false", *TINY, *extra, f"hydra.run.dir={run}"],
                           cwd=tmp_path, env=env, capture_output=True, text=True,
                           timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -276,6 +276,30 @@ def test_the_adaptation_study_plans_the_new_domains_data_force_models_and_heads(
     assert methods["multimodal_safe_rl_n20"].checkpoint_path == snapshot
     assert methods["fcvp_n10"].force_model_path == "run/train/force_model_c_n10/force_model.pt"
     assert methods["multimodal"].checkpoint_path == parts["multimodal"]  # zero-shot: sim B's
+
+
+def test_the_adaptation_study_runs_every_stage_at_smoke_scale(tmp_path, figure_files):
+    """From another folder than the repository (the committed parts resolved by
+    ``${part:...}``), at ``scale=smoke``: sim C collected, each force model fine-tuned on
+    its n, each head adapted by RL with its snapshots, every row evaluated in sim C."""
+    run = _smoke_study(tmp_path, "adaptation", "env=sim_c", "scale=smoke",
+                       "stage_overrides=['env.horizon=4','+env.settle_steps=3','num_envs=4']")
+    metrics = json.loads((run / "metrics.json").read_text())
+    study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study, resolve=True)
+    rows = {r for curve in study["curves"].values() for r in curve["rows"]}
+    assert rows | {"fcvp", "vision_only", "multimodal", "multimodal_safe_rl"} == set(
+        metrics["methods"])  # fmt: skip
+    train = run / "train"
+    assert json.loads((train / "data_adaptation" / "meta.json").read_text())["physics"][
+        "name"] == "sim_c"  # fmt: skip
+    for n in (5, 10, 20):  # fine-tuned from the committed sim-B model
+        card = json.loads((train / f"force_model_c_n{n}" / "train.json").read_text())
+        assert card["config"]["init_from"].endswith("fcvp_cpu/force_model/force_model.pt")
+    for head in ("multimodal_c", "multimodal_safe_rl_c"):
+        assert sorted(p.name for p in (train / head / "finetune" / "snapshots").iterdir()) == [
+            "episodes_2.pt", "episodes_4.pt", "episodes_8.pt"]  # fmt: skip
+    assert (run / "study.md").read_text() == study_markdown(metrics, study) + "\n"
+    figure_files(run, extra=("study.md", "study.png"))
 
 
 def test_the_moving_arm_study_runs_each_family_with_the_partial_view_and_plans_its_data():

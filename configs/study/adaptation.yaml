@@ -6,7 +6,9 @@
 # 0.1), n in {5, 10, 20}, plus the 5 of its validation body (30) per region; each head
 # fine-tuned by its own RL in sim C from its sim-B weights, the snapshots after 20, 40 and
 # 80 sim-C episodes begun (5, 10 and 20 per region), no validation episodes (each would be
-# another interaction with the person). Each row's x is the sim-C trajectories its parts
+# another interaction with the person). `study.budgets` holds these counts per scale
+# (scale=smoke: a tiny run of every stage); ${part:<name>} is checkpoints.<name> as a
+# path that works from any folder. Each row's x is the sim-C trajectories its parts
 # consumed, read from their checkpoints (the table's trajectory and frame columns, and the
 # training-time cost of each adaptation, are the new domain's).
 #   fcvp-rl figure +study=adaptation env=sim_c 'seeds=[0,1,2]' hydra.run.dir=results/adaptation_cpu
@@ -16,33 +18,44 @@ variants:
   fcvp_n5: {method: fcvp, parts: {force_model: force_model_c_n5}}
   fcvp_n10: {method: fcvp, parts: {force_model: force_model_c_n10}}
   fcvp_n20: {method: fcvp, parts: {force_model: force_model_c_n20}}
-  multimodal_n5: {method: multimodal, parts: {checkpoint_path: multimodal_c@episodes_20}}
-  multimodal_n10: {method: multimodal, parts: {checkpoint_path: multimodal_c@episodes_40}}
-  multimodal_n20: {method: multimodal, parts: {checkpoint_path: multimodal_c@episodes_80}}
-  multimodal_safe_rl_n5: {method: multimodal_safe_rl, parts: {checkpoint_path: multimodal_safe_rl_c@episodes_20}}
-  multimodal_safe_rl_n10: {method: multimodal_safe_rl, parts: {checkpoint_path: multimodal_safe_rl_c@episodes_40}}
-  multimodal_safe_rl_n20: {method: multimodal_safe_rl, parts: {checkpoint_path: multimodal_safe_rl_c@episodes_80}}
+  multimodal_n5: {method: multimodal, parts: {checkpoint_path: "multimodal_c@episodes_${study.budget.episodes.0}"}}
+  multimodal_n10: {method: multimodal, parts: {checkpoint_path: "multimodal_c@episodes_${study.budget.episodes.1}"}}
+  multimodal_n20: {method: multimodal, parts: {checkpoint_path: "multimodal_c@episodes_${study.budget.episodes.2}"}}
+  multimodal_safe_rl_n5: {method: multimodal_safe_rl, parts: {checkpoint_path: "multimodal_safe_rl_c@episodes_${study.budget.episodes.0}"}}
+  multimodal_safe_rl_n10: {method: multimodal_safe_rl, parts: {checkpoint_path: "multimodal_safe_rl_c@episodes_${study.budget.episodes.1}"}}
+  multimodal_safe_rl_n20: {method: multimodal_safe_rl, parts: {checkpoint_path: "multimodal_safe_rl_c@episodes_${study.budget.episodes.2}"}}
 paper: false
 study:
   name: adaptation
+  budget: ${.budgets.${scale.name}}
+  budgets:                 # per scale: the force models' n (sim-C trajectories per region), each
+    smoke:                 # head's sim-C RL frames and its snapshots (sim-C episodes begun)
+      trajectories: [1, 1, 1]
+      frames: 40
+      episodes: [2, 4, 8]
+    cpu: &adapt_cpu
+      trajectories: [5, 10, 20]
+      frames: 16000
+      episodes: [20, 40, 80]   # 5, 10 and 20 per region
+    paper: *adapt_cpu
   collect: [env=sim_c]     # the new domain's data, on its training bodies, as the paper collects
   parts:                   # force models: fcvp-rl train-force-model overrides; heads: fcvp-rl train's
-    force_model_c_n5: [trajectories_per_region=5, 'val_bodies=[30]', 'init_from=${checkpoints.force_model}']
-    force_model_c_n10: [trajectories_per_region=10, 'val_bodies=[30]', 'init_from=${checkpoints.force_model}']
-    force_model_c_n20: [trajectories_per_region=20, 'val_bodies=[30]', 'init_from=${checkpoints.force_model}']
+    force_model_c_n5: ['trajectories_per_region=${study.budget.trajectories.0}', 'val_bodies=[30]', 'init_from=${part:force_model}']
+    force_model_c_n10: ['trajectories_per_region=${study.budget.trajectories.1}', 'val_bodies=[30]', 'init_from=${part:force_model}']
+    force_model_c_n20: ['trajectories_per_region=${study.budget.trajectories.2}', 'val_bodies=[30]', 'init_from=${part:force_model}']
     multimodal_c:
-      train: [method=multimodal, env=sim_c, 'method.policy_path=${checkpoints.vision_only}',
-                     'method.checkpoint_path=${checkpoints.multimodal}',
-                     method.budgets.cpu.finetune.sac.total_frames=16000,
-                     method.budgets.cpu.finetune.sac.eval_every=0,
-                     '+method.budgets.cpu.finetune.sac.snapshot_episodes=[20,40,80]']
-      snapshots: &snapshots [episodes_20, episodes_40, episodes_80]
+      train: [method=multimodal, env=sim_c, 'method.policy_path=${part:vision_only}',
+              'method.checkpoint_path=${part:multimodal}',
+              'method.budgets.${scale.name}.finetune.sac.total_frames=${study.budget.frames}',
+              'method.budgets.${scale.name}.finetune.sac.eval_every=0',
+              '+method.budgets.${scale.name}.finetune.sac.snapshot_episodes=${study.budget.episodes}']
+      snapshots: &snapshots ['episodes_${study.budget.episodes.0}', 'episodes_${study.budget.episodes.1}', 'episodes_${study.budget.episodes.2}']
     multimodal_safe_rl_c:
-      train: [method=multimodal_safe_rl, env=sim_c, 'method.policy_path=${checkpoints.vision_only}',
-              'method.checkpoint_path=${checkpoints.multimodal_safe_rl}',
-              method.budgets.cpu.finetune.sac.total_frames=16000,
-              method.budgets.cpu.finetune.sac.eval_every=0,
-              '+method.budgets.cpu.finetune.sac.snapshot_episodes=[20,40,80]']
+      train: [method=multimodal_safe_rl, env=sim_c, 'method.policy_path=${part:vision_only}',
+              'method.checkpoint_path=${part:multimodal_safe_rl}',
+              'method.budgets.${scale.name}.finetune.sac.total_frames=${study.budget.frames}',
+              'method.budgets.${scale.name}.finetune.sac.eval_every=0',
+              '+method.budgets.${scale.name}.finetune.sac.snapshot_episodes=${study.budget.episodes}']
       snapshots: *snapshots
   curves:                  # x: each row's sim-C trajectories, read from its checkpoints
     FCVP (force model fine-tuned): {x: sim_b_trajectories, rows: [fcvp_n5, fcvp_n10, fcvp_n20]}

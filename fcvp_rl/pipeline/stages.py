@@ -18,9 +18,32 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from fcvp_rl.baselines import PART_OPTIONS, get_method
-from fcvp_rl.pipeline.rows import figure_rows
+from fcvp_rl.pipeline.rows import figure_rows, resolve_path
 
 log = logging.getLogger(__name__)
+
+
+def checkpoint_part(name: str, *, _root_: DictConfig) -> str:
+    """``${part:<name>}`` in a config: ``checkpoints.<name>`` as a path that works from any
+    folder (:func:`~fcvp_rl.pipeline.rows.resolve_path`), for a study's stage overrides
+    (``init_from=${part:force_model}``): a stage runs where the figure runs, and the
+    committed parts' paths are the repository's.
+
+    Raises:
+        ValueError: a part unknown to ``checkpoints``, or one of several training seeds
+            (a stage starts from one checkpoint).
+    """
+    path = _root_.get("checkpoints", {}).get(name)
+    if path is None:
+        raise ValueError(f"${{part:{name}}}: checkpoints has no {name!r}")
+    if OmegaConf.is_list(path):
+        raise ValueError(f"${{part:{name}}}: checkpoints.{name} holds {len(path)} training "
+                         "seeds' files; a stage starts from one")  # fmt: skip
+    return resolve_path(str(path))
+
+
+if not OmegaConf.has_resolver("part"):
+    OmegaConf.register_new_resolver("part", checkpoint_part)
 
 
 @dataclass(frozen=True)
@@ -247,12 +270,17 @@ def train_parts(
             args.append("resume=true")
         commands.append("fcvp-rl " + " ".join(args))
         _stage(args, root / f"{stage.name}.log", cfg.get("stage_launcher"))
+        missing = [str(p) for p in (stage.output, *stage.extra) if not p.exists()]
+        if missing:  # a row would find out only when it loads the file
+            raise RuntimeError(f"stage {stage.name} finished without {missing} (log "
+                               f"{root / f'{stage.name}.log'})")  # fmt: skip
     return part_outputs(stages), commands
 
 
 __all__ = [
     "ENVLESS",
     "Stage",
+    "checkpoint_part",
     "finished",
     "part_outputs",
     "plan_stages",
