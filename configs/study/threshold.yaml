@@ -7,9 +7,13 @@
 #   fcvp-rl figure +study=threshold 'seeds=[0,1,2]' hydra.run.dir=results/threshold_cpu
 # Trains nothing: the committed checkpoints of figure.yaml. The SAC-Lagrangian head,
 # trained to convergence at 5.5 N (its cost limit), is evaluated at the same taus, alone
-# and under FCVP's filter (its action distribution as the proposal); the other heads join
-# once they are trained to convergence.
+# and under FCVP's filter (its action distribution as the proposal); so is the multimodal
+# head (SAC with a force penalty), converged at 5.5 N: its seed 0 below, while figure.yaml
+# keeps the early-stopped head until the figure moves to the converged seeds. The residual
+# head joins once it is trained to convergence.
 methods: []
+checkpoints:
+  multimodal: results/heads_cpu/multimodal/s0/policy.pt
 variants:
   fcvp_tau4: {method: fcvp, env: {tau: 4.0}}
   fcvp_tau55: {method: fcvp, env: {tau: 5.5}}
@@ -23,6 +27,12 @@ variants:
   fcvp_over_safe_rl_tau4: {method: fcvp, env: {tau: 4.0}, parts: {proposal_path: multimodal_safe_rl}}
   fcvp_over_safe_rl_tau55: {method: fcvp, env: {tau: 5.5}, parts: {proposal_path: multimodal_safe_rl}}
   fcvp_over_safe_rl_tau7: {method: fcvp, env: {tau: 7.0}, parts: {proposal_path: multimodal_safe_rl}}
+  multimodal_tau4: {method: multimodal, env: {tau: 4.0}}
+  multimodal_tau55: {method: multimodal, env: {tau: 5.5}}
+  multimodal_tau7: {method: multimodal, env: {tau: 7.0}}
+  fcvp_over_multimodal_tau4: {method: fcvp, env: {tau: 4.0}, parts: {proposal_path: multimodal}}
+  fcvp_over_multimodal_tau55: {method: fcvp, env: {tau: 5.5}, parts: {proposal_path: multimodal}}
+  fcvp_over_multimodal_tau7: {method: fcvp, env: {tau: 7.0}, parts: {proposal_path: multimodal}}
 paper: false
 study:
   name: threshold
@@ -31,4 +41,6 @@ study:
     Vision Only, tau (N): {x: [4.0, 5.5, 7.0], rows: [vision_only_tau4, vision_only_tau55, vision_only_tau7]}
     SAC-Lagrangian, tau (N): {x: [4.0, 5.5, 7.0], rows: [multimodal_safe_rl_tau4, multimodal_safe_rl_tau55, multimodal_safe_rl_tau7]}
     FCVP over SAC-Lagrangian, tau (N): {x: [4.0, 5.5, 7.0], rows: [fcvp_over_safe_rl_tau4, fcvp_over_safe_rl_tau55, fcvp_over_safe_rl_tau7]}
+    Multimodal, tau (N): {x: [4.0, 5.5, 7.0], rows: [multimodal_tau4, multimodal_tau55, multimodal_tau7]}
+    FCVP over Multimodal, tau (N): {x: [4.0, 5.5, 7.0], rows: [fcvp_over_multimodal_tau4, fcvp_over_multimodal_tau55, fcvp_over_multimodal_tau7]}
   metrics: [paper.force_violation, paper.above_tau, paper.dressed_ratio, robot.stop]
