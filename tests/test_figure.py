@@ -443,3 +443,23 @@ def test_a_variant_row_of_a_privileged_method_is_marked_in_the_table_and_card(tm
     card = (run / "card.md").read_text()
     assert "**Variant** `oracle_h2`: `fcvp_oracle` with lookahead = 2" in card
     assert "**Privileged** (oracle_h2 (privileged))" in card
+
+
+def test_a_figure_stopped_by_a_failing_row_resumes_after_the_rows_it_finished(tmp_path):
+    """The second row's checkpoint is corrupt: the run stops there, keeping the first row;
+    resumed with a good checkpoint it evaluates the second only, then drops what it kept."""
+    from fcvp_rl.pipeline.cache import PARTIAL
+
+    run = tmp_path / "run"
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    rows = ["methods=[vision_random,multimodal]", "paper=false", *TINY, f"hydra.run.dir={run}", "resume=true"]
+    proc = fcvp_rl_figure(f"checkpoints.multimodal={bad}", *rows, cwd=tmp_path)
+    assert proc.returncode != 0 and "bad.pt" in proc.stderr
+    assert [p.name for p in (run / PARTIAL).iterdir()] == ["vision_random.json"]
+    assert not (run / "metrics.json").exists()
+    proc = fcvp_rl_figure(*rows, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    meta = json.loads((run / "metrics.json").read_text())["meta"]
+    assert meta["rows"]["vision_random"]["reused"] and not meta["rows"]["multimodal"]["reused"]
+    assert not (run / PARTIAL).exists()

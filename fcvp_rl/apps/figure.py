@@ -26,7 +26,9 @@ resolved config.
   by their contents, the env, the row's schedule, the seeds, the env slots), so adding a row to a
   study evaluates that row only; ``metrics.json``'s ``meta.rows`` names each row's key and the
   commit that evaluated it, and the card lists the reused ones. The code is not in the key: after a
-  change to the evaluation, run without ``resume`` (or in a fresh folder).
+  change to the evaluation, run without ``resume`` (or in a fresh folder). Each row is kept as
+  soon as it is evaluated (``rows.partial/``, removed once the figure's files are written), so a
+  run stopped between rows resumes after the last row it finished.
 
 ``variants`` adds rows that run a method again with other options: row name ->
 ``{method: <registered name>, <option>: <value>, ...}``, e.g.
@@ -70,7 +72,7 @@ from fcvp_rl.core.paper import PAPER_SIM2SIM
 from fcvp_rl.core.stats import TRAIN_SEED
 from fcvp_rl.engine.evaluate import config_seeds, evaluate_seeds
 from fcvp_rl.engine.rollout import schedule_env_options
-from fcvp_rl.pipeline.cache import earlier_rows, row_key
+from fcvp_rl.pipeline.cache import clear_rows, earlier_rows, row_key, save_row
 from fcvp_rl.pipeline.rows import (
     build_methods,
     figure_rows,
@@ -202,6 +204,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
                                      training_cost=cost,
                                      train_seeds=len(seeded) if retrained else 1)  # fmt: skip
         rows[name] = {"key": key, "commit": commit, "reused": False}
+        save_row(out, name, rows[name], results[name], wall[name])  # a stopped run keeps it
     meta = {
         "command": " ".join(["fcvp-rl figure", *sys.argv[1:]]),
         "commit": commit,
@@ -227,6 +230,7 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         paths.update(write_study(out, study))
     paths["config"] = out / "config.yaml"
     paths["config"].write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    clear_rows(out)  # the files hold every row now
     print(paths["table"].read_text())
     print(f"wrote {', '.join(p.name for p in paths.values())} to {out}")
     return paths

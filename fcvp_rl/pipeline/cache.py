@@ -1,6 +1,9 @@
 """The figure's resume cache: a row's key (:func:`row_key`, the digest of what its
 evaluation depends on) and the rows an earlier figure in the same folder evaluated
-(:func:`earlier_rows`), which ``resume=true`` keeps when the key is unchanged."""
+(:func:`earlier_rows`), which ``resume=true`` keeps when the key is unchanged. Each row is
+also kept on its own as soon as it is evaluated (:func:`save_row`, in
+:data:`PARTIAL`, until the figure's files are written), so a run stopped between rows
+resumes after the last one it finished."""
 
 from __future__ import annotations
 
@@ -8,19 +11,25 @@ import dataclasses
 import hashlib
 import json
 import logging
+import os
+import shutil
 from pathlib import Path
 from typing import Any
 
 from fcvp_rl.engine.collect import file_sha256
 from fcvp_rl.envs import Episode
 from fcvp_rl.reporting.files import FILES
-from fcvp_rl.reporting.report import load_figure
+from fcvp_rl.reporting.report import MethodResult, load_figure
 
 log = logging.getLogger(__name__)
 
 # Options added to a method after figures were committed: a row keys them only when set, so
 # a row that leaves them at None (and so runs exactly as before they existed) keeps its key.
 _LATER_OPTIONS = ("proposal_path",)
+
+PARTIAL = "rows.partial"
+"""The folder of a figure's run where each evaluated row waits, one JSON file per row,
+until the figure's files hold it."""
 
 
 def _fingerprint(value: Any) -> Any:
@@ -71,10 +80,8 @@ def row_key(method: Any, env: dict[str, Any], episodes: list, seeds: list[int],
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def earlier_rows(out: Path) -> dict[str, tuple[dict, Any, float | None]]:
-    """The rows the figure already in ``out`` evaluated: row -> (its ``meta.rows`` entry,
-    its result, its evaluation's seconds); ``{}`` when there is none or it does not load
-    (then every row is evaluated again, and the files are rewritten whole)."""
+def _figure_rows(out: Path) -> dict[str, tuple[dict, Any, float | None]]:
+    """The rows of the figure files in ``out``: row -> (entry, result, seconds)."""
 
     if not (out / FILES["metrics"]).is_file():
         return {}
@@ -90,7 +97,52 @@ def earlier_rows(out: Path) -> dict[str, tuple[dict, Any, float | None]]:
             for name, result in earlier["results"].items() if name in rows}  # fmt: skip
 
 
+def _plain(value: Any) -> Any:
+    """A numpy or torch scalar as the Python number JSON writes."""
+    if hasattr(value, "item"):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON serializable")
+
+
+def save_row(out: Path, name: str, entry: dict, result: MethodResult, seconds: float) -> Path:
+    """Keeps one evaluated row (its ``meta.rows`` entry, its result, its seconds) in
+    ``out/PARTIAL/<name>.json``, written atomically, for :func:`earlier_rows`."""
+    folder = out / PARTIAL
+    folder.mkdir(parents=True, exist_ok=True)
+    payload = {"entry": entry, "seconds": seconds, "result": dataclasses.asdict(result)}
+    path, tmp = folder / f"{name}.json", folder / f"{name}.json.tmp"
+    tmp.write_text(json.dumps(payload, default=_plain))
+    os.replace(tmp, path)
+    return path
+
+
+def clear_rows(out: Path) -> None:
+    """Drops the rows :func:`save_row` kept, once the figure's files hold them."""
+    shutil.rmtree(out / PARTIAL, ignore_errors=True)
+
+
+def earlier_rows(out: Path) -> dict[str, tuple[dict, Any, float | None]]:
+    """The rows the figure already in ``out`` evaluated: row -> (its ``meta.rows`` entry,
+    its result, its evaluation's seconds), from the figure's files and, newer, the rows
+    a stopped run kept (:func:`save_row`); ``{}`` when there are none. A figure that
+    does not load is evaluated again, and rewritten whole; a kept row that does not
+    load, again."""
+    rows = _figure_rows(out)
+    for path in sorted((out / PARTIAL).glob("*.json")):
+        try:
+            payload = json.loads(path.read_text())
+            rows[path.stem] = (payload["entry"], MethodResult(**payload["result"]),
+                               payload["seconds"])  # fmt: skip
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            log.warning("resume: the kept row %s does not load (%s): evaluating it again",
+                        path, err)  # fmt: skip
+    return rows
+
+
 __all__ = [
+    "PARTIAL",
+    "clear_rows",
     "earlier_rows",
     "row_key",
+    "save_row",
 ]
