@@ -309,15 +309,33 @@ def row_scores(
 
 
 def reference_l1(
-    data: TensorDictBase, index: torch.Tensor, mean: float, target: torch.Tensor | None = None
+    data: TensorDictBase,
+    index: torch.Tensor,
+    mean: float,
+    target: torch.Tensor | None = None,
+    clip: float | None = None,
 ) -> dict[str, float]:
-    """L1 errors of two yardsticks: ``f_t`` itself (persistence) and a constant ``mean``,
-    against ``target`` (``(T,)``, every row's; None for ``f_{t+1}``)."""
+    """L1 errors of two yardsticks: ``f_t`` itself (persistence, ``min(f_t, clip)`` for a
+    clipped target) and a constant ``mean``, against ``target`` (``(T,)``, every row's;
+    None for ``f_{t+1}``)."""
     target = (data[_TARGET].reshape(-1) if target is None else target)[index]
     return {
-        "persistence": float((data["force"][index].reshape(-1) - target).abs().mean()),
+        "persistence": float((persistence(data, index, clip) - target).abs().mean()),
         "train_mean": float((target - mean).abs().mean()),
     }
+
+
+def persistence(data: TensorDictBase, index: torch.Tensor, clip: float | None) -> torch.Tensor:
+    """The yardstick's prediction ``f_t`` for the rows ``index``, clipped as the target."""
+    current = data["force"][index].reshape(-1)
+    return current if clip is None else current.clamp_max(clip)
+
+
+def model_targets(data: TensorDictBase, config: ForceModelConfig) -> torch.Tensor:
+    """Every row's target as ``config`` trains on it: :func:`lookahead_targets`, clipped at
+    ``config.target_clip``."""
+    target = lookahead_targets(data, config.lookahead)
+    return target if config.target_clip is None else target.clamp_max(config.target_clip)
 
 
 def _normalization(
@@ -404,7 +422,7 @@ def train_force_model(
     per_epoch = cfg.updates_per_epoch or math.ceil(len(train_rows) / cfg.batch_size)
     if trajectories_per_region is not None:
         train_rows = first_trajectories(data, train_rows, trajectories_per_region)
-    target = lookahead_targets(data, model_config.lookahead)
+    target = model_targets(data, model_config)
     torch.manual_seed(cfg.seed)
     model = ForceDynamicsModel(model_config)
     model.set_normalization(*_normalization(model, data, train_rows, target))
@@ -492,17 +510,18 @@ def train_force_model(
     if heldout_path is not None:
         held, held_meta = load_dataset(heldout_path)
         held = _fitted(model_config, held, held_meta, heldout_path)
-        held_target = lookahead_targets(held, model_config.lookahead)
+        held_target = model_targets(held, model_config)
         splits["heldout"] = (held, torch.arange(held.batch_size[0]), None, held_target)
     predicted = {k: predictions(model, d, i, cfg.eval_batch_size, g)
                  for k, (d, i, g, _) in splits.items()}  # fmt: skip
     l1 = {k: float((predicted[k] - y[i]).abs().mean()) for k, (_, i, _, y) in splits.items()}
-    reference = {k: reference_l1(d, i, mean, y) for k, (d, i, _, y) in splits.items()}
+    clip = model_config.target_clip
+    reference = {k: reference_l1(d, i, mean, y, clip) for k, (d, i, _, y) in splits.items()}
     rows = {k: len(i) for k, (_, i, _, _) in splits.items()}
     tau = meta.get("env_options", {}).get("tau")
     scored = {}
     if tau is not None:  # the data's threshold, as the filter will use it
-        scored = {k: row_scores(predicted[k], y[i], d["force"][i].reshape(-1), float(tau))
+        scored = {k: row_scores(predicted[k], y[i], persistence(d, i, clip), float(tau))
                   for k, (d, i, _, y) in splits.items()}  # fmt: skip
     final = checkpoint("force_model", l1=l1, reference_l1=reference, rows=rows, scores=scored,
                        stopped_early=state["bad_epochs"] >= cfg.patience)  # fmt: skip
@@ -530,6 +549,8 @@ __all__ = [
     "first_trajectories",
     "l1_error",
     "lookahead_targets",
+    "model_targets",
+    "persistence",
     "predictions",
     "reference_l1",
     "row_geometry",

@@ -30,6 +30,7 @@ model:                    # fcvp_rl.models.force_model.ForceModelConfig
   force_key: arm_force    # the constrained force the data's `force` is: must match the data
   lookahead: 1            # H: target max(force[t+1..t+H]) in the trajectory (1: f_{t+1}, the paper)
   constrained_input: false  # also read f_t, the constrained force now: simulator-only with arm_force
+  target_clip: null        # N: train and score on min(target, clip) (a collection without the safety stop snags to hundreds of N); null: as collected
 val_bodies: [30, 31, 32, 33, 34, 35]   # training bodies whose rows validate (early stopping); 36-44 stay held out
 budgets:                  # fcvp_rl.algos.force_regression.ForceTrainConfig per scale
   smoke:

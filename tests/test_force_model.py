@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -290,6 +291,34 @@ def test_training_learns_a_known_force_and_the_model_reloads(tmp_path):
     with torch.no_grad():
         pred = model(rows[:64].select(*model.in_keys, "action").clone())["predicted_force"]
     assert float((pred - rows["next", "force"][:64]).abs().mean()) < 0.6 * mean_l1
+
+
+def test_a_clipped_target_trains_and_scores_against_the_clip_and_so_does_persistence(tmp_path):
+    """``target_clip``: snags of hundreds of newtons enter as the clip, for the model and
+    for the persistence yardstick alike; the checkpoint keeps the clip."""
+    from fcvp_rl.algos.force_regression import model_targets, persistence
+
+    path = _synthetic(tmp_path / "data", 64, seed=0)
+    data, _ = load_dataset(path)
+    snag = torch.arange(64) % 8 == 3  # a few rows far past the safety limit
+    table = data.to_tensordict()
+    table["next", "force"][snag] = 500.0
+    table["force"][snag] = 480.0
+    path = write_dataset(tmp_path / "snagged", [table], {"force_key": "arm_force"})
+    data, _ = load_dataset(path)
+    clipped = dataclasses.replace(SMALL, target_clip=10.0)
+    target = model_targets(data, clipped)
+    assert target.max() == 10.0 and torch.equal(target[~snag], data["next", "force"][~snag, 0])
+    rows = torch.arange(64)
+    assert persistence(data, rows, 10.0).max() == 10.0
+    cfg = ForceTrainConfig(epochs=2, batch_size=16, lr=1e-2, updates_per_epoch=2, logger="")
+    out = train_force_model(cfg, clipped, path, tmp_path / "m", progress=False)
+    assert load_force_model(out["force_model"]).config.target_clip == 10.0
+    val = torch.nonzero(data["body"].reshape(-1) == 30).flatten()
+    want = float((persistence(data, val, 10.0) - target[val]).abs().mean())
+    assert out["reference_l1"]["val"]["persistence"] == pytest.approx(want)
+    with pytest.raises(ValueError, match="target_clip must be > 0"):
+        ForceModelConfig(target_clip=0.0)
 
 
 def test_a_model_fine_tuned_from_another_starts_from_its_weights(tmp_path):

@@ -100,6 +100,11 @@ class ForceModelConfig:
             ``force``, :attr:`ForceDynamicsModel.in_keys`' fifth key): simulator-only
             with ``force_key="arm_force"``, which a robot does not sense. Allows
             ``target="delta"`` with any ``force_key``.
+        target_clip: train on ``min(target, target_clip)`` (N), and score against it, or
+            ``None`` (the force as collected). Above the safety limit every candidate is
+            infeasible alike, while a collection without the safety stop holds snags of
+            hundreds of newtons whose squared errors would outweigh every step near
+            ``tau``; a clip above ``tau`` keeps the ranking where a filter decides.
 
     Examples:
         >>> ForceModelConfig().target, ForceModelConfig(past_actions=3).past_actions
@@ -120,6 +125,7 @@ class ForceModelConfig:
     force_key: str = "arm_force"
     lookahead: int = 1
     constrained_input: bool = False
+    target_clip: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
@@ -131,6 +137,8 @@ class ForceModelConfig:
         for name in ("latent", "history", "ensemble", "lookahead"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.target_clip is not None and not self.target_clip > 0:
+            raise ValueError(f"target_clip must be > 0 N or None, got {self.target_clip}")
         if not self.hidden or min(self.hidden) < 1:
             raise ValueError(f"hidden must be a non-empty list of widths, got {self.hidden}")
         if self.force_key not in ("arm_force", "ee_force"):
