@@ -320,7 +320,7 @@ def test_the_moving_arm_study_runs_each_family_with_the_partial_view_and_plans_i
         assert env["arm_view"] == "partial"
         families.setdefault(env["motion"], []).append(row)
     assert sorted(families) == sorted(MOTION_FAMILIES)
-    assert all(len(rows) == 4 for rows in families.values())  # FCVP twice, Vision Only, the head
+    assert all(len(rows) == 5 for rows in families.values())  # FCVP twice, Vision Only, 2 heads
     parts = {k: str(v) for k, v in cfg.checkpoints.items()}
     stages = study_stages(cfg, Path("run/train"), parts)
     assert [s.name for s in stages] == ["collect_moving_arm", "force_model_moving"]
