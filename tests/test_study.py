@@ -7,7 +7,6 @@ import json
 import os
 import subprocess
 import sys
-from importlib.resources import files
 from pathlib import Path
 
 import pytest
@@ -116,29 +115,40 @@ def _model_field(name: str):
     return read
 
 
-def _trajectories_per_region(path: str) -> int:
-    from fcvp_rl.core.checkpoint import load_checkpoint
-
-    return load_checkpoint(path, "force_model")["config"]["trajectories_per_region"]
-
-
-def _heads_dropped() -> list[str]:
-    """Overrides that leave data_efficiency with FCVP's curve alone: the heads' curves and
-    their snapshot variants need the committed cpu heads, which a smoke run does not have;
-    the other FCVP rows (a tuned margin, a second seed) and parts only they use go too."""
-    preset = OmegaConf.load(files("fcvp_rl.configs") / "study" / "data_efficiency.yaml")
-    keep = set(preset.study.curves.fcvp.rows)
-    used = {preset.variants[v].parts.force_model for v in keep}
-    return [*(f"~study.curves.{c}" for c in preset.study.curves if c != "fcvp"),
-            *(f"~variants.{v}" for v in preset.variants if v not in keep),
-            *(f"~study.parts.{p}" for p in preset.study.parts if p not in used)]  # fmt: skip
-
-
 STUDY_PARTS = {  # study -> what each part varies, read off its checkpoint, and the values
     "history": (_model_field("history"), [3, 5, 7]),
-    "past_actions": (_model_field("past_actions"), [0, 1, 3, 5]),
-    "data_efficiency": (_trajectories_per_region, [5, 10, 20, 35]),
 }
+"""The study trained end to end below; the others that train force models share its code
+path, and their plans are checked without training (the adaptation study's smoke run
+covers curves over the trajectories its parts read)."""
+
+PLANNED_PARTS = {  # study -> the curve, the override each part's stage sets, and its values
+    "past_actions": ("past actions M", "model.past_actions", [0, 1, 3, 5]),
+    "data_efficiency": ("fcvp", "trajectories_per_region", [5, 10, 20, 35]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(PLANNED_PARTS))
+def test_a_studys_plan_trains_each_part_as_its_curve_varies_and_each_row_takes_its_own(name):
+    from hydra import compose, initialize_config_module
+
+    from fcvp_rl.pipeline.rows import build_methods
+    from fcvp_rl.pipeline.stages import part_outputs, study_stages
+
+    with initialize_config_module(config_module="fcvp_rl.configs", version_base="1.3"):
+        cfg = compose("figure", [f"+study={name}"])
+    parts = {k: str(v) for k, v in cfg.checkpoints.items()}
+    stages = {s.name: s for s in study_stages(cfg, Path("run/train"), parts)}
+    assert stages["collect"].args[0] == "collect"  # the parts' own data, collected once
+    outputs = part_outputs(list(stages.values()))
+    methods = build_methods(cfg, {**parts, **outputs})
+    curve, key, values = PLANNED_PARTS[name]
+    rows = cfg.study.curves[curve].rows
+    for value, row in zip(values, rows, strict=True):
+        part = cfg.variants[row].parts.force_model
+        assert f"{key}={value}" in stages[part].args
+        assert f"data={stages['collect'].output}" in stages[part].args
+        assert methods[row].force_model_path == outputs[part] == f"run/train/{part}/force_model.pt"
 
 
 @pytest.mark.parametrize("name", sorted(STUDY_PARTS))
@@ -148,18 +158,15 @@ def test_a_study_trains_its_own_force_models_and_each_row_takes_its_own(
     run = tmp_path / "run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     stages = '["env.horizon=4","+env.settle_steps=3"]'  # the collection of the parts' data
-    # one study's stages run as jobs of submitit's local executor, the others here
-    launcher = ["stage_launcher.cluster=local"] if name == "history" else []
-    # only the study's own rows: the committed heads' curves (data_efficiency's) go too
-    heads = _heads_dropped() if name == "data_efficiency" else []
+    launcher = ["stage_launcher.cluster=local"]  # its stages: jobs of submitit's local executor
     proc = subprocess.run([sys.executable, "-m", "fcvp_rl", "figure", f"+study={name}",
                            "size=smoke", "scale=smoke", "train=false", f"stage_overrides={stages}",
-                           "methods=[]", *heads, *launcher, *TINY, f"hydra.run.dir={run}"],
+                           "methods=[]", *launcher, *TINY, f"hydra.run.dir={run}"],
                           cwd=tmp_path, env=env, capture_output=True, text=True,
                           timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
     jobs = sorted((run / "train" / "submitit").glob("*_result.pkl"))
-    assert len(jobs) == (len(STUDY_PARTS[name][1]) + 1 if launcher else 0)  # + the collection
+    assert len(jobs) == len(STUDY_PARTS[name][1]) + 1  # + the collection
     study = OmegaConf.to_container(OmegaConf.load(run / "config.yaml").study)
     metrics = json.loads((run / "metrics.json").read_text())
     read, values = STUDY_PARTS[name]
