@@ -453,7 +453,8 @@ def test_a_figure_stopped_by_a_failing_row_resumes_after_the_rows_it_finished(tm
     run = tmp_path / "run"
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
-    rows = ["methods=[vision_random,multimodal]", "paper=false", *TINY, f"hydra.run.dir={run}", "resume=true"]
+    rows = ["methods=[vision_random,multimodal]", "paper=false", *TINY, f"hydra.run.dir={run}",
+            "resume=true"]
     proc = fcvp_rl_figure(f"checkpoints.multimodal={bad}", *rows, cwd=tmp_path)
     assert proc.returncode != 0 and "bad.pt" in proc.stderr
     assert [p.name for p in (run / PARTIAL).iterdir()] == ["vision_random.json"]
