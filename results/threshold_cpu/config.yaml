@@ -35,7 +35,7 @@ train: false
 checkpoints:
   vision_only: results/vision_only_cpu/policy.pt
   force_model: results/fcvp_cpu/force_model/force_model.pt
-  multimodal: results/multimodal_cpu/policy.pt
+  multimodal: results/heads_cpu/multimodal/s0/policy.pt
   force_residual: results/force_residual_cpu/policy.pt
   multimodal_safe_rl: results/heads_cpu/multimodal_safe_rl/s0/policy.pt
 plugins: []
@@ -95,6 +95,36 @@ variants:
       tau: 7.0
     parts:
       proposal_path: multimodal_safe_rl
+  multimodal_tau4:
+    method: multimodal
+    env:
+      tau: 4.0
+  multimodal_tau55:
+    method: multimodal
+    env:
+      tau: 5.5
+  multimodal_tau7:
+    method: multimodal
+    env:
+      tau: 7.0
+  fcvp_over_multimodal_tau4:
+    method: fcvp
+    env:
+      tau: 4.0
+    parts:
+      proposal_path: multimodal
+  fcvp_over_multimodal_tau55:
+    method: fcvp
+    env:
+      tau: 5.5
+    parts:
+      proposal_path: multimodal
+  fcvp_over_multimodal_tau7:
+    method: fcvp
+    env:
+      tau: 7.0
+    parts:
+      proposal_path: multimodal
 study:
   name: threshold
   curves:
@@ -134,6 +164,24 @@ study:
       - fcvp_over_safe_rl_tau4
       - fcvp_over_safe_rl_tau55
       - fcvp_over_safe_rl_tau7
+    Multimodal, tau (N):
+      x:
+      - 4.0
+      - 5.5
+      - 7.0
+      rows:
+      - multimodal_tau4
+      - multimodal_tau55
+      - multimodal_tau7
+    FCVP over Multimodal, tau (N):
+      x:
+      - 4.0
+      - 5.5
+      - 7.0
+      rows:
+      - fcvp_over_multimodal_tau4
+      - fcvp_over_multimodal_tau55
+      - fcvp_over_multimodal_tau7
   metrics:
   - paper.force_violation
   - paper.above_tau
