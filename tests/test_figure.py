@@ -306,24 +306,6 @@ def test_a_rows_key_follows_its_files_contents_not_their_place(tmp_path):
     assert key(first, [{"body": 30}]) != before
 
 
-def test_a_row_keyed_with_a_later_option_unset_is_found_by_its_old_key():
-    """An option added to a method (``proposal_path``) leaves the key while unset, so rows
-    evaluated before it existed keep theirs; rows keyed in between, with the option in
-    the key at None (the committed moving-arm study's FCVP rows), match ``unset_later``'s
-    key. Set, the option is in both."""
-    from fcvp_rl.baselines import make_method
-    from fcvp_rl.pipeline.cache import row_key
-
-    def keys(**options) -> tuple[str, str]:
-        method = make_method({"name": "fcvp", "force_model_path": "m.pt", **options})
-        return tuple(row_key(method, {"physics": "sim_b"}, [], [0], 4, unset_later=u)
-                     for u in (False, True))  # fmt: skip
-
-    now, between = keys()
-    assert now != between
-    assert keys(proposal_path="head.pt")[0] == keys(proposal_path="head.pt")[1]
-
-
 def test_a_still_arms_episodes_key_as_before_episodes_had_a_motion_seed():
     """The committed figures' rows stay reusable (``resume=true``): a still arm's episode
     keys as it did before ``Episode.motion_seed`` existed; a moving arm's keys its seed."""

@@ -115,15 +115,11 @@ def _seeded_methods(cfg: DictConfig, parts: dict[str, Any],
 
 
 def _row(method: Any, seeded: list[Any], env_of_row: dict[str, Any], schedule_of_row: list,
-         seeds: list[int], num_envs: int) -> tuple[bool, str, set[str]]:  # fmt: skip
-    """Whether a row's methods differ by training seed, the row's resume key, and the keys
-    an earlier evaluation of the same row may carry (``unset_later``'s too)."""
+         seeds: list[int], num_envs: int) -> tuple[bool, str]:  # fmt: skip
+    """Whether a row's methods differ by training seed, and the row's resume key."""
     retrained = len({json.dumps(part_files(m), default=str) for m in seeded}) > 1
     acting = seeded if retrained else method  # a row's key covers each seed's files
-    key = row_key(acting, env_of_row, schedule_of_row, seeds, num_envs)
-    keyed_before = row_key(acting, env_of_row, schedule_of_row, seeds, num_envs,
-                           unset_later=True)  # fmt: skip
-    return retrained, key, {key, keyed_before}
+    return retrained, row_key(acting, env_of_row, schedule_of_row, seeds, num_envs)
 
 
 def row_keys(cfg: DictConfig) -> dict[str, str]:
@@ -179,10 +175,10 @@ def run(cfg: DictConfig) -> dict[str, Path]:
         schedule_of_row = row_episodes(cfg, episodes, name)
         env_of_row = row_env(cfg, env_cfg, name)
         seeded = [by_seed[s][name] for s in seeds]
-        retrained, key, accepted = _row(method, seeded, env_of_row, schedule_of_row, seeds,
-                                        int(cfg.num_envs))  # fmt: skip
+        retrained, key = _row(method, seeded, env_of_row, schedule_of_row, seeds,
+                              int(cfg.num_envs))  # fmt: skip
         entry, result, seconds = earlier.get(name, ({}, None, None))
-        if result is not None and entry.get("key") in accepted:
+        if result is not None and entry.get("key") == key:
             log.info("resume: %s evaluated before (commit %s), kept", name, entry.get("commit"))
             # what it trained on is its checkpoints', read anew (a count added since)
             result.sim_b_trajectories, result.sim_b_frames, result.training_cost = _used(seeded)

@@ -53,14 +53,12 @@ def _fingerprint(value: Any) -> Any:
 
 
 def row_key(method: Any, env: dict[str, Any], episodes: list, seeds: list[int],
-            num_envs: int, *, unset_later: bool = False) -> str:  # fmt: skip
+            num_envs: int) -> str:  # fmt: skip
     """The digest of what a row's evaluation depends on (``resume=true`` keeps a row whose
     key is unchanged): the built method's options, a file among them by its contents (a
     checkpoint moved keeps its key, one retrained changes it), the env's config, the row's
     schedule, the seeds and the env slots (a batch of another size steps the cloth in
     other float order). ``method`` may be a list, one per training seed.
-    ``unset_later``: the key as rows were keyed between a later option's arrival and its
-    leaving the key while unset (such a row ran as the unset option runs).
 
     Examples:
         >>> from fcvp_rl.baselines import make_method
@@ -71,8 +69,6 @@ def row_key(method: Any, env: dict[str, Any], episodes: list, seeds: list[int],
 
     def options_of(m: Any) -> dict[str, Any]:
         options = {f.name: getattr(m, f.name) for f in dataclasses.fields(m)}
-        if unset_later:
-            return options
         return {k: v for k, v in options.items() if not (k in _LATER_OPTIONS and v is None)}
 
     several = isinstance(method, list)  # one method per training seed
